@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# One entry point for developers and CI (README "Quick start").
+#   cmake/spheres.sh main    install missing Debian packages, build, run the main job
+#   cmake/spheres.sh test    install missing Debian packages, build, run every test (CTest)
+#   cmake/spheres.sh asan    the same suite built with AddressSanitizer + UBSan (build-asan/)
+#   cmake/spheres.sh deps    only install missing packages
+# Package installation is idempotent and silent when nothing is missing.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+
+# Debian 12 packages the build, the tests and the apps need (versions: ../shared/MACHINE.md).
+PACKAGES=(
+  cmake ninja-build g++ pkg-config ccache
+  libeigen3-dev libceres-dev libode-dev
+  libfastrtps-dev libfastcdr-dev fastddsgen
+  catch2 libyaml-cpp-dev libmuparser-dev
+  libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
+)
+
+install_deps() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+      missing+=("$p")
+    fi
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "spheres: installing missing Debian packages: ${missing[*]}"
+  local sudo=()
+  [ "$(id -u)" -ne 0 ] && sudo=(sudo)
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+    "${missing[@]}" >/dev/null
+}
+
+JOBS="${SPHERES_JOBS:-$(nproc)}"
+
+build() {  # build DIR [cmake args...]
+  local dir="$1"; shift
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "$@" >/dev/null
+  cmake --build "$dir" -j "$JOBS"
+}
+
+run_tests() {  # run_tests DIR
+  ctest --test-dir "$1" --output-on-failure -j "$JOBS"
+}
+
+case "${1:-}" in
+  deps) install_deps ;;
+  main)
+    install_deps
+    build build
+    ./build/apps/sphere_sim/sphere_sim inspect vehicle flight
+    ;;
+  test)
+    install_deps
+    build build
+    run_tests build
+    ;;
+  asan)
+    install_deps
+    build build-asan -DSPHERES_SANITIZE=ON
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      run_tests build-asan
+    ;;
+  *)
+    echo "usage: cmake/spheres.sh main|test|asan|deps" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,287 @@
+#include "spheres/config/yaml_node.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace spheres::config {
+namespace {
+
+Location to_location(const std::string& file, const YAML::Mark& mark) {
+  Location loc{file, 0, 0};
+  if (mark.line >= 0) {  // yaml-cpp marks are 0-based; messages are 1-based
+    loc.line = mark.line + 1;
+    loc.column = mark.column + 1;
+  }
+  return loc;
+}
+
+std::string format_number(double x) {
+  std::ostringstream s;
+  s.precision(10);
+  s << x;
+  return s.str();
+}
+
+std::string describe(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Map: return "a map";
+    case YAML::NodeType::Sequence: return "a list";
+    case YAML::NodeType::Null: return "nothing (null)";
+    case YAML::NodeType::Scalar: return "'" + n.Scalar() + "'";
+    default: return "an undefined value";
+  }
+}
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0U : 1U)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string join_hint(const std::vector<std::string>& names) {
+  std::string s;
+  for (std::size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
+  return s;
+}
+
+}  // namespace
+
+std::string Location::str() const {
+  if (line <= 0) return file;
+  return file + ":" + std::to_string(line) + ":" + std::to_string(column);
+}
+
+ConfigError::ConfigError(Location where, std::string key_path, std::string message)
+    : std::runtime_error(where.str() + ": " + (key_path.empty() ? std::string() : key_path + ": ") +
+                         message),
+      where_(std::move(where)),
+      key_path_(std::move(key_path)),
+      message_(std::move(message)) {}
+
+bool Range::contains(double x) const {
+  const bool lo = min_inclusive ? x >= min : x > min;
+  const bool hi = max_inclusive ? x <= max : x < max;
+  return lo && hi;
+}
+
+std::string Range::str() const {
+  const std::string lo = min <= -1e300 ? "-inf" : format_number(min);
+  const std::string hi = max >= 1e300 ? "inf" : format_number(max);
+  return std::string(min_inclusive ? "[" : "(") + lo + ", " + hi + (max_inclusive ? "]" : ")");
+}
+
+Node::Node(YAML::Node node, std::shared_ptr<const std::string> file, std::string path)
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {}
+
+Node Node::load_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(Location{path, 0, 0}, "", "cannot open file");
+  std::stringstream text;
+  text << in.rdbuf();
+  return load_string(text.str(), path);
+}
+
+Node Node::load_string(const std::string& text, const std::string& name) {
+  auto file = std::make_shared<const std::string>(name);
+  try {
+    YAML::Node root = YAML::Load(text);
+    if (!root.IsMap())
+      throw ConfigError(Location{name, 1, 1}, "", "expected a YAML map at the top level, got " + describe(root));
+    return Node(root, file, "");
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(to_location(name, e.mark), "", "YAML syntax error: " + e.msg);
+  }
+}
+
+Location Node::location() const { return to_location(*file_, node_.Mark()); }
+
+void Node::fail(const std::string& message) const { throw ConfigError(location(), path_, message); }
+
+Node Node::child(const YAML::Node& n, const std::string& suffix) const {
+  return Node(n, file_, path_ + suffix);
+}
+
+void Node::expect_map() const {
+  if (!node_.IsMap()) fail("expected a map, got " + describe(node_));
+}
+void Node::expect_sequence() const {
+  if (!node_.IsSequence()) fail("expected a list, got " + describe(node_));
+}
+void Node::expect_scalar(const char* what) const {
+  if (!node_.IsScalar()) fail(std::string("expected ") + what + ", got " + describe(node_));
+}
+
+std::optional<Node> Node::find(const std::string& key) const {
+  expect_map();
+  const YAML::Node& self = node_;
+  const YAML::Node n = self[key];
+  if (!n.IsDefined()) return std::nullopt;
+  return child(n, path_.empty() ? key : "." + key);
+}
+
+Node Node::at(const std::string& key) const {
+  auto n = find(key);
+  if (!n) fail("missing required key '" + key + "'");
+  return *n;
+}
+
+void Node::expect_keys(std::initializer_list<const char*> allowed) const {
+  expect_keys(std::vector<std::string>(allowed.begin(), allowed.end()));
+}
+
+void Node::expect_keys(const std::vector<std::string>& allowed) const {
+  expect_map();
+  std::set<std::string> seen;
+  for (auto it = node_.begin(); it != node_.end(); ++it) {
+    const std::string key = it->first.Scalar();
+    const std::string key_path = path_.empty() ? key : path_ + "." + key;
+    const Location where = to_location(*file_, it->first.Mark());
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+      const auto near = nearest_names(key, allowed);
+      throw ConfigError(where, key_path,
+                        "unknown key '" + key + "'" +
+                            (near.empty() ? "" : " (did you mean " + join_hint(near) + "?)"));
+    }
+    if (!seen.insert(key).second) throw ConfigError(where, key_path, "key '" + key + "' appears twice");
+  }
+}
+
+std::vector<std::pair<std::string, Node>> Node::entries() const {
+  expect_map();
+  std::vector<std::pair<std::string, Node>> out;
+  for (auto it = node_.begin(); it != node_.end(); ++it) {
+    const std::string key = it->first.Scalar();
+    out.emplace_back(key, child(it->second, path_.empty() ? key : "." + key));
+  }
+  return out;
+}
+
+std::size_t Node::size() const {
+  expect_sequence();
+  return node_.size();
+}
+
+Node Node::operator[](std::size_t i) const {
+  expect_sequence();
+  if (i >= node_.size()) fail("index " + std::to_string(i) + " out of range");
+  return child(node_[i], "[" + std::to_string(i) + "]");
+}
+
+std::vector<Node> Node::elements() const {
+  std::vector<Node> out;
+  const std::size_t n = size();
+  for (std::size_t i = 0; i < n; ++i) out.push_back((*this)[i]);
+  return out;
+}
+
+double Node::as_double(const Range& range) const {
+  expect_scalar("a number");
+  double x = 0.0;
+  try {
+    x = node_.as<double>();
+  } catch (const YAML::BadConversion&) {
+    fail("expected a number, got " + describe(node_));
+  }
+  if (!std::isfinite(x)) fail("expected a finite number, got " + describe(node_));
+  if (!range.contains(x)) fail("value " + format_number(x) + " is out of range " + range.str());
+  return x;
+}
+
+int Node::as_int(int min, int max) const {
+  expect_scalar("an integer");
+  long long x = 0;
+  try {
+    x = node_.as<long long>();
+  } catch (const YAML::BadConversion&) {
+    fail("expected an integer, got " + describe(node_));
+  }
+  if (x < min || x > max)
+    fail("value " + std::to_string(x) + " is out of range [" + std::to_string(min) + ", " +
+         std::to_string(max) + "]");
+  return static_cast<int>(x);
+}
+
+bool Node::as_bool() const {
+  expect_scalar("true or false");
+  try {
+    return node_.as<bool>();
+  } catch (const YAML::BadConversion&) {
+    fail("expected true or false, got " + describe(node_));
+  }
+}
+
+std::string Node::as_string() const {
+  expect_scalar("a string");
+  return node_.Scalar();
+}
+
+std::string Node::as_enum(std::initializer_list<const char*> choices) const {
+  const std::string s = as_string();
+  std::vector<std::string> names(choices.begin(), choices.end());
+  if (std::find(names.begin(), names.end(), s) == names.end())
+    fail("'" + s + "' is not one of: " + join_hint(names));
+  return s;
+}
+
+Eigen::VectorXd Node::as_vector(int n, const Range& element_range) const {
+  expect_sequence();
+  if (static_cast<int>(node_.size()) != n)
+    fail("expected a list of " + std::to_string(n) + " numbers, got " + std::to_string(node_.size()));
+  Eigen::VectorXd v(n);
+  for (int i = 0; i < n; ++i) v[i] = (*this)[static_cast<std::size_t>(i)].as_double(element_range);
+  return v;
+}
+
+Vec3 Node::as_vec3(const Range& element_range) const { return as_vector(3, element_range); }
+
+Vec3 Node::as_unit_vec3(double tolerance) const {
+  const Vec3 v = as_vec3();
+  if (std::fabs(v.norm() - 1.0) > tolerance)
+    fail("expected a unit vector, got length " + format_number(v.norm()));
+  return v;
+}
+
+Eigen::MatrixXd Node::as_matrix(int rows, int cols) const {
+  expect_sequence();
+  const std::string shape = std::to_string(rows) + "x" + std::to_string(cols);
+  if (static_cast<int>(node_.size()) != rows)
+    fail("expected a " + shape + " matrix (a list of " + std::to_string(rows) + " rows), got " +
+         std::to_string(node_.size()) + " rows");
+  Eigen::MatrixXd m(rows, cols);
+  for (int r = 0; r < rows; ++r) {
+    const Node row = (*this)[static_cast<std::size_t>(r)];
+    if (!row.is_sequence() || static_cast<int>(row.node_.size()) != cols)
+      row.fail("expected a row of " + std::to_string(cols) + " numbers for a " + shape + " matrix");
+    m.row(r) = row.as_vector(cols).transpose();
+  }
+  return m;
+}
+
+std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& known,
+                                       std::size_t max) {
+  std::vector<std::pair<std::size_t, std::string>> scored;
+  const std::size_t limit = std::max<std::size_t>(2, name.size() / 2);
+  for (const auto& k : known) {
+    const std::size_t d = edit_distance(name, k);
+    if (d <= limit) scored.emplace_back(d, k);
+  }
+  std::stable_sort(scored.begin(), scored.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < scored.size() && i < max; ++i) out.push_back(scored[i].second);
+  return out;
+}
+
+}  // namespace spheres::config
