@@ -26,3 +26,7 @@ spheres_test(test_apps
   LIBS nlohmann_json::nlohmann_json)
 target_compile_definitions(test_apps PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
 add_dependencies(test_apps sphere_sim)
+spheres_test(test_plant
+  SOURCES plant/test_radio.cpp plant/test_world.cpp plant/test_thrusters.cpp plant/test_imu.cpp
+          plant/test_ultrasound.cpp plant/test_determinism.cpp plant/test_scenario.cpp
+  LIBS spheres_plant)

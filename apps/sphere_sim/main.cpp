@@ -1,5 +1,6 @@
 // sphere_sim: command-line front end of the spheres simulation.
 //   sphere_sim inspect vehicle <flight|prototype|PATH> [--thrust N] [--com X Y Z] [--json]
+//   sphere_sim bench plant [--spheres N] [--seconds S] [--json]
 // Exit codes: 0 success, 2 bad input (with a one-line message naming file, line and key).
 #include <cstdio>
 #include <exception>
@@ -8,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include "bench_plant.hpp"
 #include "inspect_vehicle.hpp"
 #include "spheres/config/yaml_node.hpp"
 
@@ -32,6 +34,16 @@ int main(int argc, char** argv) {
                       ->expected(3);
   vehicle->add_flag("--json", vopt.json, "print JSON instead of tables");
 
+  auto* bench = app.add_subcommand("bench", "Benchmarks that print figures");
+  bench->require_subcommand(1);
+  spheres::app::BenchPlantOptions bopt;
+  int bench_spheres = 0;
+  auto* bench_plant = bench->add_subcommand("plant", "Wall time per simulated second of the plant, sensors at full rate");
+  auto* spheres_opt = bench_plant->add_option("--spheres", bench_spheres, "1, 2 or 3 (default: run 1 and 3)")
+                          ->check(CLI::Range(1, 3));
+  bench_plant->add_option("--seconds", bopt.seconds, "simulated seconds per case")->check(CLI::Range(0.1, 36000.0));
+  bench_plant->add_flag("--json", bopt.json, "print JSON");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -54,6 +66,10 @@ int main(int argc, char** argv) {
       }
       if (*com_opt) vopt.center_of_mass = spheres::Vec3(com[0], com[1], com[2]);
       return spheres::app::inspect_vehicle(vopt);
+    }
+    if (*bench_plant) {
+      if (*spheres_opt) bopt.spheres = bench_spheres;
+      return spheres::app::bench_plant(bopt);
     }
   } catch (const spheres::config::ConfigError& e) {
     fmt::print(stderr, "error: {}\n", e.what());

@@ -51,3 +51,16 @@ imu:
     - {axis: [1, 0, 0], position: [0.010, 0.010, 0.000]}
     - {axis: [0, 1, 0], position: [0.010, 0.010, 0.000]}
     - {axis: [0, 0, 1], position: [0.010, 0.010, 0.000]}
+# How this unit deviates from the nominal model: read by the simulated hardware only, never by
+# flight code. Sources: accelerometer noise from the QA-T160's ~10 µg/√Hz over a 50 Hz band;
+# gyro noise from the Gyrochip II's ~0.05 °/s/√Hz; biases and walks are this model's choice.
+hardware_model:
+  thrust_scatter: 0.02        # 1σ relative force error per thruster (fixed for a run)
+  valve_fall_time: 0.0001     # s, the solenoid closes fast
+  imu_sample_rate: 100.0      # Hz
+  accel_noise: 7.0e-4         # m/s² 1σ per sample
+  accel_bias: 5.0e-4          # m/s² 1σ turn-on bias
+  accel_bias_walk: 2.0e-5     # m/s²/√s
+  gyro_noise: 3.0e-3          # rad/s 1σ per sample
+  gyro_bias: 2.0e-3           # rad/s 1σ turn-on bias
+  gyro_bias_walk: 5.0e-5      # rad/s/√s

@@ -3,7 +3,8 @@
 add_library(spheres_core
   yaml_node.cpp
   vehicle_config.cpp
-  config_paths.cpp)
+  config_paths.cpp
+  testbed_config.cpp)
 add_library(spheres::core ALIAS spheres_core)
 target_include_directories(spheres_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

@@ -55,6 +55,20 @@ struct Propellant {
   double specific_impulse = 0.0;   ///< [s]; mass flow per open thruster = thrust / (Isp g0)
 };
 
+/// How one real unit deviates from the nominal model. Only the plant reads these; flight code
+/// must not (it would be cheating: the estimator does not know its sensor's actual bias).
+struct HardwareModel {
+  double thrust_scatter = 0.0;      ///< 1σ relative force error per thruster, drawn once per run
+  double valve_fall_time = 0.0;     ///< [s] force decay after a valve closes
+  double imu_sample_rate = 100.0;   ///< [Hz] rate the IMU actually samples at
+  double accel_noise = 0.0;         ///< [m/s²] 1σ white noise per sample
+  double accel_bias = 0.0;          ///< [m/s²] 1σ of the turn-on bias
+  double accel_bias_walk = 0.0;     ///< [m/s²/√s] bias random walk
+  double gyro_noise = 0.0;          ///< [rad/s] 1σ white noise per sample
+  double gyro_bias = 0.0;           ///< [rad/s] 1σ of the turn-on bias
+  double gyro_bias_walk = 0.0;      ///< [rad/s/√s] bias random walk
+};
+
 struct VehicleModel {
   std::string name;        ///< e.g. "flight"
   std::string geometry;    ///< "flight" or "prototype" (which mixing matrix the reference prints)
@@ -72,6 +86,7 @@ struct VehicleModel {
   int transmitter_face = 0;                 ///< index into faces of the inter-sphere transmitter
   ImuMounting imu;
   Propellant propellant;
+  HardwareModel hardware;
 
   const Thruster& thruster(int id) const { return thrusters.at(static_cast<std::size_t>(id - 1)); }
   int receiver_count() const;

@@ -1,0 +1,105 @@
+#include "bench_plant.hpp"
+
+#include <chrono>
+#include <cstdint>
+#include <vector>
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include "spheres/config/paths.hpp"
+#include "spheres/plant/plant.hpp"
+
+namespace spheres::app {
+namespace {
+
+// Consumes events the way a flight computer would have to: touches every sample.
+struct Sink : hal::HardwareListener {
+  std::uint64_t imu = 0, tof = 0, ir = 0, radio = 0;
+  double checksum = 0.0;
+  void on_imu(const hal::ImuSample& s) override {
+    ++imu;
+    checksum += s.accel[0] + s.gyro[2];
+  }
+  void on_ir(const hal::IrEvent&) override { ++ir; }
+  void on_tof(const hal::TofFrame& f) override {
+    ++tof;
+    checksum += f.tof[0][0][0];
+  }
+  void on_radio(const hal::RadioPacket&) override { ++radio; }
+};
+
+plant::PlantScenario make_scenario(int n) {
+  plant::PlantScenario sc;
+  sc.seed = 1;
+  plant::load_testbed_with_radio(config::resolve("testbeds", "iss"), sc.testbed, sc.sts, sc.stl);
+  const VehicleModel v = load_vehicle(config::resolve("vehicles", "flight"));
+  const Vec3 places[3] = {{0.7, 1.0, 1.0}, {1.3, 1.0, 1.0}, {1.0, 1.4, 1.1}};
+  for (int i = 0; i < n; ++i) {
+    plant::SphereSetup s;
+    s.id = i + 1;
+    s.vehicle = v;
+    s.initial.position = places[i];
+    s.initial.rate = Vec3(0.0, 0.0, 0.05 * (i + 1));
+    sc.spheres.push_back(s);
+  }
+  return sc;
+}
+
+nlohmann::json run_case(int n, double seconds) {
+  plant::Plant p(make_scenario(n));
+  std::vector<Sink> sinks(static_cast<std::size_t>(n));
+  for (int id = 1; id <= n; ++id) p.hardware(id).set_listener(&sinks[static_cast<std::size_t>(id - 1)]);
+  const std::int64_t steps = static_cast<std::int64_t>(seconds * 1000.0);
+  // A hover-like thruster pattern: every 100 ms each sphere fires an opposed pair for 20 ms and
+  // a torque couple for 10 ms, so the thruster model always has work.
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::int64_t k = 0; k < steps; ++k) {
+    if (k % 125 == 0) p.hardware(1).request_ir_flash();  // 8 Hz global updates
+    if (k % 100 == 0) {
+      for (int id = 1; id <= n; ++id) {
+        hal::Hardware& hw = p.hardware(id);
+        const auto pair = static_cast<std::uint16_t>(1U << ((k / 100 + id) % 6));
+        hw.set_valves({k, static_cast<std::uint16_t>(pair | (1U << 2) | (1U << 9))});
+        hw.set_valves({k + 10, pair});
+        hw.set_valves({k + 20, 0});
+      }
+    }
+    p.step();
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::uint64_t imu = 0, tof = 0;
+  for (const Sink& s : sinks) {
+    imu += s.imu;
+    tof += s.tof;
+  }
+  return {{"spheres", n},
+          {"sim_seconds", seconds},
+          {"wall_seconds", wall},
+          {"speedup", seconds / wall},
+          {"wall_us_per_sim_second", wall / seconds * 1e6},
+          {"imu_samples", imu},
+          {"tof_frames", tof},
+          {"receptions", p.ultrasound().receptions()}};
+}
+
+}  // namespace
+
+int bench_plant(const BenchPlantOptions& o) {
+  std::vector<int> cases = o.spheres ? std::vector<int>{*o.spheres} : std::vector<int>{1, 3};
+  nlohmann::json all = nlohmann::json::array();
+  for (int n : cases) {
+    nlohmann::json r = run_case(n, o.seconds);
+    if (!o.json)
+      fmt::print("plant, {} sphere{}: {:.0f} s simulated in {:.3f} s wall = {:.0f}x real time "
+                 "({:.0f} us per simulated second; {} IMU samples, {} ToF frames, {} receptions)\n",
+                 n, n > 1 ? "s" : "", o.seconds, r["wall_seconds"].get<double>(), r["speedup"].get<double>(),
+                 r["wall_us_per_sim_second"].get<double>(), r["imu_samples"].get<std::uint64_t>(),
+                 r["tof_frames"].get<std::uint64_t>(), r["receptions"].get<std::uint64_t>());
+    all.push_back(r);
+  }
+  if (o.json) fmt::print("{}\n", (o.spheres ? all[0] : all).dump(2));
+  return 0;
+}
+
+}  // namespace spheres::app

@@ -1,0 +1,17 @@
+#pragma once
+
+#include <optional>
+
+namespace spheres::app {
+
+struct BenchPlantOptions {
+  std::optional<int> spheres;  ///< 1..3; unset: run 1 and 3
+  double seconds = 60.0;       ///< simulated seconds per case
+  bool json = false;
+};
+
+/// `sphere_sim bench plant`: wall time per simulated second with every sensor at its maximum
+/// rate (IMU 100 Hz, global updates 8 Hz) and thrusters pulsing every control period.
+int bench_plant(const BenchPlantOptions& options);
+
+}  // namespace spheres::app

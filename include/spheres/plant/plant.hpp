@@ -1,0 +1,104 @@
+// The in-process plant: world, thrusters, IMU, ultrasound beacons and radio of 1–3 spheres,
+// advanced in fixed 1 ms steps (the propulsion tick), and one hal::Hardware per sphere that
+// connects flight software to it. Events (IMU, IR, times of flight, radio) are delivered to each
+// sphere's listener at the end of the step in which they occur, spheres in id order.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "spheres/hal/hardware.hpp"
+#include "spheres/plant/imu_model.hpp"
+#include "spheres/plant/radio.hpp"
+#include "spheres/plant/scenario.hpp"
+#include "spheres/plant/thrusters.hpp"
+#include "spheres/plant/ultrasound.hpp"
+#include "spheres/plant/world.hpp"
+
+namespace spheres::plant {
+
+/// One valve change as the propulsion hardware performed it (for timing analysis).
+struct ValveSwitch {
+  hal::Millis commanded_ms = 0;  ///< the command's at_ms
+  hal::Millis applied_ms = 0;    ///< the tick it took effect
+  std::uint16_t mask = 0;
+};
+
+struct PlantCounters {
+  std::uint64_t steps = 0;
+  std::uint64_t imu_samples = 0;
+  std::uint64_t flashes = 0;
+  std::uint64_t flashes_ignored = 0;   ///< requested while the previous flash's pings were still out
+  std::uint64_t tof_frames = 0;
+  std::uint64_t valve_commands_dropped = 0;  ///< command queue full
+};
+
+class Plant {
+ public:
+  static constexpr double kStep = 0.001;  ///< [s] fixed step = propulsion tick
+  static constexpr int kValveQueue = 16;
+  static constexpr int kSwitchLog = 4096;
+
+  explicit Plant(PlantScenario scenario);
+  ~Plant();
+  Plant(const Plant&) = delete;
+  Plant& operator=(const Plant&) = delete;
+
+  /// Advances one millisecond.
+  void step();
+  /// Advances whole milliseconds until time() >= t.
+  void run_until(double t);
+
+  std::int64_t tick() const { return tick_; }   ///< ms since start
+  double time() const { return static_cast<double>(tick_) * kStep; }
+  const PlantScenario& scenario() const { return scenario_; }
+  int sphere_count() const { return static_cast<int>(spheres_.size()); }
+  bool has_sphere(int id) const;
+
+  hal::Hardware& hardware(int sphere_id);
+  const BodyState& truth(int sphere_id) const;
+  const ThrusterBank& thrusters(int sphere_id) const;
+  const ImuModel& imu(int sphere_id) const;
+  /// The most recent valve switches of a sphere, oldest first (a ring of kSwitchLog entries).
+  std::vector<ValveSwitch> valve_log(int sphere_id) const;
+
+  RadioChannel& radio(hal::Channel channel);
+  /// The ground station (laptop) end of the STL channel.
+  void set_ground_listener(hal::HardwareListener* listener) { ground_listener_ = listener; }
+  bool ground_send(const hal::RadioPacket& packet);
+
+  const Ultrasound& ultrasound() const { return ultrasound_; }
+  const World& world() const { return world_; }
+  const PlantCounters& counters() const { return counters_; }
+
+ private:
+  struct SphereSim;
+  class InProcessHardware;
+  SphereSim& sphere(int id);
+  const SphereSim& sphere(int id) const;
+  void apply_valves();
+  void start_flash(int master_id);
+  void ping(int tx);
+  void deliver_events();
+
+  PlantScenario scenario_;
+  World world_;
+  Ultrasound ultrasound_;
+  RadioChannel sts_, stl_;
+  std::vector<std::unique_ptr<SphereSim>> spheres_;
+  hal::HardwareListener* ground_listener_ = nullptr;
+  std::int64_t tick_ = 0;
+  PlantCounters counters_;
+
+  // The flash in progress: pings still to send and when its frames are complete.
+  bool flash_active_ = false;
+  double flash_time_ = 0.0;
+  int flash_master_ = 0;
+  std::array<bool, hal::kTransmitters> pinged_{};
+  double frame_done_time_ = 0.0;
+  std::vector<Occluder> occluders_;  // scratch, sized at construction
+};
+
+}  // namespace spheres::plant

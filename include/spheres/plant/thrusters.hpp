@@ -1,0 +1,64 @@
+// The propulsion hardware of one sphere (Section 2.2): twelve solenoid valves with actuation
+// delay τ and a sub-millisecond rise, per-thruster force scatter, propellant accounting, and
+// injected faults. Force profile of thruster j while its valve is open since t_o:
+//   0 until t_o + τ − rise/2, then a linear rise over rise_time to φ_j (half-way at t_o + τ, so τ
+//   is the effective delay of Eq. 2.3 read off Fig. 2-2);
+// after the valve closes at t_c the force decays linearly over valve_fall_time from its level
+// at t_c. A valve closed before τ has elapsed never produces force (Eq. 2.3, u < τ).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "spheres/math/types.hpp"
+#include "spheres/model/vehicle.hpp"
+#include "spheres/plant/scenario.hpp"
+
+namespace spheres::plant {
+
+class ThrusterBank {
+ public:
+  /// `scatter` holds the per-thruster relative force errors drawn by the plant (φ_j = φ (1 + e_j)).
+  ThrusterBank(const VehicleModel& vehicle, const std::array<double, kThrusterCount>& scatter,
+               std::vector<ThrusterFault> faults);
+
+  /// Commands the valves at time t [s] (bit i = thruster i+1). Faults override the command.
+  void command(std::uint16_t open_mask, double t);
+  /// Mean force of each thruster over [t0, t1] [N], exact for the piecewise-linear profile.
+  /// Also accumulates valve-open time, impulse and propellant over the interval.
+  void forces(double t0, double t1, std::array<double, kThrusterCount>& out);
+
+  std::uint16_t valve_mask() const { return valves_; }
+  double valve_open_seconds(int id) const { return open_seconds_[static_cast<std::size_t>(id - 1)]; }
+  double total_valve_open_seconds() const;
+  double impulse(int id) const { return impulse_[static_cast<std::size_t>(id - 1)]; }   ///< [N s]
+  double propellant_used() const { return propellant_used_; }                          ///< [kg]
+  double propellant_remaining() const;                                                  ///< [kg]
+  double thrust(int id) const { return phi_[static_cast<std::size_t>(id - 1)]; }          ///< φ_j [N]
+  /// Wet mass and inertia now: the propellant's share shrinks in proportion (uniform density).
+  double mass() const;
+  Mat3 inertia() const;
+
+ private:
+  double rise_start(std::size_t j) const;       // when the force of an open valve starts to rise
+  double level(int j, double t) const;          // force / φ_j at time t (faults excluded)
+  double level_integral(int j, double t0, double t1) const;  // ∫ level dt
+  void apply_faults(double t);
+
+  const VehicleModel& vehicle_;
+  std::array<double, kThrusterCount> phi_{};
+  std::vector<ThrusterFault> faults_;
+  std::uint16_t commanded_ = 0;     // what the flight computer asked for
+  std::uint16_t valves_ = 0;        // what the valves do (faults applied)
+  std::array<double, kThrusterCount> opened_at_{};   // t_o of the current/last opening
+  std::array<double, kThrusterCount> closed_at_{};   // t_c of the last closing (< t_o while open)
+  std::array<double, kThrusterCount> level_at_close_{};
+  std::array<double, kThrusterCount> weak_factor_{};
+  std::array<double, kThrusterCount> open_seconds_{};
+  std::array<double, kThrusterCount> impulse_{};
+  double propellant_used_ = 0.0;
+  double mass_flow_per_newton_ = 0.0;  // 1 / (Isp g0)
+};
+
+}  // namespace spheres::plant

@@ -1,0 +1,53 @@
+// Rigid-body world of the plant: 1–3 spheres in ODE (double precision), zero-g in the test
+// volume or planar on the 1-g lab table (DESIGN.md §6). Sphere–sphere and sphere–wall contact.
+// ODE types stay inside world.cpp.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "spheres/math/quaternion.hpp"
+#include "spheres/model/testbed.hpp"
+#include "spheres/plant/scenario.hpp"
+
+namespace spheres::plant {
+
+/// Truth of one sphere. Position and velocity are those of the body-frame origin (the geometric
+/// centre), which differs from the centre of mass by the vehicle's centre_of_mass offset.
+struct BodyState {
+  Vec3 position = Vec3::Zero();              ///< global [m]
+  Vec3 velocity = Vec3::Zero();              ///< global [m/s]
+  Quaternion attitude;                       ///< global → body (Θ)
+  Vec3 rate = Vec3::Zero();                  ///< body [rad/s]
+  Vec3 com_acceleration = Vec3::Zero();      ///< global, centre of mass, mean over the last step [m/s²]
+  Vec3 angular_acceleration = Vec3::Zero();  ///< body, mean over the last step [rad/s²]
+};
+
+class World {
+ public:
+  World(const Testbed& testbed, const std::vector<SphereSetup>& spheres);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  int size() const;
+  const BodyState& state(int index) const;
+  /// Gravity in the global frame ([0 0 −9.80665] in the lab, tilted; zero in the volume).
+  Vec3 gravity() const;
+
+  /// Adds a force (body frame) at a point (body frame, from the body origin) for the next step.
+  void add_body_force(int index, const Vec3& force, const Vec3& point);
+  /// Replaces mass and inertia (about the centre of mass, body axes), e.g. as propellant is used.
+  void set_mass_properties(int index, double mass, const Mat3& inertia);
+  /// Advances by dt: contacts, lab friction, ODE step, then the truth states.
+  void step(double dt);
+
+  std::uint64_t contacts() const;  ///< contact points handled so far (walls and spheres)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace spheres::plant

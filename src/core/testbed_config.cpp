@@ -1,0 +1,111 @@
+// Testbed file loader: config/testbeds/*.yaml → Testbed, with full validation.
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "spheres/model/testbed.hpp"
+
+namespace spheres {
+namespace {
+
+using config::Node;
+using config::Range;
+
+constexpr double kPi = 3.14159265358979323846;
+
+UltrasoundModel read_ultrasound(const Node& n) {
+  n.expect_keys({"range_noise", "bias_receiver_60deg", "bias_transmitter_45deg", "bias_per_meter", "echo_rate",
+                 "echo_extra_path", "receiver_cone", "transmitter_cone"});
+  UltrasoundModel u;
+  u.range_noise = n.at("range_noise").as_double(Range::closed(0.0, 0.5));
+  u.bias_receiver_60deg = n.at("bias_receiver_60deg").as_double(Range::closed(0.0, 0.5));
+  u.bias_transmitter_45deg = n.at("bias_transmitter_45deg").as_double(Range::closed(0.0, 0.5));
+  u.bias_per_meter = n.at("bias_per_meter").as_double(Range::closed(0.0, 0.1));
+  u.echo_rate = n.at("echo_rate").as_double(Range::closed(0.0, 1.0));
+  const Node extra = n.at("echo_extra_path");
+  const Eigen::VectorXd e = extra.as_vector(2, Range::closed(0.0, 20.0));
+  if (e[0] > e[1]) extra.fail("expected [min, max] with min <= max");
+  u.echo_extra_min = e[0];
+  u.echo_extra_max = e[1];
+  u.receiver_cone = n.at("receiver_cone").as_double(Range{0.0, kPi / 2, false, false});
+  u.transmitter_cone = n.at("transmitter_cone").as_double(Range{0.0, kPi / 2, false, false});
+  return u;
+}
+
+LabTable read_table(const Node& n, const Testbed& tb) {
+  n.expect_keys({"center_height", "carriage_mass", "carriage_inertia_z", "friction", "tilt"});
+  LabTable t;
+  const Node h = n.at("center_height");
+  t.center_height = h.as_double();
+  if (t.center_height <= tb.volume_min.z() || t.center_height >= tb.volume_max.z())
+    h.fail("the table plane must lie inside the test volume");
+  t.carriage_mass = n.at("carriage_mass").as_double(Range::non_negative());
+  t.carriage_inertia_z = n.at("carriage_inertia_z").as_double(Range::non_negative());
+  t.friction = n.at("friction").as_double(Range::closed(0.0, 0.1));
+  t.tilt = n.at("tilt").as_vector(2, Range::closed(-0.1, 0.1));
+  return t;
+}
+
+}  // namespace
+
+double Testbed::speed_of_sound() const { return 331.3 * std::sqrt(1.0 + temperature / 273.15); }
+
+bool Testbed::inside(const Vec3& p, double margin) const {
+  return ((p.array() - margin) >= volume_min.array()).all() && ((p.array() + margin) <= volume_max.array()).all();
+}
+
+Testbed parse_testbed(const Node& root, const std::vector<std::string>& extra_keys) {
+  std::vector<std::string> keys = {"format", "name", "gravity", "volume", "temperature", "beacons",
+                                   "sphere_ping_delays", "table", "ultrasound"};
+  keys.insert(keys.end(), extra_keys.begin(), extra_keys.end());
+  root.expect_keys(keys);
+  const Node format = root.at("format");
+  if (format.as_string() != "spheres-testbed/1")
+    format.fail("unsupported format '" + format.as_string() + "' (expected spheres-testbed/1)");
+
+  Testbed tb;
+  tb.source = root.file();
+  tb.name = root.at("name").as_string();
+  tb.gravity = root.at("gravity").as_enum({"zero", "lab"}) == "lab" ? GravityMode::Lab : GravityMode::Zero;
+
+  const Node vol = root.at("volume");
+  vol.expect_keys({"min", "max"});
+  tb.volume_min = vol.at("min").as_vec3();
+  const Node vmax = vol.at("max");
+  tb.volume_max = vmax.as_vec3();
+  if (((tb.volume_max - tb.volume_min).array() < 0.5).any()) vmax.fail("the test volume must be at least 0.5 m on every side");
+  tb.temperature = root.at("temperature").as_double(Range::closed(-40.0, 60.0));
+
+  const Node beacons = root.at("beacons");
+  if (!beacons.is_sequence() || beacons.size() != 5) beacons.fail("expected a list of 5 beacons (Section 3.2.2)");
+  std::set<int> ids;
+  for (const Node& b : beacons.elements()) {
+    b.expect_keys({"id", "position", "pointing", "ping_delay"});
+    Beacon bc;
+    const Node id = b.at("id");
+    bc.id = id.as_int(1, 5);
+    if (!ids.insert(bc.id).second) id.fail("beacon " + std::to_string(bc.id) + " is listed twice");
+    const Node pos = b.at("position");
+    bc.position = pos.as_vec3();
+    if (!tb.inside(bc.position)) pos.fail("beacon is outside the test volume");
+    bc.pointing = b.at("pointing").as_unit_vec3();
+    bc.ping_delay = b.at("ping_delay").as_double(Range::closed(0.0, 0.2));
+    tb.beacons.push_back(bc);
+  }
+  std::sort(tb.beacons.begin(), tb.beacons.end(), [](const Beacon& a, const Beacon& b) { return a.id < b.id; });
+
+  const Eigen::VectorXd d = root.at("sphere_ping_delays").as_vector(3, Range::closed(0.0, 0.2));
+  for (int i = 0; i < 3; ++i) tb.sphere_ping_delays[static_cast<std::size_t>(i)] = d[i];
+
+  if (tb.gravity == GravityMode::Lab) {
+    tb.table = read_table(root.at("table"), tb);
+  } else if (auto t = root.find("table")) {
+    t->fail("a table is only meaningful with gravity: lab");
+  }
+  tb.ultrasound = read_ultrasound(root.at("ultrasound"));
+  return tb;
+}
+
+Testbed load_testbed(const std::string& path) { return parse_testbed(config::Node::load_file(path)); }
+
+}  // namespace spheres

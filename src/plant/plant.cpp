@@ -1,0 +1,300 @@
+#include "spheres/plant/plant.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <stdexcept>
+
+#include "spheres/util/spsc_ring.hpp"
+
+namespace spheres::plant {
+namespace {
+
+// Random stream ids: one per subsystem and sphere, so that draws never shift between subsystems.
+constexpr std::uint64_t kStreamScatter = 100, kStreamImu = 200, kStreamUltrasound = 300, kStreamSts = 400,
+                        kStreamStl = 401;
+constexpr double kMaxFlight = 0.015;  // [s] longest time of flight considered (5 m)
+
+}  // namespace
+
+struct Plant::SphereSim {
+  SphereSim(Plant& plant, const SphereSetup& setup, int index);
+
+  int id;
+  int index;  // in the world
+  const SphereSetup& setup;
+  ThrusterBank thrusters;
+  ImuModel imu;
+  std::unique_ptr<InProcessHardware> hardware;
+  hal::HardwareListener* listener = nullptr;
+
+  util::SpscRing<hal::ValveCommand, kValveQueue> valve_queue;
+  std::array<ValveSwitch, kSwitchLog> switch_log{};
+  std::uint64_t switches = 0;
+  std::atomic<bool> flash_requested{false};
+
+  hal::Micros imu_period_us = 10000;
+  hal::Micros next_imu_us = 0;
+  hal::Micros last_imu_us = 0;
+  double mass_update_propellant = 0.0;  // propellant used when the world's mass was last set
+
+  // Events of the current step, delivered at its end.
+  bool ir_pending = false;
+  hal::IrEvent ir{};
+  bool frame_pending = false;
+  hal::TofFrame frame{};
+};
+
+class Plant::InProcessHardware final : public hal::Hardware {
+ public:
+  InProcessHardware(Plant& plant, SphereSim& sphere) : plant_(plant), sphere_(sphere) {}
+  hal::Micros now_us() const override { return plant_.tick_ * 1000; }
+  void set_listener(hal::HardwareListener* listener) override { sphere_.listener = listener; }
+  void set_valves(const hal::ValveCommand& cmd) override {
+    if (!sphere_.valve_queue.push(cmd)) ++plant_.counters_.valve_commands_dropped;
+  }
+  void request_ir_flash() override { sphere_.flash_requested.store(true, std::memory_order_release); }
+  bool radio_send(const hal::RadioPacket& packet) override {
+    hal::RadioPacket p = packet;
+    p.from = static_cast<std::uint8_t>(sphere_.id);  // the radio knows who it belongs to
+    return plant_.radio(p.channel).send(p, plant_.time());
+  }
+
+ private:
+  Plant& plant_;
+  SphereSim& sphere_;
+};
+
+namespace {
+std::array<double, kThrusterCount> draw_scatter(const SphereSetup& s, std::uint64_t seed) {
+  RandomStream rng(seed, kStreamScatter + static_cast<std::uint64_t>(s.id));
+  std::array<double, kThrusterCount> e{};
+  for (double& x : e) x = rng.normal(s.vehicle.hardware.thrust_scatter);
+  return e;
+}
+}  // namespace
+
+Plant::SphereSim::SphereSim(Plant& plant, const SphereSetup& s, int idx)
+    : id(s.id),
+      index(idx),
+      setup(s),
+      thrusters(s.vehicle, draw_scatter(s, plant.scenario_.seed), s.faults),
+      imu(s.vehicle, RandomStream(plant.scenario_.seed, kStreamImu + static_cast<std::uint64_t>(s.id))) {
+  imu_period_us = static_cast<hal::Micros>(std::llround(1e6 / s.vehicle.hardware.imu_sample_rate));
+  next_imu_us = imu_period_us;
+}
+
+Plant::Plant(PlantScenario scenario)
+    : scenario_(std::move(scenario)),
+      world_(scenario_.testbed, scenario_.spheres),
+      ultrasound_(scenario_.testbed, RandomStream(scenario_.seed, kStreamUltrasound)),
+      sts_(hal::Channel::STS, scenario_.sts, derive_seed(scenario_.seed, kStreamSts)),
+      stl_(hal::Channel::STL, scenario_.stl, derive_seed(scenario_.seed, kStreamStl)) {
+  std::uint8_t participants = hal::kGroundMask;
+  for (std::size_t i = 0; i < scenario_.spheres.size(); ++i) {
+    const SphereSetup& s = scenario_.spheres[i];
+    auto sim = std::make_unique<SphereSim>(*this, s, static_cast<int>(i));
+    sim->hardware = std::make_unique<InProcessHardware>(*this, *sim);
+    spheres_.push_back(std::move(sim));
+    participants = static_cast<std::uint8_t>(participants | hal::sphere_mask(s.id));
+  }
+  sts_.set_participants(participants);
+  stl_.set_participants(participants);
+  occluders_.reserve(hal::kMaxSpheres);
+}
+
+Plant::~Plant() = default;
+
+bool Plant::has_sphere(int id) const {
+  return std::any_of(spheres_.begin(), spheres_.end(), [id](const auto& s) { return s->id == id; });
+}
+
+Plant::SphereSim& Plant::sphere(int id) {
+  for (auto& s : spheres_)
+    if (s->id == id) return *s;
+  throw std::out_of_range("no sphere " + std::to_string(id) + " in this plant");
+}
+const Plant::SphereSim& Plant::sphere(int id) const { return const_cast<Plant*>(this)->sphere(id); }
+
+hal::Hardware& Plant::hardware(int id) { return *sphere(id).hardware; }
+const BodyState& Plant::truth(int id) const { return world_.state(sphere(id).index); }
+const ThrusterBank& Plant::thrusters(int id) const { return sphere(id).thrusters; }
+const ImuModel& Plant::imu(int id) const { return sphere(id).imu; }
+RadioChannel& Plant::radio(hal::Channel c) { return c == hal::Channel::STS ? sts_ : stl_; }
+
+bool Plant::ground_send(const hal::RadioPacket& packet) {
+  hal::RadioPacket p = packet;
+  p.from = 0;
+  return radio(p.channel).send(p, time());
+}
+
+std::vector<ValveSwitch> Plant::valve_log(int id) const {
+  const SphereSim& s = sphere(id);
+  std::vector<ValveSwitch> out;
+  const std::uint64_t n = std::min<std::uint64_t>(s.switches, kSwitchLog);
+  for (std::uint64_t i = s.switches - n; i < s.switches; ++i) out.push_back(s.switch_log[i % kSwitchLog]);
+  return out;
+}
+
+void Plant::apply_valves() {
+  const double t = time();
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    hal::ValveCommand cmd;
+    // Commands due at or before this tick take effect now, in order; later ones wait.
+    while (const hal::ValveCommand* next = s.valve_queue.peek()) {
+      if (next->at_ms > tick_) break;
+      s.valve_queue.pop(cmd);
+      if (cmd.open_mask != s.thrusters.valve_mask() || s.switches == 0) {
+        s.switch_log[s.switches % kSwitchLog] = ValveSwitch{cmd.at_ms, tick_, cmd.open_mask};
+        ++s.switches;
+      }
+      s.thrusters.command(cmd.open_mask, t);
+    }
+  }
+}
+
+void Plant::start_flash(int master_id) {
+  flash_active_ = true;
+  flash_time_ = time();
+  flash_master_ = master_id;
+  pinged_.fill(false);
+  double last = 0.0;
+  for (const Beacon& b : scenario_.testbed.beacons) last = std::max(last, b.ping_delay);
+  for (const auto& s : spheres_) last = std::max(last, scenario_.testbed.sphere_ping_delays[static_cast<std::size_t>(s->id - 1)]);
+  frame_done_time_ = flash_time_ + last + kMaxFlight;
+  ++counters_.flashes;
+  for (auto& s : spheres_) {  // the omnidirectional IR flash reaches every sphere at once
+    s->ir_pending = true;
+    s->ir = hal::IrEvent{tick_ * 1000, static_cast<std::int8_t>(master_id)};
+    s->frame = hal::TofFrame{};
+    s->frame.flash_t_us = tick_ * 1000;
+  }
+}
+
+void Plant::ping(int tx) {
+  Transmitter t;
+  int source_id = 0;  // sphere whose transmitter this is (0: wall beacon)
+  if (tx < hal::kBeacons) {
+    const Beacon& b = scenario_.testbed.beacons[static_cast<std::size_t>(tx)];
+    t = {b.position, b.pointing};
+  } else {
+    source_id = tx - hal::kBeacons + 1;
+    const SphereSim& src = sphere(source_id);
+    t = sphere_transmitter(src.setup.vehicle, world_.state(src.index));
+  }
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    if (s.id == source_id) continue;
+    occluders_.clear();
+    for (const auto& o : spheres_)
+      if (o->id != s.id && o->id != source_id)
+        occluders_.push_back({world_.state(o->index).position, 0.5 * o->setup.vehicle.shell_diameter});
+    ultrasound_.measure(tx, t, s.setup.vehicle, world_.state(s.index), occluders_, s.frame);
+  }
+}
+
+void Plant::step() {
+  const double t0 = time();
+  apply_valves();
+  for (auto& s : spheres_) {
+    if (s->flash_requested.exchange(false, std::memory_order_acq_rel)) {
+      if (flash_active_) ++counters_.flashes_ignored;
+      else start_flash(s->id);
+    }
+  }
+
+  // Thrust over [t0, t0 + 1 ms], then the world step.
+  std::array<double, kThrusterCount> f{};
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    s.thrusters.forces(t0, t0 + kStep, f);
+    for (int j = 0; j < kThrusterCount; ++j) {
+      if (f[static_cast<std::size_t>(j)] == 0.0) continue;
+      const Thruster& th = s.setup.vehicle.thrusters[static_cast<std::size_t>(j)];
+      world_.add_body_force(s.index, f[static_cast<std::size_t>(j)] * th.direction, th.position);
+    }
+    // Propellant leaves: refresh mass and inertia after every gram... every 0.1 g is plenty.
+    if (s.thrusters.propellant_used() - s.mass_update_propellant > 1e-4) {
+      double mass = s.thrusters.mass();
+      Mat3 inertia = s.thrusters.inertia();
+      if (scenario_.testbed.gravity == GravityMode::Lab) {
+        mass += scenario_.testbed.table.carriage_mass;
+        inertia(2, 2) += scenario_.testbed.table.carriage_inertia_z;
+      }
+      world_.set_mass_properties(s.index, mass, inertia);
+      s.mass_update_propellant = s.thrusters.propellant_used();
+    }
+  }
+  world_.step(kStep);
+  ++tick_;
+  ++counters_.steps;
+
+  // Sensors at the new time.
+  const hal::Micros now_us = tick_ * 1000;
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    if (now_us >= s.next_imu_us) {
+      s.next_imu_us += s.imu_period_us;
+      const double dt = static_cast<double>(now_us - s.last_imu_us) * 1e-6;
+      s.last_imu_us = now_us;
+      const hal::ImuSample sample = s.imu.sample(now_us, world_.state(s.index), world_.gravity(), dt);
+      ++counters_.imu_samples;
+      if (s.listener) s.listener->on_imu(sample);
+    }
+  }
+  if (flash_active_) {
+    const double t = time();
+    for (int tx = 0; tx < hal::kTransmitters; ++tx) {
+      if (pinged_[static_cast<std::size_t>(tx)]) continue;
+      double delay = -1.0;
+      if (tx < hal::kBeacons) delay = scenario_.testbed.beacons[static_cast<std::size_t>(tx)].ping_delay;
+      else if (has_sphere(tx - hal::kBeacons + 1)) delay = scenario_.testbed.sphere_ping_delays[static_cast<std::size_t>(tx - hal::kBeacons)];
+      if (delay < 0.0) {
+        pinged_[static_cast<std::size_t>(tx)] = true;
+        continue;
+      }
+      if (t + 1e-9 >= flash_time_ + delay) {
+        ping(tx);
+        pinged_[static_cast<std::size_t>(tx)] = true;
+      }
+    }
+    if (t + 1e-9 >= frame_done_time_) {
+      flash_active_ = false;
+      for (auto& s : spheres_) s->frame_pending = true;
+    }
+  }
+  deliver_events();
+}
+
+void Plant::deliver_events() {
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    if (s.ir_pending) {
+      s.ir_pending = false;
+      if (s.listener) s.listener->on_ir(s.ir);
+    }
+    if (s.frame_pending) {
+      s.frame_pending = false;
+      ++counters_.tof_frames;
+      if (s.listener) s.listener->on_tof(s.frame);
+    }
+  }
+  const double t = time();
+  for (RadioChannel* ch : {&sts_, &stl_}) {
+    ch->deliver_until(t, [this](int node, const hal::RadioPacket& p) {
+      if (node == 0) {
+        if (ground_listener_) ground_listener_->on_radio(p);
+        return;
+      }
+      for (auto& s : spheres_)
+        if (s->id == node && s->listener) s->listener->on_radio(p);
+    });
+  }
+}
+
+void Plant::run_until(double t) {
+  while (time() + 1e-12 < t) step();
+}
+
+}  // namespace spheres::plant

@@ -1,0 +1,137 @@
+#include "spheres/plant/scenario.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include "spheres/config/paths.hpp"
+
+namespace spheres::plant {
+
+using config::Node;
+using config::Range;
+
+const std::vector<std::string> kTableTopLevelKeys = {"format", "name", "testbed", "vehicle", "plugins",
+                                                     "simulation", "ground", "spheres", "pads"};
+const std::vector<std::string> kTableSphereKeys = {"id", "pads_master", "true_initial_state", "init",
+                                                   "tests", "faults", "vehicle"};
+
+namespace {
+
+// A name ("iss") means the shipped file; a path is relative to the table's folder.
+std::string resolve_relative(const Node& n, const std::string& kind) {
+  const std::string v = n.as_string();
+  const bool is_path = v.find('/') != std::string::npos || std::filesystem::path(v).extension() == ".yaml";
+  std::string target = v;
+  if (is_path && std::filesystem::path(v).is_relative())
+    target = (std::filesystem::path(n.file()).parent_path() / v).string();
+  try {
+    return config::resolve(kind, target);
+  } catch (const config::ConfigError& e) {
+    n.fail(e.message() + (is_path ? " (" + target + ")" : ""));
+  }
+}
+
+InitialState read_initial_state(const Node& n) {
+  n.expect_keys({"position", "velocity", "quaternion", "rate"});
+  InitialState s;
+  s.position = n.at("position").as_vec3();
+  if (auto v = n.find("velocity")) s.velocity = v->as_vec3(Range::closed(-2.0, 2.0));
+  if (auto q = n.find("quaternion")) {
+    const Vec4 c = q->as_vector(4);
+    if (std::fabs(c.norm() - 1.0) > 1e-6) q->fail("quaternion must have unit length (|q| = " + std::to_string(c.norm()) + ")");
+    s.attitude = Quaternion(c);
+  }
+  if (auto w = n.find("rate")) s.rate = w->as_vec3(Range::closed(-3.0, 3.0));
+  return s;
+}
+
+std::vector<ThrusterFault> read_faults(const Node& n) {
+  std::vector<ThrusterFault> faults;
+  if (!n.is_sequence()) n.fail("expected a list of faults");
+  for (const Node& f : n.elements()) {
+    f.expect_keys({"thruster", "type", "factor", "at"});
+    ThrusterFault tf;
+    tf.thruster = f.at("thruster").as_int(1, kThrusterCount);
+    const std::string type = f.at("type").as_enum({"stuck_open", "stuck_closed", "weak"});
+    tf.type = type == "stuck_open" ? FaultType::StuckOpen : type == "stuck_closed" ? FaultType::StuckClosed : FaultType::Weak;
+    if (tf.type == FaultType::Weak) {
+      tf.factor = f.at("factor").as_double(Range{0.0, 1.0, true, false});
+    } else if (auto fac = f.find("factor")) {
+      fac->fail("'factor' applies only to type weak");
+    }
+    if (auto at = f.find("at")) tf.at = at->as_double(Range::non_negative());
+    faults.push_back(tf);
+  }
+  return faults;
+}
+
+}  // namespace
+
+void load_testbed_with_radio(const std::string& path, Testbed& testbed, RadioChannelConfig& sts, RadioChannelConfig& stl) {
+  const Node root = Node::load_file(path);
+  testbed = parse_testbed(root, {"radio"});
+  const Node radio = root.at("radio");
+  radio.expect_keys({"sts", "stl"});
+  sts = parse_radio_channel(radio.at("sts"));
+  stl = parse_radio_channel(radio.at("stl"));
+}
+
+PlantScenario parse_plant_scenario(const Node& root) {
+  root.expect_keys(kTableTopLevelKeys);
+  PlantScenario sc;
+  const Node tb_node = root.at("testbed");
+  load_testbed_with_radio(resolve_relative(tb_node, "testbeds"), sc.testbed, sc.sts, sc.stl);
+  const Node vehicle_node = root.at("vehicle");
+  const VehicleModel default_vehicle = load_vehicle(resolve_relative(vehicle_node, "vehicles"));
+
+  if (auto sim = root.find("simulation")) {
+    sim->expect_keys({"seed", "duration_limit", "gravity"});
+    if (auto seed = sim->find("seed")) sc.seed = static_cast<std::uint64_t>(seed->as_int(0, 2147483647));
+    if (auto g = sim->find("gravity")) {
+      const bool lab = g->as_enum({"zero", "lab"}) == "lab";
+      if (lab != (sc.testbed.gravity == GravityMode::Lab))
+        g->fail("gravity '" + g->as_string() + "' does not match testbed '" + sc.testbed.name + "'");
+    }
+  }
+
+  const Node spheres = root.at("spheres");
+  if (!spheres.is_sequence() || spheres.size() < 1 || spheres.size() > 3) spheres.fail("expected a list of 1 to 3 spheres");
+  std::set<int> ids;
+  for (const Node& s : spheres.elements()) {
+    s.expect_keys(kTableSphereKeys);
+    SphereSetup setup;
+    const Node id = s.at("id");
+    setup.id = id.as_int(1, 3);
+    if (!ids.insert(setup.id).second) id.fail("sphere " + std::to_string(setup.id) + " is listed twice");
+    setup.vehicle = default_vehicle;
+    if (auto v = s.find("vehicle")) setup.vehicle = load_vehicle(resolve_relative(*v, "vehicles"));
+    const Node init = s.at("true_initial_state");
+    setup.initial = read_initial_state(init);
+    const Node pos = init.at("position");
+    const double radius = 0.5 * setup.vehicle.shell_diameter;
+    if (!sc.testbed.inside(setup.initial.position, radius))
+      pos.fail("the sphere (radius " + std::to_string(radius) + " m) would start inside a wall of the test volume");
+    if (sc.testbed.gravity == GravityMode::Lab) {
+      if (std::fabs(setup.initial.position.z() - sc.testbed.table.center_height) > 1e-6)
+        pos.fail("on the lab table the sphere centre must be at z = " + std::to_string(sc.testbed.table.center_height));
+      const Quaternion& q = setup.initial.attitude;
+      if (std::hypot(q.q1(), q.q2()) > 1e-6)
+        init.at("quaternion").fail("on the lab table the attitude must be a rotation about z (q1 = q2 = 0)");
+      if (std::fabs(setup.initial.velocity.z()) > 0 || std::hypot(setup.initial.rate.x(), setup.initial.rate.y()) > 0)
+        init.fail("on the lab table only planar velocity and yaw rate are possible");
+    }
+    for (const SphereSetup& other : sc.spheres) {
+      const double gap = (other.initial.position - setup.initial.position).norm();
+      if (gap < radius + 0.5 * other.vehicle.shell_diameter)
+        pos.fail("the sphere would start inside sphere " + std::to_string(other.id));
+    }
+    if (auto f = s.find("faults")) setup.faults = read_faults(*f);
+    sc.spheres.push_back(std::move(setup));
+  }
+  return sc;
+}
+
+PlantScenario load_plant_scenario(const std::string& path) { return parse_plant_scenario(Node::load_file(path)); }
+
+}  // namespace spheres::plant

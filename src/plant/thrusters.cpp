@@ -1,0 +1,130 @@
+#include "spheres/plant/thrusters.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace spheres::plant {
+namespace {
+
+constexpr double kG0 = 9.80665;
+constexpr double kNever = -std::numeric_limits<double>::infinity();
+
+// ∫_{t0}^{t1} clamp((t − a)/r, 0, 1) dt, for r ≥ 0.
+double ramp_integral(double a, double r, double t0, double t1) {
+  auto F = [a, r](double t) {  // antiderivative, F(a) = 0
+    if (t <= a) return 0.0;
+    if (r <= 0.0) return t - a;
+    if (t <= a + r) return 0.5 * (t - a) * (t - a) / r;
+    return 0.5 * r + (t - a - r);
+  };
+  return F(t1) - F(t0);
+}
+
+}  // namespace
+
+ThrusterBank::ThrusterBank(const VehicleModel& v, const std::array<double, kThrusterCount>& scatter,
+                           std::vector<ThrusterFault> faults)
+    : vehicle_(v), faults_(std::move(faults)) {
+  for (std::size_t j = 0; j < kThrusterCount; ++j) {
+    phi_[j] = v.thrust * std::max(0.0, 1.0 + scatter[j]);
+    opened_at_[j] = kNever;
+    closed_at_[j] = kNever;
+    weak_factor_[j] = 1.0;
+  }
+  mass_flow_per_newton_ = 1.0 / (v.propellant.specific_impulse * kG0);
+  apply_faults(0.0);
+}
+
+void ThrusterBank::apply_faults(double t) {
+  std::uint16_t mask = commanded_;
+  for (const ThrusterFault& f : faults_) {
+    if (t < f.at) continue;
+    const auto bit = static_cast<std::uint16_t>(1U << (f.thruster - 1));
+    switch (f.type) {
+      case FaultType::StuckOpen: mask = static_cast<std::uint16_t>(mask | bit); break;
+      case FaultType::StuckClosed: mask = static_cast<std::uint16_t>(mask & ~bit); break;
+      case FaultType::Weak: weak_factor_[static_cast<std::size_t>(f.thruster - 1)] = f.factor; break;
+    }
+  }
+  if (propellant_remaining() <= 0.0) mask = 0;  // an empty tank pushes nothing
+  for (int j = 0; j < kThrusterCount; ++j) {
+    const bool was = (valves_ >> j) & 1U, now = (mask >> j) & 1U;
+    const auto jj = static_cast<std::size_t>(j);
+    if (now && !was) opened_at_[jj] = t;
+    if (!now && was) {
+      level_at_close_[jj] = level(j, t);
+      closed_at_[jj] = t;
+    }
+  }
+  valves_ = mask;
+}
+
+void ThrusterBank::command(std::uint16_t open_mask, double t) {
+  commanded_ = static_cast<std::uint16_t>(open_mask & 0x0FFF);
+  apply_faults(t);
+}
+
+double ThrusterBank::rise_start(std::size_t j) const {
+  // τ is the effective delay of Eq. 2.3: the force is half-way up at t_o + τ.
+  return opened_at_[j] + std::max(0.0, vehicle_.solenoid_delay - 0.5 * vehicle_.rise_time);
+}
+
+double ThrusterBank::level(int j, double t) const {
+  const auto jj = static_cast<std::size_t>(j);
+  const bool open = (valves_ >> j) & 1U;
+  if (open) {
+    const double rise = vehicle_.rise_time;
+    const double x = t - rise_start(jj);
+    if (x <= 0.0) return 0.0;
+    return rise > 0.0 ? std::min(1.0, x / rise) : 1.0;
+  }
+  const double fall = vehicle_.hardware.valve_fall_time;
+  const double x = t - closed_at_[jj];
+  if (fall <= 0.0 || x >= fall) return 0.0;
+  return level_at_close_[jj] * (1.0 - x / fall);
+}
+
+double ThrusterBank::level_integral(int j, double t0, double t1) const {
+  const auto jj = static_cast<std::size_t>(j);
+  if ((valves_ >> j) & 1U) return ramp_integral(rise_start(jj), vehicle_.rise_time, t0, t1);
+  const double fall = vehicle_.hardware.valve_fall_time;
+  const double tc = closed_at_[jj];
+  if (fall <= 0.0 || t0 >= tc + fall || level_at_close_[jj] <= 0.0) return 0.0;
+  // level_at_close · (1 − clamp((t − tc)/fall, 0, 1)) over [t0, t1] with t0 ≥ tc.
+  return level_at_close_[jj] * ((t1 - t0) - ramp_integral(tc, fall, t0, t1));
+}
+
+void ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCount>& out) {
+  if (!faults_.empty()) apply_faults(t0);
+  const double dt = t1 - t0;
+  double total = 0.0;
+  for (int j = 0; j < kThrusterCount; ++j) {
+    const auto jj = static_cast<std::size_t>(j);
+    const bool open = (valves_ >> j) & 1U;
+    if (!open && t0 >= closed_at_[jj] + vehicle_.hardware.valve_fall_time) {  // idle: nothing to integrate
+      out[jj] = 0.0;
+      continue;
+    }
+    if (open) open_seconds_[jj] += dt;
+    const double f = phi_[jj] * weak_factor_[jj] * level_integral(j, t0, t1) / dt;
+    out[jj] = f;
+    impulse_[jj] += f * dt;
+    total += f;
+  }
+  propellant_used_ = std::min(vehicle_.propellant.initial_mass, propellant_used_ + total * dt * mass_flow_per_newton_);
+}
+
+double ThrusterBank::total_valve_open_seconds() const {
+  double s = 0.0;
+  for (double x : open_seconds_) s += x;
+  return s;
+}
+
+double ThrusterBank::propellant_remaining() const { return vehicle_.propellant.initial_mass - propellant_used_; }
+
+double ThrusterBank::mass() const { return vehicle_.mass - propellant_used_; }
+
+Mat3 ThrusterBank::inertia() const { return vehicle_.inertia * (mass() / vehicle_.mass); }
+
+}  // namespace spheres::plant

@@ -1,0 +1,96 @@
+#include "spheres/plant/ultrasound.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace spheres::plant {
+namespace {
+constexpr double kCos60 = 0.5;
+const double kCos45 = std::sqrt(0.5);
+double safe_acos(double x) { return std::acos(std::clamp(x, -1.0, 1.0)); }
+}  // namespace
+
+double PathGeometry::phi() const { return safe_acos(cos_phi); }
+double PathGeometry::psi() const { return safe_acos(cos_psi); }
+
+bool segment_hits(const Vec3& a, const Vec3& b, const Occluder& o) {
+  const Vec3 d = b - a;
+  const double len2 = d.squaredNorm();
+  const double t = len2 > 0.0 ? std::clamp((o.center - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+  return (a + t * d - o.center).squaredNorm() < o.radius * o.radius;
+}
+
+PathGeometry path_geometry(const Transmitter& tx, const Vec3& receiver, const Vec3& face_normal,
+                           const std::vector<Occluder>& occluders) {
+  PathGeometry g;
+  const Vec3 to_tx = tx.position - receiver;
+  g.range = to_tx.norm();
+  const Vec3 dir = to_tx / std::max(g.range, 1e-12);
+  g.cos_phi = face_normal.dot(dir);
+  g.cos_psi = -dir.dot(tx.pointing);
+  for (const Occluder& o : occluders)
+    if (segment_hits(receiver, tx.position, o)) g.blocked = true;
+  return g;
+}
+
+Transmitter sphere_transmitter(const VehicleModel& v, const BodyState& s) {
+  const ReceiverFace& f = v.faces[static_cast<std::size_t>(v.transmitter_face)];
+  const Mat3 body_to_global = theta(s.attitude).transpose();
+  return {s.position + body_to_global * f.center, body_to_global * f.normal()};
+}
+
+Ultrasound::Ultrasound(const Testbed& testbed, RandomStream rng)
+    : testbed_(testbed), rng_(rng), c_(testbed.speed_of_sound()) {}
+
+double Ultrasound::bias(const PathGeometry& g) const {
+  const UltrasoundModel& m = testbed_.ultrasound;
+  return m.bias_receiver_60deg * (1.0 - g.cos_phi) / (1.0 - kCos60) +
+         m.bias_transmitter_45deg * (1.0 - g.cos_psi) / (1.0 - kCos45) + m.bias_per_meter * g.range;
+}
+
+void Ultrasound::measure(int tx_index, const Transmitter& tx, const VehicleModel& v, const BodyState& s,
+                         const std::vector<Occluder>& occluders, hal::TofFrame& frame) {
+  const UltrasoundModel& m = testbed_.ultrasound;
+  const auto t = static_cast<std::size_t>(tx_index);
+  // The own body blocks paths that would cross it: a sphere just inside the receiver faces.
+  double face_distance = 1e9;
+  for (const ReceiverFace& f : v.faces) face_distance = std::min(face_distance, f.center.norm());
+  const double cos_rx = std::cos(m.receiver_cone), cos_tx = std::cos(m.transmitter_cone);
+
+  // Where the sphere is when the pulse reaches it: flight time from the centre → pose, twice.
+  // One pose per sphere is enough: the receivers' flight times differ by < 0.1 ms, in which the
+  // sphere moves micrometres.
+  double flight = (tx.position - s.position).norm() / c_;
+  Mat3 b2g;
+  Vec3 center;
+  for (int it = 0; it < 2; ++it) {
+    b2g = theta(propagate(s.attitude, s.rate, flight)).transpose();
+    center = s.position + s.velocity * flight;
+    flight = (tx.position - center).norm() / c_;
+  }
+  const Occluder own{center, 0.95 * face_distance};
+  for (std::size_t fi = 0; fi < v.faces.size() && fi < hal::kFaces; ++fi) {
+    const ReceiverFace& face = v.faces[fi];
+    frame.valid[t][fi] = 0;
+    const Vec3 normal = b2g * face.normal();
+    // Whole face out of the cones (checked at its centre with a margin): skip its receivers.
+    const Vec3 to_face = (tx.position - center - b2g * face.center).normalized();
+    if (normal.dot(to_face) < cos_rx - 0.05 || -to_face.dot(tx.pointing) < cos_tx - 0.05) continue;
+    for (std::size_t ri = 0; ri < face.receivers_body.size() && ri < hal::kReceiversPerFace; ++ri) {
+      const Vec3 rx = center + b2g * face.receivers_body[ri];
+      PathGeometry g = path_geometry(tx, rx, normal, occluders);
+      if (g.cos_phi < cos_rx || g.cos_psi < cos_tx) continue;
+      if (g.blocked || segment_hits(rx, tx.position, own)) continue;
+      double path = g.range + bias(g) + rng_.normal(m.range_noise);
+      if (m.echo_rate > 0.0 && rng_.bernoulli(m.echo_rate)) {
+        path += rng_.uniform(m.echo_extra_min, m.echo_extra_max);
+        ++echoes_;
+      }
+      ++receptions_;
+      frame.tof[t][fi][ri] = path / c_;
+      frame.valid[t][fi] = static_cast<std::uint8_t>(frame.valid[t][fi] | (1U << ri));
+    }
+  }
+}
+
+}  // namespace spheres::plant

@@ -1,0 +1,226 @@
+#include "spheres/plant/world.hpp"
+
+#include <cmath>
+#include <thread>
+
+#include <ode/ode.h>
+
+namespace spheres::plant {
+namespace {
+
+constexpr double kG = 9.80665;          // standard gravity [m/s²]
+constexpr int kMaxContacts = 4;         // per colliding pair
+constexpr double kContactMargin = 0.002;  // [m] start asking ODE for contacts this close
+
+// ODE stores (w, x, y, z) with the rotation body → world; ours is scalar last with Θ = global → body.
+// The same axis-angle gives q_ours = [x y z w] (App. A.7 vs ODE's Hamilton quaternion).
+Quaternion from_ode(const dReal* q) { return normalized(Quaternion(q[1], q[2], q[3], q[0])); }
+void to_ode(const Quaternion& q, dQuaternion out) {
+  out[0] = q.q4();
+  out[1] = q.q1();
+  out[2] = q.q2();
+  out[3] = q.q3();
+}
+Vec3 vec(const dReal* v) { return {v[0], v[1], v[2]}; }
+
+}  // namespace
+
+struct World::Impl {
+  struct Sphere {
+    dBodyID body = nullptr;
+    dGeomID geom = nullptr;
+    Vec3 com = Vec3::Zero();     // body frame, from the body origin
+    double radius = 0.1;
+    double mass = 1.0;
+    Vec3 prev_com_velocity = Vec3::Zero();
+    Vec3 prev_rate = Vec3::Zero();
+    BodyState state;
+  };
+
+  const Testbed& testbed;
+  bool lab = false;
+  Vec3 gravity = Vec3::Zero();
+  Vec3 offset = Vec3::Zero();  // global = ODE + offset (the lab plane is ODE's z = 0)
+  dWorldID world = nullptr;
+  dJointGroupID contact_group = nullptr;
+  std::vector<dGeomID> walls;        // planes of the volume (zero-g) or the table edges (lab)
+  std::vector<Vec4> wall_planes;     // n·p = d in global coordinates, n pointing into the volume
+  std::vector<Sphere> spheres;
+  std::uint64_t contacts = 0;
+  std::thread::id stepping_thread;
+
+  explicit Impl(const Testbed& tb) : testbed(tb) {}
+
+  void read_state(Sphere& s) {
+    const Quaternion q = from_ode(dBodyGetQuaternion(s.body));
+    const dReal* R = dBodyGetRotation(s.body);  // body → global, rows of 4 (ODE already has it)
+    Mat3 theta_t;
+    theta_t << R[0], R[1], R[2], R[4], R[5], R[6], R[8], R[9], R[10];
+    const Mat3 th = theta_t.transpose();
+    const Vec3 p_com = vec(dBodyGetPosition(s.body)) + offset;
+    const Vec3 v_com = vec(dBodyGetLinearVel(s.body));
+    const Vec3 w_global = vec(dBodyGetAngularVel(s.body));
+    const Vec3 arm = -(theta_t * s.com);  // centre of mass → body origin, global
+    s.state.attitude = q;
+    s.state.position = p_com + arm;
+    s.state.velocity = v_com + w_global.cross(arm);
+    s.state.rate = th * w_global;
+  }
+
+  void add_contacts(dGeomID a, dGeomID b) {
+    dContact c[kMaxContacts];
+    const int n = dCollide(a, b, kMaxContacts, &c[0].geom, sizeof(dContact));
+    for (int i = 0; i < n; ++i) {
+      c[i].surface.mode = dContactBounce | dContactSoftCFM | dContactSoftERP;
+      c[i].surface.mu = 0.3;          // plastic shell on aluminium / shell on shell
+      c[i].surface.bounce = 0.5;
+      c[i].surface.bounce_vel = 0.01;
+      c[i].surface.soft_cfm = 1e-5;
+      c[i].surface.soft_erp = 0.2;
+      dJointID j = dJointCreateContact(world, contact_group, &c[i]);
+      dJointAttach(j, dGeomGetBody(c[i].geom.g1), dGeomGetBody(c[i].geom.g2));
+      ++contacts;
+    }
+  }
+};
+
+World::World(const Testbed& tb, const std::vector<SphereSetup>& setups) : impl_(std::make_unique<Impl>(tb)) {
+  Impl& w = *impl_;
+  dInitODE2(0);  // reference counted by ODE; paired with dCloseODE in the destructor
+  dAllocateODEDataForThread(dAllocateMaskAll);
+  w.stepping_thread = std::this_thread::get_id();
+  w.world = dWorldCreate();
+  w.contact_group = dJointGroupCreate(0);
+  w.lab = tb.gravity == GravityMode::Lab;
+  if (w.lab) {
+    // The slope of the glass puts a small component of g in the table plane; Plane2D cancels the rest.
+    w.gravity = Vec3(-kG * std::sin(tb.table.tilt.x()), -kG * std::sin(tb.table.tilt.y()), -kG);
+    w.offset = Vec3(0.0, 0.0, tb.table.center_height);
+  }
+  dWorldSetGravity(w.world, w.gravity.x(), w.gravity.y(), w.gravity.z());
+  dWorldSetStepIslandsProcessingMaxThreadCount(w.world, 1);  // one core: no island job fan-out
+
+  // Walls: the six faces of the volume; on the table only the four edges matter.
+  for (int axis = 0; axis < 3; ++axis) {
+    if (w.lab && axis == 2) continue;
+    for (int side = 0; side < 2; ++side) {
+      Vec3 n = Vec3::Zero();
+      n[axis] = side == 0 ? 1.0 : -1.0;
+      const double bound = side == 0 ? tb.volume_min[axis] : tb.volume_max[axis];
+      const double d_global = n[axis] * bound;                // n·p = d on the wall
+      const double d_ode = d_global - n.dot(w.offset);
+      w.walls.push_back(dCreatePlane(nullptr, n.x(), n.y(), n.z(), d_ode));
+      w.wall_planes.emplace_back(n.x(), n.y(), n.z(), d_global);
+    }
+  }
+
+  for (const SphereSetup& s : setups) {
+    Impl::Sphere sp;
+    sp.body = dBodyCreate(w.world);
+    sp.com = s.vehicle.center_of_mass;
+    sp.radius = 0.5 * s.vehicle.shell_diameter;
+    dBodySetFiniteRotationMode(sp.body, 0);
+    dBodySetGyroscopicMode(sp.body, 1);
+    dBodySetAutoDisableFlag(sp.body, 0);
+    dBodySetDamping(sp.body, 0.0, 0.0);
+    const InitialState& init = s.initial;
+    dQuaternion q;
+    to_ode(init.attitude, q);
+    dBodySetQuaternion(sp.body, q);
+    const Mat3 theta_t = theta(init.attitude).transpose();
+    const Vec3 p_com = init.position + theta_t * sp.com - w.offset;
+    dBodySetPosition(sp.body, p_com.x(), p_com.y(), p_com.z());
+    const Vec3 w_global = theta_t * init.rate;
+    const Vec3 v_com = init.velocity + w_global.cross(theta_t * sp.com);
+    dBodySetLinearVel(sp.body, v_com.x(), v_com.y(), v_com.z());
+    dBodySetAngularVel(sp.body, w_global.x(), w_global.y(), w_global.z());
+    sp.geom = dCreateSphere(nullptr, sp.radius);
+    dGeomSetBody(sp.geom, sp.body);
+    dGeomSetOffsetPosition(sp.geom, -sp.com.x(), -sp.com.y(), -sp.com.z());  // the shell is centred on the origin
+    if (w.lab) {
+      dJointID plane = dJointCreatePlane2D(w.world, nullptr);
+      dJointAttach(plane, sp.body, nullptr);
+    }
+    w.spheres.push_back(sp);
+    const int i = static_cast<int>(w.spheres.size()) - 1;
+    double mass = s.vehicle.mass;
+    Mat3 inertia = s.vehicle.inertia;
+    if (w.lab) {
+      mass += tb.table.carriage_mass;
+      inertia(2, 2) += tb.table.carriage_inertia_z;
+    }
+    set_mass_properties(i, mass, inertia);
+    Impl::Sphere& ref = w.spheres.back();
+    w.read_state(ref);
+    ref.prev_com_velocity = v_com;
+    ref.prev_rate = ref.state.rate;
+  }
+}
+
+World::~World() {
+  Impl& w = *impl_;
+  for (auto& s : w.spheres) dGeomDestroy(s.geom);
+  for (dGeomID g : w.walls) dGeomDestroy(g);
+  dJointGroupDestroy(w.contact_group);
+  dWorldDestroy(w.world);
+  dCloseODE();
+}
+
+int World::size() const { return static_cast<int>(impl_->spheres.size()); }
+const BodyState& World::state(int i) const { return impl_->spheres[static_cast<std::size_t>(i)].state; }
+Vec3 World::gravity() const { return impl_->gravity; }
+std::uint64_t World::contacts() const { return impl_->contacts; }
+
+void World::add_body_force(int i, const Vec3& f, const Vec3& point) {
+  Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
+  const Vec3 r = point - s.com;  // ODE's relative positions are from the centre of mass
+  dBodyAddRelForceAtRelPos(s.body, f.x(), f.y(), f.z(), r.x(), r.y(), r.z());
+}
+
+void World::set_mass_properties(int i, double mass, const Mat3& I) {
+  Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
+  dMass m;
+  dMassSetParameters(&m, mass, 0.0, 0.0, 0.0, I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2));
+  dBodySetMass(s.body, &m);
+  s.mass = mass;
+}
+
+void World::step(double dt) {
+  Impl& w = *impl_;
+  if (std::this_thread::get_id() != w.stepping_thread) {  // ODE keeps per-thread scratch memory
+    dAllocateODEDataForThread(dAllocateMaskAll);
+    w.stepping_thread = std::this_thread::get_id();
+  }
+  // Contacts: a cheap distance test first, ODE's collider only for pairs about to touch.
+  for (std::size_t i = 0; i < w.spheres.size(); ++i) {
+    Impl::Sphere& s = w.spheres[i];
+    for (std::size_t k = 0; k < w.walls.size(); ++k) {
+      const Vec4& pl = w.wall_planes[k];
+      if (pl.head<3>().dot(s.state.position) - pl[3] < s.radius + kContactMargin) w.add_contacts(s.geom, w.walls[k]);
+    }
+    for (std::size_t j = i + 1; j < w.spheres.size(); ++j) {
+      const Impl::Sphere& o = w.spheres[j];
+      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin)
+        w.add_contacts(s.geom, o.geom);
+    }
+    if (w.lab && w.testbed.table.friction > 0.0) {
+      // Residual Coulomb friction of the air bearing, smoothed below 1 mm/s so it cannot chatter.
+      const Vec3 v = vec(dBodyGetLinearVel(s.body));
+      const double speed = std::hypot(v.x(), v.y());
+      const double f = w.testbed.table.friction * s.mass * kG / std::max(speed, 1e-3);
+      dBodyAddForce(s.body, -f * v.x(), -f * v.y(), 0.0);
+    }
+  }
+  dWorldStep(w.world, dt);
+  dJointGroupEmpty(w.contact_group);
+  for (Impl::Sphere& s : w.spheres) {
+    w.read_state(s);
+    const Vec3 v_com = vec(dBodyGetLinearVel(s.body));
+    s.state.com_acceleration = (v_com - s.prev_com_velocity) / dt;
+    s.state.angular_acceleration = (s.state.rate - s.prev_rate) / dt;
+    s.prev_com_velocity = v_com;
+    s.prev_rate = s.state.rate;
+  }
+}
+
+}  // namespace spheres::plant

@@ -1,0 +1,144 @@
+// IMU (Section 3.2.1): accelerometers at their mounting points against the analytic specific
+// force, gyro saturation, the 1-g table's reaction, and the noise model's statistics.
+#include <cmath>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include "plant_fixtures.hpp"
+#include "spheres/plant/plant.hpp"
+
+using namespace spheres;
+
+namespace {
+
+struct Recorder : hal::HardwareListener {
+  std::vector<hal::ImuSample> imu;
+  std::vector<hal::IrEvent> ir;
+  std::vector<hal::TofFrame> tof;
+  std::vector<hal::RadioPacket> radio;
+  void on_imu(const hal::ImuSample& s) override { imu.push_back(s); }
+  void on_ir(const hal::IrEvent& e) override { ir.push_back(e); }
+  void on_tof(const hal::TofFrame& f) override { tof.push_back(f); }
+  void on_radio(const hal::RadioPacket& p) override { radio.push_back(p); }
+};
+
+}  // namespace
+
+TEST_CASE("accelerometers on a spinning, translating sphere read ω × (ω × r) and F/m", "[plant][imu]") {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  auto& s = sc.spheres[0];
+  const double wz = 0.5;
+  s.vehicle.inertia = Mat3(Eigen::Vector3d(0.023, 0.0242, 0.0214).asDiagonal());
+  s.initial.rate = Vec3(0.0, 0.0, wz);       // about a principal axis: steady spin, ω̇ = 0
+  s.initial.velocity = Vec3(0.05, -0.02, 0.01);
+  plant::Plant p(sc);
+  Recorder rec;
+  p.hardware(1).set_listener(&rec);
+  p.run_until(1.0);
+  REQUIRE(rec.imu.size() == 100);  // 100 Hz
+  REQUIRE(rec.imu.front().t_us == 10000);
+  for (const auto& smp : rec.imu) {
+    for (int i = 0; i < 3; ++i) {
+      const auto& a = s.vehicle.imu.accelerometers[static_cast<std::size_t>(i)];
+      // ω = (0, 0, wz): ω × (ω × r) = −wz² (r_x, r_y, 0) in the body frame.
+      const Vec3 centripetal(-wz * wz * a.position.x(), -wz * wz * a.position.y(), 0.0);
+      REQUIRE(smp.accel[static_cast<std::size_t>(i)] == Approx(a.axis.dot(centripetal)).margin(1e-9));
+    }
+    REQUIRE(smp.gyro[2] == Approx(wz).margin(1e-12));
+    REQUIRE(smp.gyro[0] == Approx(0.0).margin(1e-12));
+  }
+
+  // Add a pure body-x force from thrusters 1 and 2 (torques cancel): the specific force gains F/m
+  // along body x — rotated with the body, which keeps spinning.
+  plant::Plant p2(sc);
+  Recorder rec2;
+  p2.hardware(1).set_listener(&rec2);
+  p2.hardware(1).set_valves({0, 0b11});
+  p2.run_until(0.5);
+  const double f_over_m = 2 * s.vehicle.thrust / p2.thrusters(1).mass();
+  const auto& last = rec2.imu.back();
+  const auto& ax = s.vehicle.imu.accelerometers[0];
+  const Vec3 expected_x = Vec3(f_over_m, 0, 0) + Vec3(-wz * wz * ax.position.x(), -wz * wz * ax.position.y(), 0.0);
+  // The plant refreshes the world's mass every 0.1 g of propellant: F/m lags by up to 3e-5.
+  REQUIRE(last.accel[0] == Approx(expected_x.x()).epsilon(1e-4));
+}
+
+TEST_CASE("angular acceleration shows as ω̇ × r at each accelerometer", "[plant][imu]") {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia = Mat3(Eigen::Vector3d(0.023, 0.0242, 0.0214).asDiagonal());
+  plant::Plant p(sc);
+  Recorder rec;
+  p.hardware(1).set_listener(&rec);
+  p.hardware(1).set_valves({0, static_cast<std::uint16_t>((1U << 2) | (1U << 9))});  // 3 and 10: pure +z torque (Table 2.4)
+  p.run_until(0.1);
+  const auto& smp = rec.imu.back();  // t = 0.1 s
+  const double alpha = 2 * s.vehicle.thrust * 0.097 / 0.0214;  // Eq. 2.27 torque / Izz
+  const double w = alpha * (0.1 - s.vehicle.solenoid_delay);  // τ is the effective delay
+  for (int i = 0; i < 3; ++i) {
+    const auto& a = s.vehicle.imu.accelerometers[static_cast<std::size_t>(i)];
+    const Vec3 r = a.position;
+    const Vec3 expected = Vec3(0, 0, alpha).cross(r) + Vec3(0, 0, w).cross(Vec3(0, 0, w).cross(r));
+    REQUIRE(smp.accel[static_cast<std::size_t>(i)] == Approx(a.axis.dot(expected)).margin(2e-5));
+  }
+  REQUIRE(smp.gyro[2] == Approx(w).epsilon(1e-3));
+}
+
+TEST_CASE("gyros saturate at ±50°/s and say so", "[plant][imu]") {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  sc.spheres[0].vehicle.inertia = Mat3(Eigen::Vector3d(0.023, 0.0242, 0.0214).asDiagonal());
+  sc.spheres[0].initial.rate = Vec3(1.2, 0.0, -0.3);  // 69°/s about x
+  plant::Plant p(sc);
+  Recorder rec;
+  p.hardware(1).set_listener(&rec);
+  p.run_until(0.05);
+  const double range = 50.0 * 3.14159265358979323846 / 180.0;
+  REQUIRE(rec.imu.back().gyro[0] == Approx(range));
+  REQUIRE((rec.imu.back().gyro_saturated & 1U) == 1U);
+  REQUIRE((rec.imu.back().gyro_saturated & 4U) == 0U);
+  REQUIRE(rec.imu.back().gyro[2] == Approx(-0.3).margin(1e-9));
+}
+
+TEST_CASE("on the 1-g table the accelerometers feel the table's reaction", "[plant][imu]") {
+  auto sc = test::noise_free(test::scenario("plant_lab.yaml"));
+  plant::Plant p(sc);
+  Recorder rec;
+  p.hardware(1).set_listener(&rec);
+  p.run_until(0.5);
+  // At rest on the glass: specific force = −g = +9.81 m/s² up (z), plus the tiny in-plane pull of
+  // the tilt that the carriage does not resist (free drift has no specific force), minus friction.
+  const auto& smp = rec.imu.back();
+  REQUIRE(smp.accel[2] == Approx(9.80665).epsilon(1e-6));
+  REQUIRE(std::fabs(smp.accel[0]) < 3e-3);
+  REQUIRE(std::fabs(smp.accel[1]) < 3e-3);
+}
+
+TEST_CASE("IMU noise and bias have the configured statistics", "[plant][imu]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& h = sc.spheres[0].vehicle.hardware;
+  h.accel_bias_walk = h.gyro_bias_walk = 0.0;  // constant biases: the mean is the bias
+  plant::Plant p(sc);
+  Recorder rec;
+  p.hardware(1).set_listener(&rec);
+  p.run_until(100.0);  // 10 000 samples
+  REQUIRE(rec.imu.size() == 10000);
+  for (int i = 0; i < 3; ++i) {
+    double sa = 0, sa2 = 0, sg = 0, sg2 = 0;
+    for (const auto& smp : rec.imu) {
+      sa += smp.accel[static_cast<std::size_t>(i)];
+      sa2 += smp.accel[static_cast<std::size_t>(i)] * smp.accel[static_cast<std::size_t>(i)];
+      sg += smp.gyro[static_cast<std::size_t>(i)];
+      sg2 += smp.gyro[static_cast<std::size_t>(i)] * smp.gyro[static_cast<std::size_t>(i)];
+    }
+    const double n = static_cast<double>(rec.imu.size());
+    const double ma = sa / n, mg = sg / n;
+    const double sda = std::sqrt(sa2 / n - ma * ma), sdg = std::sqrt(sg2 / n - mg * mg);
+    // Standard deviation within 3 % (σ of a sample σ ≈ σ/√(2n) = 0.7 %); mean = the drawn bias
+    // within 4 standard errors.
+    REQUIRE(sda == Approx(h.accel_noise).epsilon(0.03));
+    REQUIRE(sdg == Approx(h.gyro_noise).epsilon(0.03));
+    REQUIRE(std::fabs(ma - p.imu(1).accel_bias()[static_cast<std::size_t>(i)]) < 4 * h.accel_noise / std::sqrt(n));
+    REQUIRE(std::fabs(mg - p.imu(1).gyro_bias()[static_cast<std::size_t>(i)]) < 4 * h.gyro_noise / std::sqrt(n));
+  }
+}

@@ -1,0 +1,167 @@
+// Thrusters (Section 2.2) through the flight computer's hardware interface: the Δv of one pulse,
+// the force profile, propellant accounting, and injected faults.
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "plant_fixtures.hpp"
+#include "spheres/plant/plant.hpp"
+
+using namespace spheres;
+
+namespace {
+
+constexpr double kG0 = 9.80665;
+
+// Opens the thrusters in `mask` at the next tick for `on_ms` milliseconds, then closes them.
+void pulse(plant::Plant& p, int sphere, std::uint16_t mask, int on_ms) {
+  hal::Hardware& hw = p.hardware(sphere);
+  const hal::Millis start = p.tick();
+  hw.set_valves({start, mask});
+  hw.set_valves({start + on_ms, 0});
+}
+
+}  // namespace
+
+TEST_CASE("one pulse of on-time u gives Δv = φ(u − τ)/m (Eq. 2.3)", "[plant][thrusters]") {
+  for (int u_ms : {10, 20, 50, 100, 200}) {
+    plant::Plant p(test::scenario("plant_one_sphere.yaml"));  // with the default thrust scatter
+    const auto& v = p.scenario().spheres[0].vehicle;
+    const Vec3 v0 = p.truth(1).velocity;
+    pulse(p, 1, 0b11, u_ms);  // thrusters 1 and 2: both +x, their torques cancel
+    p.run_until(0.5);
+    const double phi = p.thrusters(1).thrust(1) + p.thrusters(1).thrust(2);  // this unit's actual forces
+    const double expected = phi * (u_ms * 1e-3 - v.solenoid_delay) / v.mass;
+    const double dv = (p.truth(1).velocity - v0).x();
+    INFO("u = " << u_ms << " ms: Δv = " << dv << ", expected " << expected);
+    REQUIRE(dv == Approx(expected).epsilon(0.02));
+    REQUIRE(std::fabs((p.truth(1).velocity - v0).y()) < 1e-6 * std::fabs(dv));
+    // This unit's scatter makes the two forces unequal: the difference spins it about body y,
+    // ω_y = r (φ1 − φ2)(u − τ) / I_yy with r = 9.7 cm (Table 2.3).
+    const double wy = 0.097 * (p.thrusters(1).thrust(1) - p.thrusters(1).thrust(2)) * (u_ms * 1e-3 - v.solenoid_delay) /
+                      v.inertia(1, 1);
+    REQUIRE(p.truth(1).rate.y() == Approx(wy).epsilon(0.03));
+  }
+}
+
+TEST_CASE("a pulse shorter than τ produces nothing; a valve held open has no second delay", "[plant][thrusters]") {
+  plant::Plant p(test::noise_free(test::scenario("plant_one_sphere.yaml")));
+  const auto& v = p.scenario().spheres[0].vehicle;
+  pulse(p, 1, 0b11, 4);  // 4 ms < τ = 5 ms
+  p.run_until(0.1);
+  REQUIRE(p.truth(1).velocity.norm() < 1e-15);
+  REQUIRE(p.thrusters(1).valve_open_seconds(1) == Approx(0.004));
+  // Two back-to-back commands that keep the valve open act as one long pulse: one delay only.
+  hal::Hardware& hw = p.hardware(1);
+  const hal::Millis t = p.tick();
+  hw.set_valves({t, 0b11});
+  hw.set_valves({t + 100, 0b11});  // next control period: still open
+  hw.set_valves({t + 200, 0});
+  p.run_until(0.6);
+  const double expected = 2 * v.thrust * (0.2 - v.solenoid_delay) / v.mass;
+  REQUIRE(p.truth(1).velocity.x() == Approx(expected).epsilon(0.005));
+}
+
+TEST_CASE("propellant: CO2 mass follows impulse / (Isp g0), mass and inertia decrease", "[plant][thrusters]") {
+  plant::Plant p(test::noise_free(test::scenario("plant_one_sphere.yaml")));
+  const auto& v = p.scenario().spheres[0].vehicle;
+  pulse(p, 1, 0x0FFF, 2000);  // all twelve for 2 s (forces cancel in pairs)
+  p.run_until(2.5);
+  const auto& tb = p.thrusters(1);
+  double impulse = 0.0;
+  for (int id = 1; id <= 12; ++id) {
+    REQUIRE(tb.valve_open_seconds(id) == Approx(2.0));
+    impulse += tb.impulse(id);
+  }
+  REQUIRE(tb.total_valve_open_seconds() == Approx(24.0));
+  REQUIRE(impulse == Approx(12 * v.thrust * (2.0 - v.solenoid_delay)).epsilon(1e-3));
+  const double used = impulse / (v.propellant.specific_impulse * kG0);
+  REQUIRE(tb.propellant_used() == Approx(used).epsilon(1e-9));
+  REQUIRE(tb.mass() == Approx(v.mass - used));
+  REQUIRE(tb.inertia()(0, 0) < v.inertia(0, 0));
+  REQUIRE(p.truth(1).velocity.norm() < 1e-9);  // opposed pairs cancel exactly without scatter
+}
+
+TEST_CASE("stuck-open thruster drifts as an independent rigid-body integration predicts", "[plant][thrusters][faults]") {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  sc.spheres[0].faults.push_back({1, plant::FaultType::StuckOpen, 1.0, 0.0});
+  plant::Plant p(sc);
+  const auto& v = sc.spheres[0].vehicle;
+  p.run_until(2.0);  // nobody commands anything: thruster 1 fires all the same
+
+  // Reference: body-fixed force φ d_1 at p_1 (delay τ, then constant), RK4 on position, velocity,
+  // Euler's equations and the quaternion (A.27).
+  const Thruster& th = v.thruster(1);
+  const Vec3 F = v.thrust * th.direction, M = th.position.cross(F);
+  const Mat3 I = v.inertia, Ii = I.inverse();
+  Vec3 r = sc.spheres[0].initial.position, vel = Vec3::Zero(), w = Vec3::Zero();
+  Quaternion q = sc.spheres[0].initial.attitude;
+  const double h = 1e-4;
+  for (double t = v.solenoid_delay; t < 2.0 - 1e-12; t += h) {  // τ: the effective delay
+    // Mass changes by under 0.1 % over 2 s of one thruster; the reference ignores it.
+    auto acc = [&](const Quaternion& qq) { return Vec3(theta(qq).transpose() * F / v.mass); };
+    auto wdot = [&](const Vec3& ww) { return Vec3(Ii * (M - ww.cross(I * ww))); };
+    auto qdot = [&](const Vec3& ww, const Vec4& qq) { return Vec4(0.5 * omega_matrix(ww) * qq); };
+    const Vec3 a1 = acc(q), w1 = wdot(w);
+    const Vec4 q1 = qdot(w, q.v);
+    const Quaternion qm1(q.v + 0.5 * h * q1);
+    const Vec3 a2 = acc(qm1), w2 = wdot(w + 0.5 * h * w1);
+    const Vec4 q2 = qdot(w + 0.5 * h * w1, qm1.v);
+    const Quaternion qm2(q.v + 0.5 * h * q2);
+    const Vec3 a3 = acc(qm2), w3 = wdot(w + 0.5 * h * w2);
+    const Vec4 q3 = qdot(w + 0.5 * h * w2, qm2.v);
+    const Quaternion qe(q.v + h * q3);
+    const Vec3 a4 = acc(qe), w4 = wdot(w + h * w3);
+    const Vec4 q4 = qdot(w + h * w3, qe.v);
+    r += h * vel + h * h / 6.0 * (a1 + a2 + a3);
+    vel += h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4);
+    w += h / 6.0 * (w1 + 2 * w2 + 2 * w3 + w4);
+    q = normalized(Quaternion(q.v + h / 6.0 * (q1 + 2 * q2 + 2 * q3 + q4)));
+  }
+  const plant::BodyState& b = p.truth(1);
+  INFO("plant r " << b.position.transpose() << " ref " << r.transpose() << "; ω " << b.rate.transpose() << " ref "
+                  << w.transpose());
+  REQUIRE((b.position - r).norm() < 0.02 * (r - sc.spheres[0].initial.position).norm());
+  REQUIRE((b.rate - w).norm() < 0.02 * w.norm());
+  REQUIRE(b.rate.norm() > 0.5);  // a single thruster spins the sphere up: ~0.78 rad/s after 2 s
+}
+
+TEST_CASE("stuck-closed and weak thrusters", "[plant][thrusters][faults]") {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  sc.spheres[0].faults.push_back({1, plant::FaultType::StuckClosed, 1.0, 0.0});
+  sc.spheres[0].faults.push_back({2, plant::FaultType::Weak, 0.5, 0.0});
+  plant::Plant p(sc);
+  const auto& v = sc.spheres[0].vehicle;
+  pulse(p, 1, 0b11, 105);
+  p.run_until(0.3);
+  REQUIRE(p.thrusters(1).valve_open_seconds(1) == 0.0);  // commanded, never opened
+  REQUIRE(p.thrusters(1).impulse(1) == 0.0);
+  const double expected = 0.5 * v.thrust * 0.1 / v.mass;  // thruster 2 at half force for u − τ
+  REQUIRE(p.truth(1).velocity.x() == Approx(expected).epsilon(0.01));
+  // A fault with a start time acts only from then on.
+  auto sc2 = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  sc2.spheres[0].faults.push_back({3, plant::FaultType::StuckOpen, 1.0, 1.0});
+  plant::Plant p2(sc2);
+  p2.run_until(0.99);
+  REQUIRE(p2.thrusters(1).valve_open_seconds(3) == 0.0);
+  p2.run_until(1.5);
+  REQUIRE(p2.thrusters(1).valve_open_seconds(3) == Approx(0.5).margin(0.0015));
+}
+
+TEST_CASE("valves switch at their commanded millisecond and the plant logs it", "[plant][thrusters]") {
+  plant::Plant p(test::noise_free(test::scenario("plant_one_sphere.yaml")));
+  hal::Hardware& hw = p.hardware(1);
+  hw.set_valves({10, 0b100});
+  hw.set_valves({35, 0});
+  p.run_until(0.05);
+  const auto log = p.valve_log(1);
+  REQUIRE(log.size() == 2);
+  REQUIRE(log[0].applied_ms == 10);
+  REQUIRE(log[0].mask == 0b100);
+  REQUIRE(log[1].applied_ms == 35);
+  REQUIRE(p.thrusters(1).valve_open_seconds(3) == Approx(0.025));
+  // A command for a past millisecond applies at the next tick.
+  hw.set_valves({5, 0b1});
+  p.step();
+  REQUIRE(p.valve_log(1).back().applied_ms == 50);
+}
