@@ -15,18 +15,22 @@ function(spheres_test name)
   catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 300)
 endfunction()
 
-spheres_test(test_core
-  SOURCES core/test_quaternion.cpp core/test_yaml_node.cpp core/test_vehicle_config.cpp
-  LIBS spheres_core)
-spheres_test(test_gnc
-  SOURCES gnc/test_thruster_mixing.cpp gnc/test_pulse_modulation.cpp
-  LIBS spheres_gnc)
-spheres_test(test_apps
-  SOURCES apps/test_sphere_sim_inspect.cpp
-  LIBS nlohmann_json::nlohmann_json)
-target_compile_definitions(test_apps PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
-add_dependencies(test_apps sphere_sim)
-spheres_test(test_plant
-  SOURCES plant/test_radio.cpp plant/test_world.cpp plant/test_thrusters.cpp plant/test_imu.cpp
-          plant/test_ultrasound.cpp plant/test_determinism.cpp plant/test_scenario.cpp
-  LIBS spheres_plant)
+# Each folder's *.cpp form one executable (globbed: adding a test file needs no edit here).
+function(spheres_test_folder name folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
+  if(sources)
+    spheres_test(${name} SOURCES ${sources} LIBS ${ARGN})
+  endif()
+endfunction()
+
+spheres_test_folder(test_core core spheres_core)
+spheres_test_folder(test_gnc gnc spheres_gnc)
+spheres_test_folder(test_plant plant spheres_plant)
+spheres_test_folder(test_estimation estimation spheres_estimation spheres_plant)
+spheres_test_folder(test_sci sci spheres_gnc)
+spheres_test_folder(test_executive executive spheres_executive spheres_plant)
+spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json)
+if(TARGET test_apps)
+  target_compile_definitions(test_apps PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
+  add_dependencies(test_apps sphere_sim)
+endif()

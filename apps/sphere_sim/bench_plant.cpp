@@ -1,12 +1,14 @@
 #include "bench_plant.hpp"
 
 #include <chrono>
+#include <memory>
 #include <cstdint>
 #include <vector>
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include "command.hpp"
 #include "spheres/config/paths.hpp"
 #include "spheres/plant/plant.hpp"
 
@@ -100,6 +102,21 @@ int bench_plant(const BenchPlantOptions& o) {
   }
   if (o.json) fmt::print("{}\n", (o.spheres ? all[0] : all).dump(2));
   return 0;
+}
+
+void add_bench_plant_command(CLI::App& bench, Action& action) {
+  auto* cmd = bench.add_subcommand("plant", "Wall time per simulated second of the plant, sensors at full rate");
+  auto opt = std::make_shared<BenchPlantOptions>();
+  auto n = std::make_shared<int>(0);
+  auto* spheres_opt = cmd->add_option("--spheres", *n, "1, 2 or 3 (default: run 1 and 3)")->check(CLI::Range(1, 3));
+  cmd->add_option("--seconds", opt->seconds, "simulated seconds per case")->check(CLI::Range(0.1, 36000.0));
+  cmd->add_flag("--json", opt->json, "print JSON");
+  cmd->callback([&action, opt, n, spheres_opt] {
+    action = [opt, n, spheres_opt] {
+      if (*spheres_opt) opt->spheres = *n;
+      return bench_plant(*opt);
+    };
+  });
 }
 
 }  // namespace spheres::app

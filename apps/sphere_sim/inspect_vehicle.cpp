@@ -1,11 +1,15 @@
 #include "inspect_vehicle.hpp"
 
+#include <memory>
+
 #include <cmath>
 #include <string>
 #include <vector>
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
+
+#include "command.hpp"
 
 #include "spheres/config/paths.hpp"
 #include "spheres/gnc/thruster_mixing.hpp"
@@ -119,6 +123,33 @@ int inspect_vehicle(const InspectVehicleOptions& o) {
                auth.max_torque[k], ids(auth.force_thrusters[static_cast<std::size_t>(2 * k)]),
                ids(auth.torque_thrusters[static_cast<std::size_t>(2 * k)]));
   return 0;
+}
+
+void add_inspect_command(CLI::App& app, Action& action) {
+  auto* inspect = app.add_subcommand("inspect", "Show what the software derives from a configuration");
+  inspect->require_subcommand(1);
+  auto* vehicle = inspect->add_subcommand("vehicle", "Thruster table, M^-1, M, effectiveness and axis authority");
+  auto opt = std::make_shared<InspectVehicleOptions>();
+  auto thrust = std::make_shared<double>(0.0);
+  auto com = std::make_shared<std::vector<double>>();
+  vehicle->add_option("vehicle", opt->vehicle, "flight, prototype, or a path to a vehicle YAML file")->required();
+  auto* thrust_opt = vehicle->add_option("--thrust", *thrust, "steady thrust per thruster [N] (default: the vehicle's)");
+  auto* com_opt = vehicle->add_option("--com", *com, "centre of mass X Y Z [m], body frame (default: the vehicle's)")
+                      ->expected(3);
+  vehicle->add_flag("--json", opt->json, "print JSON instead of tables");
+  vehicle->callback([&action, opt, thrust, com, thrust_opt, com_opt] {
+    action = [opt, thrust, com, thrust_opt, com_opt]() -> int {
+      if (*thrust_opt) {
+        if (!(*thrust > 0.0) || *thrust > 10.0) {
+          fmt::print(stderr, "error: --thrust: {} is out of range (0, 10] N\n", *thrust);
+          return kExitBadInput;
+        }
+        opt->thrust = *thrust;
+      }
+      if (*com_opt) opt->center_of_mass = Vec3((*com)[0], (*com)[1], (*com)[2]);
+      return inspect_vehicle(*opt);
+    };
+  });
 }
 
 }  // namespace spheres::app

@@ -1,0 +1,20 @@
+// Each sphere_sim subcommand lives in its own file and registers itself on the CLI11 tree with an
+// add_*_command function; the one the user picked leaves its action in `action`, which main runs.
+// Actions return the exit code: 0 success, 1 a run did not finish, 2 bad input.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace spheres::app {
+
+using Action = std::function<int()>;
+
+constexpr int kExitBadInput = 2;
+
+void add_inspect_command(CLI::App& app, Action& action);      // inspect_vehicle.cpp
+void add_bench_command(CLI::App& app, Action& action);        // bench.cpp: bench plant, bench pads, ...
+void add_bench_plant_command(CLI::App& bench, Action& action);  // bench_plant.cpp
+
+}  // namespace spheres::app
