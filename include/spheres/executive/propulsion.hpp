@@ -1,0 +1,57 @@
+// The propulsion task's state machine (Section 4.1; prop of B.2.4): at 1 kHz it counts down the
+// commanded on-times, drives the valves, and accumulates thrustersUsed and tankTime. A late tick
+// (the thread woke k > 1 ms after the previous one) charges the whole elapsed time at once: every
+// valve whose on-time expired meanwhile closes now, and the extra open time is recorded as
+// overshoot — a valve never stays open because a tick was late.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "spheres/hal/types.hpp"
+
+namespace spheres::exec {
+
+struct PropulsionStats {
+  std::uint64_t ticks = 0;
+  std::uint64_t late_ticks = 0;           ///< ticks more than 1 ms after the previous one
+  std::int64_t max_gap_ms = 0;            ///< longest time between two ticks
+  std::int64_t overshoot_ms = 0;          ///< open time beyond the commanded on-times, summed
+  std::int64_t max_overshoot_ms = 0;      ///< worst single valve
+};
+
+class Propulsion {
+ public:
+  /// New on-times (ms) for thrusters 1..12, counted from tick `start_ms` (the control period's
+  /// start). Replaces whatever remains of the previous command (prop.thrusters, B.2.4).
+  void command(const std::array<int, hal::kThrusters>& on_ms, hal::Millis start_ms);
+  /// Runs the tick of time now_ms; returns the valve mask to apply (bit i = thruster i+1).
+  std::uint16_t tick(hal::Millis now_ms);
+  /// Thrusters disabled (abort, out of volume, power off, control off): all closed now and every
+  /// command ignored until enabled again.
+  void set_enabled(bool enabled);
+  bool enabled() const { return enabled_; }
+
+  std::uint16_t mask() const { return mask_; }
+  const std::array<int, hal::kThrusters>& remaining() const { return remaining_; }
+  /// On-time of each thruster since the last call (prop.thrustersUsed; the PADS propagation reads
+  /// and clears it), in ms.
+  std::array<int, hal::kThrusters> take_used();
+  std::int64_t tank_time_ms() const { return tank_time_ms_; }  ///< sys.tankTime: summed open ms
+  const PropulsionStats& stats() const { return stats_; }
+
+ private:
+  std::array<int, hal::kThrusters> remaining_{};
+  std::array<int, hal::kThrusters> used_{};
+  std::uint16_t mask_ = 0;
+  bool enabled_ = true;
+  bool started_ = false;
+  hal::Millis last_tick_ = 0;
+  hal::Millis command_start_ = 0;
+  bool command_pending_ = false;
+  std::array<int, hal::kThrusters> pending_{};
+  std::int64_t tank_time_ms_ = 0;
+  PropulsionStats stats_;
+};
+
+}  // namespace spheres::exec

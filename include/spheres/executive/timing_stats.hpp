@@ -1,0 +1,36 @@
+// Per-task timing, F Prime rate-group style: wake-up lateness histogram (p50/p99/p99.9/max), run
+// time min/avg/max, overruns (a job that did not finish before its next release, or started a
+// whole period late). Fixed storage, updated from the task itself without allocation.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+namespace spheres::exec {
+
+class TimingStats {
+ public:
+  /// Lateness bins: 1 µs wide up to 1 ms, then 100 µs wide up to 100 ms, then one overflow bin.
+  static constexpr int kFineBins = 1000;
+  static constexpr int kCoarseBins = 990;
+
+  void record(std::int64_t lateness_ns, std::int64_t run_ns, bool overrun);
+  std::uint64_t samples() const { return samples_; }
+  std::uint64_t overruns() const { return overruns_; }
+  double lateness_percentile_us(double p) const;  ///< p in [0, 100]; bin upper edge
+  double lateness_max_us() const { return static_cast<double>(max_lateness_ns_) * 1e-3; }
+  double run_min_us() const { return samples_ ? static_cast<double>(min_run_ns_) * 1e-3 : 0.0; }
+  double run_avg_us() const { return samples_ ? static_cast<double>(sum_run_ns_) * 1e-3 / static_cast<double>(samples_) : 0.0; }
+  double run_max_us() const { return static_cast<double>(max_run_ns_) * 1e-3; }
+  void merge(const TimingStats& other);
+  void reset() { *this = TimingStats{}; }
+
+ private:
+  std::array<std::uint64_t, kFineBins + kCoarseBins + 1> bins_{};
+  std::uint64_t samples_ = 0, overruns_ = 0;
+  std::int64_t max_lateness_ns_ = 0, min_run_ns_ = INT64_MAX, max_run_ns_ = 0;
+  std::int64_t sum_run_ns_ = 0;
+};
+
+}  // namespace spheres::exec

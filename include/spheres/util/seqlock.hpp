@@ -1,0 +1,42 @@
+// Sequence lock for one writer and any number of readers of a small trivially-copyable value:
+// the writer never waits, a reader retries while a write is in progress. Used to publish data
+// from a higher-priority task to lower ones (DESIGN.md §3: no lock an interrupt task can block on).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+
+namespace spheres::util {
+
+template <typename T>
+class SeqLock {
+  static_assert(std::is_trivially_copyable_v<T>);
+
+ public:
+  void store(const T& value) {
+    const std::uint32_t s = seq_.load(std::memory_order_relaxed);
+    seq_.store(s + 1, std::memory_order_relaxed);  // odd: writing
+    std::atomic_thread_fence(std::memory_order_release);
+    std::memcpy(&data_, &value, sizeof(T));
+    std::atomic_thread_fence(std::memory_order_release);
+    seq_.store(s + 2, std::memory_order_release);
+  }
+  T load() const {
+    T out;
+    for (;;) {
+      const std::uint32_t s0 = seq_.load(std::memory_order_acquire);
+      if (s0 & 1U) continue;
+      std::memcpy(&out, &data_, sizeof(T));
+      std::atomic_thread_fence(std::memory_order_acquire);
+      if (seq_.load(std::memory_order_relaxed) == s0) return out;
+    }
+  }
+
+ private:
+  std::atomic<std::uint32_t> seq_{0};
+  T data_{};
+};
+
+}  // namespace spheres::util

@@ -1,0 +1,69 @@
+#include "spheres/executive/propulsion.hpp"
+
+#include <algorithm>
+
+namespace spheres::exec {
+
+void Propulsion::command(const std::array<int, hal::kThrusters>& on_ms, hal::Millis start_ms) {
+  if (!enabled_) return;
+  pending_ = on_ms;
+  command_start_ = start_ms;
+  command_pending_ = true;
+}
+
+void Propulsion::set_enabled(bool enabled) {
+  enabled_ = enabled;
+  if (!enabled) {
+    remaining_.fill(0);
+    command_pending_ = false;
+    mask_ = 0;
+  }
+}
+
+std::uint16_t Propulsion::tick(hal::Millis now) {
+  const hal::Millis elapsed = started_ ? now - last_tick_ : 1;
+  started_ = true;
+  last_tick_ = now;
+  ++stats_.ticks;
+  if (elapsed > 1) ++stats_.late_ticks;
+  stats_.max_gap_ms = std::max(stats_.max_gap_ms, elapsed);
+
+  // Charge the time since the previous tick to the valves that were open (the previous mask).
+  for (int j = 0; j < hal::kThrusters; ++j) {
+    auto& r = remaining_[static_cast<std::size_t>(j)];
+    if (!((mask_ >> j) & 1U)) continue;
+    const int open_ms = static_cast<int>(std::max<hal::Millis>(elapsed, 0));
+    const int due = std::min(r, open_ms);
+    used_[static_cast<std::size_t>(j)] += open_ms;
+    tank_time_ms_ += open_ms;
+    if (open_ms > r) {  // the valve stayed open past its on-time: the tick came late
+      const int over = open_ms - r;
+      stats_.overshoot_ms += over;
+      stats_.max_overshoot_ms = std::max<std::int64_t>(stats_.max_overshoot_ms, over);
+    }
+    r -= due;
+  }
+  // A new command starts at its control period; one that arrives late is shortened by the delay.
+  if (command_pending_ && now >= command_start_) {
+    command_pending_ = false;
+    const hal::Millis late = now - command_start_;
+    for (int j = 0; j < hal::kThrusters; ++j) {
+      const int want = std::clamp(pending_[static_cast<std::size_t>(j)], 0, 1000000);
+      remaining_[static_cast<std::size_t>(j)] = static_cast<int>(std::max<hal::Millis>(0, want - late));
+    }
+  }
+  std::uint16_t mask = 0;
+  if (enabled_)
+    for (int j = 0; j < hal::kThrusters; ++j)
+      if (remaining_[static_cast<std::size_t>(j)] > 0) mask = static_cast<std::uint16_t>(mask | (1U << j));
+  mask_ = mask;
+  return mask_;
+}
+
+std::array<int, hal::kThrusters> Propulsion::take_used() {
+  const auto u = used_;
+  used_.fill(0);
+  return u;
+}
+
+}  // namespace spheres::exec

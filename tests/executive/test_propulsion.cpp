@@ -1,0 +1,80 @@
+// Propulsion task (4.1, B.2.4): on-time countdown, thrustersUsed, tankTime, and late ticks.
+#include <catch2/catch.hpp>
+
+#include "spheres/executive/propulsion.hpp"
+
+using spheres::exec::Propulsion;
+
+namespace {
+std::array<int, 12> times(std::initializer_list<std::pair<int, int>> id_ms) {
+  std::array<int, 12> a{};
+  for (auto [id, ms] : id_ms) a[static_cast<std::size_t>(id - 1)] = ms;
+  return a;
+}
+}  // namespace
+
+TEST_CASE("on-times count down at 1 kHz: a valve is open exactly its on-time", "[executive][propulsion]") {
+  Propulsion p;
+  // The 4.3.7 example: thrusters 1, 4, 12 for 50 ms, 7 for 100 ms, 8 and 9 for 35 ms.
+  p.command(times({{1, 50}, {4, 50}, {12, 50}, {7, 100}, {8, 35}, {9, 35}}), 1000);
+  std::array<int, 12> open_ms{};
+  for (spheres::hal::Millis t = 990; t < 1200; ++t) {
+    const auto mask = p.tick(t);
+    for (int j = 0; j < 12; ++j)
+      if ((mask >> j) & 1U) ++open_ms[static_cast<std::size_t>(j)];
+    if (t < 1000) REQUIRE(mask == 0);  // nothing before the command's period starts
+  }
+  REQUIRE(open_ms == times({{1, 50}, {4, 50}, {12, 50}, {7, 100}, {8, 35}, {9, 35}}));
+  REQUIRE(p.tank_time_ms() == 3 * 50 + 100 + 2 * 35);
+  REQUIRE(p.take_used() == times({{1, 50}, {4, 50}, {12, 50}, {7, 100}, {8, 35}, {9, 35}}));
+  REQUIRE(p.take_used() == std::array<int, 12>{});  // cleared by the reader
+  REQUIRE(p.stats().late_ticks == 0);
+}
+
+TEST_CASE("a new command replaces what remains of the previous one", "[executive][propulsion]") {
+  Propulsion p;
+  p.command(times({{3, 80}}), 0);
+  for (int t = 0; t < 50; ++t) p.tick(t);
+  p.command(times({{3, 10}, {10, 10}}), 50);
+  int open3 = 0, open10 = 0;
+  for (int t = 50; t < 200; ++t) {
+    const auto m = p.tick(t);
+    open3 += (m >> 2) & 1U;
+    open10 += (m >> 9) & 1U;
+  }
+  REQUIRE(open3 == 10);
+  REQUIRE(open10 == 10);
+}
+
+TEST_CASE("a late tick closes expired valves at once and records the overshoot", "[executive][propulsion]") {
+  Propulsion p;
+  p.command(times({{1, 30}, {2, 100}}), 0);
+  for (int t = 0; t <= 20; ++t) p.tick(t);   // 20 ms charged: 10 and 80 remain
+  // The thread stalls for 25 ms: the next tick is at t = 45.
+  const auto mask = p.tick(45);
+  REQUIRE((mask & 0b01) == 0);               // thruster 1 expired during the stall: closed now
+  REQUIRE((mask & 0b10) == 0b10);            // thruster 2 still has 55 ms
+  REQUIRE(p.remaining()[1] == 55);
+  REQUIRE(p.stats().late_ticks == 1);
+  REQUIRE(p.stats().max_gap_ms == 25);
+  REQUIRE(p.stats().overshoot_ms == 15);     // thruster 1 was open 25 ms with 10 ms left
+  REQUIRE(p.stats().max_overshoot_ms == 15);
+  // A command that reaches the propulsion task late is shortened by its lateness.
+  p.command(times({{5, 40}}), 50);
+  p.tick(60);
+  REQUIRE(p.remaining()[4] == 30);
+}
+
+TEST_CASE("disabled thrusters close within one tick and ignore commands", "[executive][propulsion]") {
+  Propulsion p;
+  p.command(times({{6, 500}}), 0);
+  p.tick(0);
+  REQUIRE(p.mask() == 0b100000);
+  p.set_enabled(false);
+  REQUIRE(p.tick(1) == 0);
+  p.command(times({{6, 500}}), 2);
+  REQUIRE(p.tick(2) == 0);
+  p.set_enabled(true);
+  p.command(times({{6, 5}}), 3);
+  REQUIRE(p.tick(3) == 0b100000);
+}
