@@ -1,0 +1,31 @@
+// Lockstep scheduler (DESIGN.md §3): virtual time, one thread, the same tasks as the real-time
+// scheduler in a fixed order each millisecond — hardware step (events), then for each vehicle in
+// id order: propulsion, PADS (if data waits), control (if its period is due), background (if due).
+// Nothing depends on the wall clock, so the same seed gives bit-identical runs, as fast as the
+// CPU allows.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "spheres/executive/tasks.hpp"
+
+namespace spheres::exec {
+
+class LockstepScheduler {
+ public:
+  LockstepScheduler(SimulatedHardware& hardware, std::vector<VehicleTasks*> vehicles);
+  /// Runs until `stop()` returns true (checked every millisecond) or `max_ms` have passed.
+  /// Returns the milliseconds run.
+  hal::Millis run(hal::Millis max_ms, const std::function<bool()>& stop);
+  /// Called every millisecond after the tasks (ground station, progress display, …).
+  void set_after_tick(std::function<void(hal::Millis)> f) { after_tick_ = std::move(f); }
+
+ private:
+  SimulatedHardware& hw_;
+  std::vector<VehicleTasks*> vehicles_;
+  std::vector<hal::Millis> next_control_;
+  std::function<void(hal::Millis)> after_tick_;
+};
+
+}  // namespace spheres::exec

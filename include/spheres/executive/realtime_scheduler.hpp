@@ -1,0 +1,76 @@
+// Real-time scheduler (DESIGN.md §3): one thread per task kind serving every vehicle, priorities
+// from kPriorityTable (SCHED_FIFO where permitted, else nice levels, with one clear notice),
+// memory locked, absolute-deadline sleeps on CLOCK_MONOTONIC, /dev/cpu_dma_latency held at 0
+// while running when writable (an idle vCPU otherwise halts and wakes late: MACHINE.md). Per task:
+// wake-up lateness, run time and overruns into each vehicle's TimingStats. An in-process plant, if
+// given, runs in its own thread above every flight task, stepping once per millisecond.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "spheres/executive/tasks.hpp"
+
+namespace spheres::exec {
+
+/// Wakes a data-triggered task: post() from the producer (never blocks), wait from the task.
+class Wakeup {
+ public:
+  Wakeup();
+  ~Wakeup();
+  Wakeup(const Wakeup&) = delete;
+  Wakeup& operator=(const Wakeup&) = delete;
+  void post();                          ///< async-signal-safe, wait-free for the caller
+  bool wait_for_ms(int timeout_ms);     ///< true when posted
+  std::int64_t first_post_ns() const { return first_post_ns_.load(std::memory_order_acquire); }
+  void clear_first_post() { first_post_ns_.store(0, std::memory_order_release); }
+
+ private:
+  void* sem_;  // sem_t, kept out of the header
+  std::atomic<std::int64_t> first_post_ns_{0};
+};
+
+struct RealtimeReport {
+  bool fifo = false;             ///< SCHED_FIFO granted
+  bool memory_locked = false;    ///< mlockall succeeded
+  bool dma_latency_held = false; ///< /dev/cpu_dma_latency held at 0
+  std::string notice;            ///< what was not permitted, said once
+};
+
+class RealtimeScheduler {
+ public:
+  /// `plant` may be null (hardware elsewhere: the HIL substitute). `pads_wakeup` is posted by the
+  /// vehicles' hardware listeners whenever PADS has work.
+  RealtimeScheduler(SimulatedHardware* plant, std::vector<VehicleTasks*> vehicles, Wakeup& pads_wakeup);
+  ~RealtimeScheduler();
+  /// Starts the threads, returns once `stop()` is true (polled every 10 ms from the calling thread,
+  /// which stays at normal priority) or `max_ms` of wall time have passed, then joins them.
+  void run(hal::Millis max_ms, const std::function<bool()>& stop);
+  const RealtimeReport& report() const { return report_; }
+  /// Test hook: called at the start of every job of a task (e.g. to inject a stall).
+  void set_job_hook(std::function<void(TaskId, int sphere)> hook) { hook_ = std::move(hook); }
+
+ private:
+  void plant_loop();
+  void propulsion_loop();
+  void pads_loop();
+  void control_loop();
+  void background_loop();
+  void set_priority(TaskId id, int fifo_priority, int nice);
+  hal::Millis hw_now() const;
+
+  SimulatedHardware* plant_;
+  std::vector<VehicleTasks*> vehicles_;
+  Wakeup& pads_wakeup_;
+  std::atomic<bool> running_{false};
+  std::atomic<hal::Millis> plant_now_{0};
+  std::int64_t epoch_ns_ = 0;  // CLOCK_MONOTONIC at start = onboard 0 when there is no plant
+  std::function<void(TaskId, int)> hook_;
+  RealtimeReport report_;
+  std::atomic<bool> fifo_failed_{false};
+};
+
+}  // namespace spheres::exec

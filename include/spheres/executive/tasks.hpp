@@ -1,0 +1,65 @@
+// The four flight tasks of one vehicle (Section 4.1; DESIGN.md §3) as a scheduler sees them, and
+// the one priority table every scheduler uses (highest first, as the DSP interrupts were):
+//   propulsion 1 kHz > PADS (data-triggered by each IMU sample and each ToF frame)
+//   > control (controlFrequency, changeable at run time) > background (radio, housekeeping
+//   messages, telemetry, PADS master's IR schedule).
+// The schedulers (lockstep and real time) call the same task functions; only when differs.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "spheres/executive/timing_stats.hpp"
+#include "spheres/hal/types.hpp"
+
+namespace spheres::exec {
+
+enum class TaskId : int { Propulsion = 0, Pads = 1, Control = 2, Background = 3 };
+constexpr int kTaskCount = 4;
+
+struct TaskPriority {
+  TaskId id;
+  const char* name;
+  int fifo_priority;  ///< SCHED_FIFO priority where permitted
+  int nice;           ///< fallback niceness otherwise
+  int period_ms;      ///< 0: data-triggered; for control: the default (controlFrequency can change it)
+};
+
+/// The one priority table (PX4 style): every thread's priority comes from here.
+constexpr std::array<TaskPriority, kTaskCount> kPriorityTable = {{
+    {TaskId::Propulsion, "propulsion", 80, -15, 1},
+    {TaskId::Pads, "pads", 70, -10, 0},
+    {TaskId::Control, "control", 60, -5, 100},
+    {TaskId::Background, "background", 50, 0, 10},
+}};
+/// The in-process plant stands for the hardware: it runs above every flight task.
+constexpr int kPlantFifoPriority = 85;
+
+constexpr const char* task_name(TaskId id) { return kPriorityTable[static_cast<std::size_t>(id)].name; }
+
+class VehicleTasks {
+ public:
+  virtual ~VehicleTasks() = default;
+  virtual int sphere_id() const = 0;
+  /// Propulsion tick of millisecond `now_ms` (onboard clock).
+  virtual void propulsion_task(hal::Millis now_ms) = 0;
+  /// True when an IMU sample or a ToF frame is waiting for the PADS task.
+  virtual bool pads_has_work() const = 0;
+  virtual void pads_task(hal::Millis now_ms) = 0;
+  /// Current control period (1/controlFrequency) [ms].
+  virtual int control_period_ms() const = 0;
+  virtual void control_task(hal::Millis now_ms) = 0;
+  virtual void background_task(hal::Millis now_ms) = 0;
+  /// Timing figures per task, written by the scheduler.
+  virtual TimingStats& timing(TaskId id) = 0;
+};
+
+/// What the lockstep scheduler steps between task events (the plant, in simulation).
+class SimulatedHardware {
+ public:
+  virtual ~SimulatedHardware() = default;
+  virtual void step_1ms() = 0;            ///< advance, deliver the events of that millisecond
+  virtual hal::Millis now_ms() const = 0;
+};
+
+}  // namespace spheres::exec

@@ -1,0 +1,91 @@
+// Telemetry (DESIGN.md §9, 5.2.5): the control task writes one fixed-size record per control
+// period into a lock-free ring; the background task drains the ring to the sinks — a CSV file per
+// begin-test and an in-memory sink for tests. A full ring drops the record and counts it; a task
+// never blocks on telemetry.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "spheres/model/state.hpp"
+#include "spheres/util/spsc_ring.hpp"
+
+namespace spheres::exec {
+
+enum TelemetryFlag : std::uint32_t {
+  kFlagControlEnabled = 1U << 0,   ///< ctrl.fDoControl
+  kFlagThrustersEnabled = 1U << 1,
+  kFlagTestRunning = 1U << 2,
+  kFlagTestDone = 1U << 3,         ///< nulling residual velocity after the test
+  kFlagStationKeeping = 1U << 4,
+  kFlagLeftVolume = 1U << 5,
+  kFlagAborted = 1U << 6,
+  kFlagManeuverTerminated = 1U << 7,
+  kFlagGlobalFix = 1U << 8,        ///< the estimator has had a global update
+};
+
+struct TelemetryRecord {
+  double time = 0.0;             ///< test-bed time [s]
+  double test_time = 0.0;
+  double maneuver_time = 0.0;
+  std::uint8_t sphere = 0;
+  std::uint8_t test = 0;
+  std::uint8_t maneuver = 0;
+  std::uint32_t flags = 0;
+  std::array<double, kStateSize> estimate{};
+  std::array<double, kStateSize> target{};
+  std::array<double, kStateSize> error{};
+  std::array<double, kControlSize> control{};
+  std::array<std::int16_t, 12> on_ms{};
+  bool has_truth = false;
+  std::array<double, kStateSize> truth{};  ///< simulation only
+};
+
+using TelemetryRing = util::SpscRing<TelemetryRecord, 1024>;
+
+class TelemetrySink {
+ public:
+  virtual ~TelemetrySink() = default;
+  virtual void begin_test(int sphere, int test) = 0;
+  virtual void write(const TelemetryRecord& r) = 0;
+  virtual void flush() = 0;
+  virtual void close() = 0;
+};
+
+/// Keeps everything in memory (tests).
+class MemorySink final : public TelemetrySink {
+ public:
+  void begin_test(int sphere, int test) override { tests.emplace_back(sphere, test); }
+  void write(const TelemetryRecord& r) override { records.push_back(r); }
+  void flush() override {}
+  void close() override {}
+  std::vector<std::pair<int, int>> tests;
+  std::vector<TelemetryRecord> records;
+};
+
+/// One CSV file per begin-test: <dir>/sphere<S>_test<T>_<n>.csv (n counts repeats of a test),
+/// header of named columns, flushed on flush() and closed on close() or destruction.
+class CsvSink final : public TelemetrySink {
+ public:
+  explicit CsvSink(std::string directory);
+  ~CsvSink() override;
+  CsvSink(const CsvSink&) = delete;
+  CsvSink& operator=(const CsvSink&) = delete;
+  void begin_test(int sphere, int test) override;
+  void write(const TelemetryRecord& r) override;
+  void flush() override;
+  void close() override;
+  const std::vector<std::string>& files() const { return files_; }
+  static std::string header();
+
+ private:
+  std::string dir_;
+  std::FILE* file_ = nullptr;
+  std::vector<std::string> files_;
+  int count_ = 0;
+};
+
+}  // namespace spheres::exec

@@ -1,0 +1,209 @@
+#include "spheres/executive/realtime_scheduler.hpp"
+
+#include <fcntl.h>
+#include <pthread.h>
+#include <sched.h>
+#include <semaphore.h>
+#include <sys/mman.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+
+namespace spheres::exec {
+namespace {
+
+std::int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+void sleep_until_ns(std::int64_t t) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(t / 1000000000LL);
+  ts.tv_nsec = static_cast<long>(t % 1000000000LL);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+}  // namespace
+
+Wakeup::Wakeup() : sem_(new sem_t) { sem_init(static_cast<sem_t*>(sem_), 0, 0); }
+Wakeup::~Wakeup() {
+  sem_destroy(static_cast<sem_t*>(sem_));
+  delete static_cast<sem_t*>(sem_);
+}
+void Wakeup::post() {
+  std::int64_t expected = 0;
+  first_post_ns_.compare_exchange_strong(expected, mono_ns(), std::memory_order_acq_rel);
+  sem_post(static_cast<sem_t*>(sem_));
+}
+bool Wakeup::wait_for_ms(int timeout_ms) {
+  const std::int64_t t = mono_ns() + static_cast<std::int64_t>(timeout_ms) * 1000000LL;
+  timespec ts{};
+  // sem_timedwait takes CLOCK_REALTIME; use the monotonic variant (glibc ≥ 2.30).
+  ts.tv_sec = static_cast<time_t>(t / 1000000000LL);
+  ts.tv_nsec = static_cast<long>(t % 1000000000LL);
+  while (true) {
+    const int r = sem_clockwait(static_cast<sem_t*>(sem_), CLOCK_MONOTONIC, &ts);
+    if (r == 0) return true;
+    if (errno != EINTR) return false;
+  }
+}
+
+RealtimeScheduler::RealtimeScheduler(SimulatedHardware* plant, std::vector<VehicleTasks*> vehicles, Wakeup& w)
+    : plant_(plant), vehicles_(std::move(vehicles)), pads_wakeup_(w) {}
+
+RealtimeScheduler::~RealtimeScheduler() = default;
+
+hal::Millis RealtimeScheduler::hw_now() const {
+  if (plant_) return plant_now_.load(std::memory_order_acquire);
+  return (mono_ns() - epoch_ns_) / 1000000LL;
+}
+
+void RealtimeScheduler::set_priority(TaskId, int fifo_priority, int nice) {
+  sched_param sp{};
+  sp.sched_priority = fifo_priority;
+  if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
+    fifo_failed_.store(true);
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice);
+  }
+}
+
+void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& stop) {
+  report_ = RealtimeReport{};
+  report_.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+  int dma_fd = open("/dev/cpu_dma_latency", O_WRONLY);
+  if (dma_fd >= 0) {
+    const std::int32_t zero = 0;
+    report_.dma_latency_held = write(dma_fd, &zero, sizeof(zero)) == static_cast<ssize_t>(sizeof(zero));
+  }
+  epoch_ns_ = mono_ns();
+  if (plant_) plant_now_.store(plant_->now_ms());
+  running_.store(true);
+  fifo_failed_.store(false);
+  std::vector<std::thread> threads;
+  if (plant_) threads.emplace_back([this] { plant_loop(); });
+  threads.emplace_back([this] { propulsion_loop(); });
+  threads.emplace_back([this] { pads_loop(); });
+  threads.emplace_back([this] { control_loop(); });
+  threads.emplace_back([this] { background_loop(); });
+
+  const std::int64_t t_end = epoch_ns_ + max_ms * 1000000LL;
+  while (mono_ns() < t_end && !(stop && stop())) sleep_until_ns(mono_ns() + 10000000LL);
+  running_.store(false);
+  pads_wakeup_.post();
+  for (auto& t : threads) t.join();
+  if (dma_fd >= 0) close(dma_fd);
+  if (report_.memory_locked) munlockall();
+  report_.fifo = !fifo_failed_.load();
+  if (!report_.fifo)
+    report_.notice = "SCHED_FIFO not permitted here: tasks ran at nice levels (timing is not real-time grade)";
+}
+
+void RealtimeScheduler::plant_loop() {
+  set_priority(TaskId::Propulsion, kPlantFifoPriority, -20);
+  std::int64_t deadline = epoch_ns_;
+  while (running_.load(std::memory_order_acquire)) {
+    deadline += 1000000LL;
+    sleep_until_ns(deadline);
+    // Real time: the plant keeps up with the wall clock, catching up after a stall.
+    while (running_.load(std::memory_order_relaxed) && plant_->now_ms() * 1000000LL < mono_ns() - epoch_ns_) {
+      plant_->step_1ms();
+      plant_now_.store(plant_->now_ms(), std::memory_order_release);
+    }
+  }
+}
+
+void RealtimeScheduler::propulsion_loop() {
+  const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Propulsion)];
+  set_priority(TaskId::Propulsion, pr.fifo_priority, pr.nice);
+  std::int64_t deadline = epoch_ns_;
+  while (running_.load(std::memory_order_acquire)) {
+    deadline += 1000000LL;
+    sleep_until_ns(deadline);
+    const std::int64_t start = mono_ns();
+    const hal::Millis now = hw_now();
+    for (VehicleTasks* v : vehicles_) {
+      if (hook_) hook_(TaskId::Propulsion, v->sphere_id());
+      v->propulsion_task(now);
+    }
+    const std::int64_t end = mono_ns();
+    const bool overrun = end > deadline + 1000000LL;
+    for (VehicleTasks* v : vehicles_) v->timing(TaskId::Propulsion).record(start - deadline, end - start, overrun);
+    if (end > deadline + 1000000LL) deadline = end - (end - epoch_ns_) % 1000000LL;  // skip missed ticks: the next tick charges them
+  }
+}
+
+void RealtimeScheduler::pads_loop() {
+  const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Pads)];
+  set_priority(TaskId::Pads, pr.fifo_priority, pr.nice);
+  while (running_.load(std::memory_order_acquire)) {
+    if (!pads_wakeup_.wait_for_ms(20)) continue;
+    while (pads_wakeup_.wait_for_ms(0)) {  // collapse queued posts: one job drains everything
+    }
+    const std::int64_t posted = pads_wakeup_.first_post_ns();
+    pads_wakeup_.clear_first_post();
+    const std::int64_t start = mono_ns();
+    const hal::Millis now = hw_now();
+    for (VehicleTasks* v : vehicles_) {
+      if (!v->pads_has_work()) continue;
+      if (hook_) hook_(TaskId::Pads, v->sphere_id());
+      const std::int64_t t0 = mono_ns();
+      v->pads_task(now);
+      const std::int64_t t1 = mono_ns();
+      // Overrun: from the event to the end of its job took longer than an IMU period (10 ms).
+      const bool overrun = posted > 0 && t1 - posted > 10000000LL;
+      v->timing(TaskId::Pads).record(posted > 0 ? start - posted : 0, t1 - t0, overrun);
+    }
+  }
+}
+
+void RealtimeScheduler::control_loop() {
+  const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Control)];
+  set_priority(TaskId::Control, pr.fifo_priority, pr.nice);
+  std::vector<std::int64_t> next(vehicles_.size(), epoch_ns_);
+  while (running_.load(std::memory_order_acquire)) {
+    const std::int64_t wake = *std::min_element(next.begin(), next.end());
+    sleep_until_ns(wake);
+    for (std::size_t i = 0; i < vehicles_.size(); ++i) {
+      if (mono_ns() < next[i]) continue;
+      VehicleTasks& v = *vehicles_[i];
+      const std::int64_t start = mono_ns();
+      if (hook_) hook_(TaskId::Control, v.sphere_id());
+      v.control_task(hw_now());
+      const std::int64_t end = mono_ns();
+      const std::int64_t period = static_cast<std::int64_t>(v.control_period_ms()) * 1000000LL;
+      const bool overrun = end > next[i] + period;
+      v.timing(TaskId::Control).record(start - next[i], end - start, overrun);
+      next[i] += period;
+      if (next[i] <= end) next[i] = end + period - (end - next[i]) % period;  // skip missed periods
+    }
+  }
+}
+
+void RealtimeScheduler::background_loop() {
+  const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Background)];
+  set_priority(TaskId::Background, pr.fifo_priority, pr.nice);
+  const std::int64_t period = static_cast<std::int64_t>(pr.period_ms) * 1000000LL;
+  std::int64_t deadline = epoch_ns_;
+  while (running_.load(std::memory_order_acquire)) {
+    deadline += period;
+    sleep_until_ns(deadline);
+    const std::int64_t start = mono_ns();
+    for (VehicleTasks* v : vehicles_) {
+      if (hook_) hook_(TaskId::Background, v->sphere_id());
+      v->background_task(hw_now());
+    }
+    const std::int64_t end = mono_ns();
+    for (VehicleTasks* v : vehicles_) v->timing(TaskId::Background).record(start - deadline, end - start, end > deadline + period);
+    if (end > deadline + period) deadline = end - (end - epoch_ns_) % period;
+  }
+}
+
+}  // namespace spheres::exec

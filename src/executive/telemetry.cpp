@@ -1,0 +1,61 @@
+#include "spheres/executive/telemetry.hpp"
+
+#include <filesystem>
+#include <stdexcept>
+
+namespace spheres::exec {
+namespace {
+const char* kStateNames[kStateSize] = {"x", "y", "z", "vx", "vy", "vz", "q1", "q2", "q3", "q4", "wx", "wy", "wz"};
+}
+
+CsvSink::CsvSink(std::string directory) : dir_(std::move(directory)) { std::filesystem::create_directories(dir_); }
+
+CsvSink::~CsvSink() { close(); }
+
+std::string CsvSink::header() {
+  std::string h = "time,sphere,test,maneuver,test_time,maneuver_time,flags";
+  for (const char* prefix : {"est_", "tgt_", "err_"})
+    for (const char* n : kStateNames) h += std::string(",") + prefix + n;
+  for (const char* n : {"fx", "fy", "fz", "tx", "ty", "tz"}) h += std::string(",u_") + n;
+  for (int i = 1; i <= 12; ++i) h += ",on" + std::to_string(i);
+  for (const char* n : kStateNames) h += std::string(",true_") + n;
+  return h;
+}
+
+void CsvSink::begin_test(int sphere, int test) {
+  close();
+  const std::string path = dir_ + "/sphere" + std::to_string(sphere) + "_test" + std::to_string(test) + "_" +
+                           std::to_string(++count_) + ".csv";
+  file_ = std::fopen(path.c_str(), "w");
+  if (!file_) throw std::runtime_error("cannot write telemetry file " + path);
+  files_.push_back(path);
+  std::fprintf(file_, "%s\n", header().c_str());
+}
+
+void CsvSink::write(const TelemetryRecord& r) {
+  if (!file_) return;
+  std::fprintf(file_, "%.3f,%d,%d,%d,%.3f,%.3f,%u", r.time, r.sphere, r.test, r.maneuver, r.test_time, r.maneuver_time,
+               r.flags);
+  for (const auto* a : {&r.estimate, &r.target, &r.error})
+    for (double x : *a) std::fprintf(file_, ",%.6g", x);
+  for (double x : r.control) std::fprintf(file_, ",%.6g", x);
+  for (auto ms : r.on_ms) std::fprintf(file_, ",%d", ms);
+  for (double x : r.truth) {
+    if (r.has_truth) std::fprintf(file_, ",%.6g", x);
+    else std::fprintf(file_, ",");
+  }
+  std::fprintf(file_, "\n");
+}
+
+void CsvSink::flush() {
+  if (file_) std::fflush(file_);
+}
+
+void CsvSink::close() {
+  if (file_) {
+    std::fclose(file_);
+    file_ = nullptr;
+  }
+}
+
+}  // namespace spheres::exec
