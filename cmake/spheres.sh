@@ -17,6 +17,7 @@ PACKAGES=(
   libfastrtps-dev libfastcdr-dev fastddsgen
   catch2 libyaml-cpp-dev libmuparser-dev
   libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
+  python3 python3-matplotlib
 )
 
 install_deps() {
