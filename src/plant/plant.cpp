@@ -29,6 +29,7 @@ struct Plant::SphereSim {
   hal::HardwareListener* listener = nullptr;
 
   util::SpscRing<hal::ValveCommand, kValveQueue> valve_queue;
+  util::SpscRing<hal::RadioPacket, 64> radio_out;  // flight software → radio, taken at the next step
   std::array<ValveSwitch, kSwitchLog> switch_log{};
   std::uint64_t switches = 0;
   std::atomic<bool> flash_requested{false};
@@ -48,16 +49,18 @@ struct Plant::SphereSim {
 class Plant::InProcessHardware final : public hal::Hardware {
  public:
   InProcessHardware(Plant& plant, SphereSim& sphere) : plant_(plant), sphere_(sphere) {}
-  hal::Micros now_us() const override { return plant_.tick_ * 1000; }
+  hal::Micros now_us() const override { return plant_.tick() * 1000; }
   void set_listener(hal::HardwareListener* listener) override { sphere_.listener = listener; }
   void set_valves(const hal::ValveCommand& cmd) override {
     if (!sphere_.valve_queue.push(cmd)) ++plant_.counters_.valve_commands_dropped;
   }
   void request_ir_flash() override { sphere_.flash_requested.store(true, std::memory_order_release); }
+  // The flight software's thread only queues; the plant's thread puts packets on the air at the
+  // start of its next step, so the channels have one thread (real time) and a fixed order (lockstep).
   bool radio_send(const hal::RadioPacket& packet) override {
     hal::RadioPacket p = packet;
     p.from = static_cast<std::uint8_t>(sphere_.id);  // the radio knows who it belongs to
-    return plant_.radio(p.channel).send(p, plant_.time());
+    return sphere_.radio_out.push(p);
   }
 
  private:
@@ -143,10 +146,10 @@ void Plant::apply_valves() {
     hal::ValveCommand cmd;
     // Commands due at or before this tick take effect now, in order; later ones wait.
     while (const hal::ValveCommand* next = s.valve_queue.peek()) {
-      if (next->at_ms > tick_) break;
+      if (next->at_ms > tick()) break;
       s.valve_queue.pop(cmd);
       if (cmd.open_mask != s.thrusters.valve_mask() || s.switches == 0) {
-        s.switch_log[s.switches % kSwitchLog] = ValveSwitch{cmd.at_ms, tick_, cmd.open_mask};
+        s.switch_log[s.switches % kSwitchLog] = ValveSwitch{cmd.at_ms, tick(), cmd.open_mask};
         ++s.switches;
       }
       s.thrusters.command(cmd.open_mask, t);
@@ -166,9 +169,9 @@ void Plant::start_flash(int master_id) {
   ++counters_.flashes;
   for (auto& s : spheres_) {  // the omnidirectional IR flash reaches every sphere at once
     s->ir_pending = true;
-    s->ir = hal::IrEvent{tick_ * 1000, static_cast<std::int8_t>(master_id)};
+    s->ir = hal::IrEvent{tick() * 1000, static_cast<std::int8_t>(master_id)};
     s->frame = hal::TofFrame{};
-    s->frame.flash_t_us = tick_ * 1000;
+    s->frame.flash_t_us = tick() * 1000;
   }
 }
 
@@ -197,6 +200,10 @@ void Plant::ping(int tx) {
 void Plant::step() {
   const double t0 = time();
   apply_valves();
+  for (auto& s : spheres_) {
+    hal::RadioPacket p;
+    while (s->radio_out.pop(p)) radio(p.channel).send(p, t0);
+  }
   for (auto& s : spheres_) {
     if (s->flash_requested.exchange(false, std::memory_order_acq_rel)) {
       if (flash_active_) ++counters_.flashes_ignored;
@@ -227,11 +234,11 @@ void Plant::step() {
     }
   }
   world_.step(kStep);
-  ++tick_;
+  tick_.fetch_add(1, std::memory_order_release);
   ++counters_.steps;
 
   // Sensors at the new time.
-  const hal::Micros now_us = tick_ * 1000;
+  const hal::Micros now_us = tick() * 1000;
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
     if (now_us >= s.next_imu_us) {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -51,8 +52,8 @@ class Plant {
   /// Advances whole milliseconds until time() >= t.
   void run_until(double t);
 
-  std::int64_t tick() const { return tick_; }   ///< ms since start
-  double time() const { return static_cast<double>(tick_) * kStep; }
+  std::int64_t tick() const { return tick_.load(std::memory_order_acquire); }   ///< ms since start
+  double time() const { return static_cast<double>(tick()) * kStep; }
   const PlantScenario& scenario() const { return scenario_; }
   int sphere_count() const { return static_cast<int>(spheres_.size()); }
   bool has_sphere(int id) const;
@@ -89,7 +90,7 @@ class Plant {
   RadioChannel sts_, stl_;
   std::vector<std::unique_ptr<SphereSim>> spheres_;
   hal::HardwareListener* ground_listener_ = nullptr;
-  std::int64_t tick_ = 0;
+  std::atomic<std::int64_t> tick_{0};  // read by flight threads in real time (their clock)
   PlantCounters counters_;
 
   // The flash in progress: pings still to send and when its frames are complete.
