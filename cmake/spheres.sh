@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One entry point for developers and CI (README "Quick start").
-#   cmake/spheres.sh main    install missing Debian packages, build, run the main job
+#   cmake/spheres.sh main    install missing Debian packages, build, fly example 2 and plot it
 #   cmake/spheres.sh test    install missing Debian packages, build, run every test (CTest)
 #   cmake/spheres.sh asan    the same suite built with AddressSanitizer + UBSan (build-asan/)
 #   cmake/spheres.sh deps    only install missing packages
@@ -53,7 +53,8 @@ case "${1:-}" in
   main)
     install_deps
     build build
-    ./build/apps/sphere_sim/sphere_sim inspect vehicle flight
+    ./build/apps/sphere_sim/sphere_sim run config/tests/example2_formation.yaml --out out/example2_formation
+    /usr/bin/python3 apps/plot_telemetry.py out/example2_formation
     ;;
   test)
     install_deps

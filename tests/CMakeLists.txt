@@ -28,9 +28,48 @@ spheres_test_folder(test_gnc gnc spheres_gnc)
 spheres_test_folder(test_plant plant spheres_plant)
 spheres_test_folder(test_estimation estimation spheres_estimation spheres_plant)
 spheres_test_folder(test_sci sci spheres_gnc)
-spheres_test_folder(test_executive executive spheres_executive spheres_plant)
+spheres_test_folder(test_executive executive spheres_executive spheres_plant spheres_simulation)
 spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json)
 if(TARGET test_apps)
   target_compile_definitions(test_apps PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
   add_dependencies(test_apps sphere_sim)
 endif()
+
+# --- test_sci settings (SCI issue) ---------------------------------------------------------------
+# The loader tests dlopen the example plugin and the broken fixture plugins built in
+# src/gnc/plugins/; test_sci runs `sphere_sim validate`; the module authoring kit is checked by
+# installing into a temporary prefix and building cmake/plugin_template against it out of tree.
+if(TARGET test_sci)
+  set(_sci_plugins spheres_mix_com spheres_test_plugin_no_entry spheres_test_plugin_abi spheres_test_plugin_failing)
+  add_dependencies(test_sci ${_sci_plugins} sphere_sim)
+  target_link_libraries(test_sci PRIVATE spheres_plant)  # only to compare the table key lists
+  target_compile_definitions(test_sci PRIVATE
+    SPHERES_EXAMPLE_PLUGIN="$<TARGET_FILE:spheres_mix_com>"
+    SPHERES_TEST_PLUGIN_NO_ENTRY="$<TARGET_FILE:spheres_test_plugin_no_entry>"
+    SPHERES_TEST_PLUGIN_ABI="$<TARGET_FILE:spheres_test_plugin_abi>"
+    SPHERES_TEST_PLUGIN_FAILING="$<TARGET_FILE:spheres_test_plugin_failing>"
+    SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
+  add_test(NAME sci_authoring_kit
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                   -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/sci_kit -DGENERATOR=${CMAKE_GENERATOR}
+                   -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+                   -P ${PROJECT_SOURCE_DIR}/cmake/plugin_template/kit_test.cmake)
+  set_tests_properties(sci_authoring_kit PROPERTIES TIMEOUT 600 LABELS "sci;install")
+  # The per-kind contexts reject a forbidden write at compile time (module.hpp static_asserts).
+  add_test(NAME sci_context_rejects_forbidden_write
+           COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -I${PROJECT_SOURCE_DIR}/include
+                   -I${EIGEN3_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/sci/compile_fail/terminator_writes_control.cpp)
+  set_tests_properties(sci_context_rejects_forbidden_write PROPERTIES LABELS "sci"
+    PASS_REGULAR_EXPRESSION "only controller and multi-type modules write the control array")
+endif()
+
+# The plot script on a real run's telemetry (Debian's python3-matplotlib).
+add_test(NAME apps:plot_telemetry
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/plot_telemetry_test.sh $<TARGET_FILE:sphere_sim>
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(apps:plot_telemetry PROPERTIES TIMEOUT 120)
+
+# SIGINT stops a real-time run cleanly (files flushed and closed, exit 1).
+add_test(NAME apps:run_sigint
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_sigint_test.sh $<TARGET_FILE:sphere_sim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(apps:run_sigint PROPERTIES TIMEOUT 60)

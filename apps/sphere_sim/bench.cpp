@@ -8,6 +8,7 @@ void add_bench_command(CLI::App& app, Action& action) {
   auto* bench = app.add_subcommand("bench", "Benchmarks that print figures");
   bench->require_subcommand(1);
   add_bench_plant_command(*bench, action);
+  add_bench_pads_command(*bench, action);
 }
 
 }  // namespace spheres::app

@@ -1,6 +1,7 @@
 // sphere_sim: command-line front end of the spheres simulation.
 //   sphere_sim inspect vehicle <flight|prototype|PATH> [--thrust N] [--com X Y Z] [--json]
 //   sphere_sim bench plant [--spheres N] [--seconds S] [--json]
+//   sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--quiet]
 // Exit codes: 0 success, 1 a run did not finish, 2 bad input (with a one-line message naming
 // file, line and key).
 #include <cstdio>
@@ -19,6 +20,8 @@ int main(int argc, char** argv) {
   Action action;
   add_inspect_command(app, action);
   add_bench_command(app, action);
+  add_validate_command(app, action);
+  add_run_command(app, action);
 
   try {
     app.parse(argc, argv);

@@ -134,8 +134,11 @@ void RealtimeScheduler::propulsion_loop() {
       v->propulsion_task(now);
     }
     const std::int64_t end = mono_ns();
-    const bool overrun = end > deadline + 1000000LL;
-    for (VehicleTasks* v : vehicles_) v->timing(TaskId::Propulsion).record(start - deadline, end - start, overrun);
+    const bool overrun = end > deadline + 1000000LL || end - start > pr.budget_us * 1000LL;
+    for (VehicleTasks* v : vehicles_) {
+      v->timing(TaskId::Propulsion).record(start - deadline, end - start, overrun);
+      if (overrun) v->on_overrun(TaskId::Propulsion);
+    }
     if (end > deadline + 1000000LL) deadline = end - (end - epoch_ns_) % 1000000LL;  // skip missed ticks: the next tick charges them
   }
 }
@@ -157,9 +160,10 @@ void RealtimeScheduler::pads_loop() {
       const std::int64_t t0 = mono_ns();
       v->pads_task(now);
       const std::int64_t t1 = mono_ns();
-      // Overrun: from the event to the end of its job took longer than an IMU period (10 ms).
-      const bool overrun = posted > 0 && t1 - posted > 10000000LL;
+      // Overrun: over budget, or the event waited past an IMU period (10 ms) for its job to end.
+      const bool overrun = t1 - t0 > pr.budget_us * 1000LL || (posted > 0 && t1 - posted > 10000000LL);
       v->timing(TaskId::Pads).record(posted > 0 ? start - posted : 0, t1 - t0, overrun);
+      if (overrun) v->on_overrun(TaskId::Pads);
     }
   }
 }
@@ -179,8 +183,9 @@ void RealtimeScheduler::control_loop() {
       v.control_task(hw_now());
       const std::int64_t end = mono_ns();
       const std::int64_t period = static_cast<std::int64_t>(v.control_period_ms()) * 1000000LL;
-      const bool overrun = end > next[i] + period;
+      const bool overrun = end > next[i] + period || end - start > pr.budget_us * 1000LL;
       v.timing(TaskId::Control).record(start - next[i], end - start, overrun);
+      if (overrun) v.on_overrun(TaskId::Control);
       next[i] += period;
       if (next[i] <= end) next[i] = end + period - (end - next[i]) % period;  // skip missed periods
     }
@@ -201,7 +206,11 @@ void RealtimeScheduler::background_loop() {
       v->background_task(hw_now());
     }
     const std::int64_t end = mono_ns();
-    for (VehicleTasks* v : vehicles_) v->timing(TaskId::Background).record(start - deadline, end - start, end > deadline + period);
+    const bool overrun = end > deadline + period || end - start > pr.budget_us * 1000LL;
+    for (VehicleTasks* v : vehicles_) {
+      v->timing(TaskId::Background).record(start - deadline, end - start, overrun);
+      if (overrun) v->on_overrun(TaskId::Background);
+    }
     if (end > deadline + period) deadline = end - (end - epoch_ns_) % period;
   }
 }

@@ -13,11 +13,12 @@ CsvSink::CsvSink(std::string directory) : dir_(std::move(directory)) { std::file
 CsvSink::~CsvSink() { close(); }
 
 std::string CsvSink::header() {
-  std::string h = "time,sphere,test,maneuver,test_time,maneuver_time,flags";
+  std::string h = "time,command_ms,sphere,test,maneuver,test_time,maneuver_time,flags";
   for (const char* prefix : {"est_", "tgt_", "err_"})
     for (const char* n : kStateNames) h += std::string(",") + prefix + n;
   for (const char* n : {"fx", "fy", "fz", "tx", "ty", "tz"}) h += std::string(",u_") + n;
   for (int i = 1; i <= 12; ++i) h += ",on" + std::to_string(i);
+  for (const char* t : {"propulsion", "pads", "control", "background"}) h += std::string(",overruns_") + t;
   for (const char* n : kStateNames) h += std::string(",true_") + n;
   return h;
 }
@@ -34,12 +35,13 @@ void CsvSink::begin_test(int sphere, int test) {
 
 void CsvSink::write(const TelemetryRecord& r) {
   if (!file_) return;
-  std::fprintf(file_, "%.3f,%d,%d,%d,%.3f,%.3f,%u", r.time, r.sphere, r.test, r.maneuver, r.test_time, r.maneuver_time,
-               r.flags);
+  std::fprintf(file_, "%.3f,%lld,%d,%d,%d,%.3f,%.3f,%u", r.time, static_cast<long long>(r.command_ms), r.sphere, r.test,
+               r.maneuver, r.test_time, r.maneuver_time, r.flags);
   for (const auto* a : {&r.estimate, &r.target, &r.error})
     for (double x : *a) std::fprintf(file_, ",%.6g", x);
   for (double x : r.control) std::fprintf(file_, ",%.6g", x);
   for (auto ms : r.on_ms) std::fprintf(file_, ",%d", ms);
+  for (auto n : r.overruns) std::fprintf(file_, ",%u", n);
   for (double x : r.truth) {
     if (r.has_truth) std::fprintf(file_, ",%.6g", x);
     else std::fprintf(file_, ",");

@@ -1,7 +1,25 @@
-# spheres_gnc: guidance, navigation-independent control math and the SCI (DESIGN.md §4).
-# For now: thruster mixing (Section 2.3) and pulse modulation (Section 2.2).
+# spheres_gnc: control math and the Standard Control Interface (DESIGN.md §4):
+# thruster mixing (Section 2.3), pulse modulation (Section 2.2), SCI modules, registry, plugin
+# loader, maneuver tables and the maneuver runner (Ch. 4.3-4.5, App. B.3).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MUPARSER REQUIRED IMPORTED_TARGET muparser)
+
 add_library(spheres_gnc
   thruster_mixing.cpp
-  pulse_modulation.cpp)
+  pulse_modulation.cpp
+  sci_registry.cpp
+  sci_modules_motion.cpp
+  sci_modules_flow.cpp
+  sci_expression.cpp
+  sci_table.cpp
+  sci_runner.cpp)
 add_library(spheres::gnc ALIAS spheres_gnc)
-target_link_libraries(spheres_gnc PUBLIC spheres_core PRIVATE spheres_build_flags)
+target_link_libraries(spheres_gnc PUBLIC spheres_core PRIVATE PkgConfig::MUPARSER ${CMAKE_DL_LIBS} spheres_build_flags)
+# Plugins link this archive; GCC's STB_GNU_UNIQUE statics (from Eigen's inline code) would make
+# every such plugin impossible to unload (see plugins/CMakeLists.txt).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(spheres_gnc PRIVATE -fno-gnu-unique)
+endif()
+
+# Plugins: the example shipped with the SCI, and (with the tests) the broken ones the loader tests use.
+add_subdirectory(plugins)

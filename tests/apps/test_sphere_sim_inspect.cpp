@@ -1,6 +1,4 @@
 // End-to-end: the sphere_sim binary, as a user runs it.
-#include <sys/wait.h>
-
 #include <array>
 #include <cstdio>
 #include <string>
@@ -9,25 +7,14 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "../support/run_command.hpp"
 #include "../support/temp_file.hpp"
 
 namespace {
 
-struct Result {
-  int exit_code;
-  std::string out;  // stdout and stderr together
-};
+using Result = spheres::test::CommandResult;
 
-Result run(const std::string& args) {
-  const std::string cmd = std::string(SPHERE_SIM_EXE) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), static_cast<int>(buf.size()), p)) out += buf.data();
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+Result run(const std::string& args) { return spheres::test::run_command(std::string(SPHERE_SIM_EXE) + " " + args); }
 
 nlohmann::json run_json(const std::string& args) {
   const Result r = run(args);

@@ -6,6 +6,9 @@
 
 #include "alloc_guard.hpp"
 
+// GCC cannot see that these new/delete pairs match (both are malloc/free here).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void* operator new(std::size_t n) {
   if (spheres::test::AllocCounter::armed().load(std::memory_order_relaxed)) ++spheres::test::AllocCounter::count();
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -16,3 +19,4 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop

@@ -4,6 +4,8 @@
 //   > control (controlFrequency, changeable at run time) > background (radio, housekeeping
 //   messages, telemetry, PADS master's IR schedule).
 // The schedulers (lockstep and real time) call the same task functions; only when differs.
+// An overrun (F Prime's "slip") is a job that ran longer than its budget or was released a whole
+// period late; each is counted per task.
 #pragma once
 
 #include <array>
@@ -23,14 +25,15 @@ struct TaskPriority {
   int fifo_priority;  ///< SCHED_FIFO priority where permitted
   int nice;           ///< fallback niceness otherwise
   int period_ms;      ///< 0: data-triggered; for control: the default (controlFrequency can change it)
+  int budget_us;      ///< run-time budget of one job: a job that runs longer is an overrun
 };
 
 /// The one priority table (PX4 style): every thread's priority comes from here.
 constexpr std::array<TaskPriority, kTaskCount> kPriorityTable = {{
-    {TaskId::Propulsion, "propulsion", 80, -15, 1},
-    {TaskId::Pads, "pads", 70, -10, 0},
-    {TaskId::Control, "control", 60, -5, 100},
-    {TaskId::Background, "background", 50, 0, 10},
+    {TaskId::Propulsion, "propulsion", 80, -15, 1, 500},
+    {TaskId::Pads, "pads", 70, -10, 0, 5000},       // half the 10 ms IMU period
+    {TaskId::Control, "control", 60, -5, 100, 10000},
+    {TaskId::Background, "background", 50, 0, 10, 5000},
 }};
 /// The in-process plant stands for the hardware: it runs above every flight task.
 constexpr int kPlantFifoPriority = 85;
@@ -50,8 +53,11 @@ class VehicleTasks {
   virtual int control_period_ms() const = 0;
   virtual void control_task(hal::Millis now_ms) = 0;
   virtual void background_task(hal::Millis now_ms) = 0;
-  /// Timing figures per task, written by the scheduler.
+  /// Timing figures per task, written by the scheduler (each task's by its own thread).
   virtual TimingStats& timing(TaskId id) = 0;
+  /// Called by the scheduler from the task's thread when a job overran, so the vehicle can put
+  /// the counts in its telemetry (thread-safe counters, unlike timing()).
+  virtual void on_overrun(TaskId) {}
 };
 
 /// What the lockstep scheduler steps between task events (the plant, in simulation).

@@ -29,6 +29,7 @@ enum TelemetryFlag : std::uint32_t {
 
 struct TelemetryRecord {
   double time = 0.0;             ///< test-bed time [s]
+  std::int64_t command_ms = 0;   ///< onboard ms the on-times below start counting (propulsion)
   double test_time = 0.0;
   double maneuver_time = 0.0;
   std::uint8_t sphere = 0;
@@ -40,6 +41,7 @@ struct TelemetryRecord {
   std::array<double, kStateSize> error{};
   std::array<double, kControlSize> control{};
   std::array<std::int16_t, 12> on_ms{};
+  std::array<std::uint32_t, 4> overruns{};  ///< per task so far: propulsion, pads, control, background
   bool has_truth = false;
   std::array<double, kStateSize> truth{};  ///< simulation only
 };

@@ -1,0 +1,387 @@
+#include "simulation.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "spheres/config/yaml_node.hpp"
+#include "spheres/estimation/pads_config.hpp"
+#include "spheres/executive/ground_station.hpp"
+#include "spheres/executive/lockstep_scheduler.hpp"
+#include "spheres/executive/realtime_scheduler.hpp"
+#include "spheres/executive/sci_program.hpp"
+#include "spheres/plant/plant.hpp"
+#include "spheres/sci/plan.hpp"
+#include "spheres/sci/plugin.hpp"
+#include "spheres/sci/registry.hpp"
+#include "spheres/util/seqlock.hpp"
+
+namespace spheres::sim {
+namespace {
+
+constexpr double kDefaultDurationLimit = 600.0;  // [s] when simulation.duration_limit is absent
+constexpr double kDefaultGlobalPeriod = 1.0;     // [s] PADS global updates at 1 Hz (3.2.2)
+constexpr double kPi = 3.14159265358979323846;
+
+exec::MsgType to_msg(sci::GroundCommandType c) {
+  switch (c) {
+    case sci::GroundCommandType::PowerOn: return exec::MsgType::PowerOn;
+    case sci::GroundCommandType::Enable: return exec::MsgType::Enable;
+    case sci::GroundCommandType::BeginTest: return exec::MsgType::BeginTest;
+    case sci::GroundCommandType::Abort: return exec::MsgType::Abort;
+    case sci::GroundCommandType::PowerOff: return exec::MsgType::PowerOff;
+  }
+  return exec::MsgType::Abort;
+}
+
+State to_state(const plant::BodyState& b) {
+  State s;
+  s.position = b.position;
+  s.velocity = b.velocity;
+  s.attitude = b.attitude;
+  s.rate = b.rate;
+  return s;
+}
+
+}  // namespace
+
+struct Simulation::Impl final : exec::SimulatedHardware, exec::TruthSource, exec::GroundLink {
+  SimOptions opt;
+  // Order matters: the plugin libraries outlive the registry, the plan and every module instance.
+  sci::PluginLoader plugins;
+  sci::Registry registry;
+  std::unique_ptr<sci::Plan> plan;
+  plant::PlantScenario scenario;
+  estimation::PadsConfig pads;
+  double duration_limit = kDefaultDurationLimit;
+  std::unique_ptr<plant::Plant> plant;
+  std::vector<std::unique_ptr<exec::SciProgram>> programs;
+  std::vector<std::unique_ptr<exec::Vehicle>> vehicles;
+  std::vector<std::unique_ptr<exec::CsvSink>> csv;
+  std::vector<std::unique_ptr<exec::MemorySink>> memory;
+  std::unique_ptr<exec::GroundStation> ground;
+  std::vector<sci::ContractLog> contract_logs;
+  std::atomic<bool> stop_requested{false};
+  std::unique_ptr<exec::LockstepScheduler> lockstep;  // kept across advance() and run()
+  std::chrono::steady_clock::time_point wall_start{};
+  bool wall_started = false;
+
+  std::vector<exec::VehicleTasks*> tasks() {
+    std::vector<exec::VehicleTasks*> t;
+    for (auto& v : vehicles) t.push_back(v.get());
+    return t;
+  }
+  exec::LockstepScheduler& lockstep_scheduler() {
+    if (!lockstep) lockstep = std::make_unique<exec::LockstepScheduler>(*this, tasks());
+    return *lockstep;
+  }
+  void start_wall() {
+    if (!wall_started) wall_start = std::chrono::steady_clock::now();
+    wall_started = true;
+  }
+
+  // Published by the hardware thread for the flight threads (truth) and the harness.
+  struct Truth {
+    std::array<double, kStateSize> s{};
+  };
+  std::array<util::SeqLock<Truth>, 4> truth_locks;
+
+  // Figures gathered while flying (hardware thread).
+  struct Stats {
+    double pos_sq = 0.0, att_sq = 0.0;
+    std::uint64_t n = 0;
+    int seen_tests = 0;
+    double final_pos = 0.0, final_att = 0.0;
+    std::vector<SphereSummary::ManeuverTracking> tracking;  // reserved before flight
+    double track_sum = 0.0;
+    std::uint64_t track_n = 0;
+  };
+  std::vector<Stats> stats;
+  std::vector<int> expected;
+
+  void step_1ms() override {
+    plant->step();
+    ground->tick(plant->time());
+    const hal::Millis now = plant->tick();
+    for (std::size_t i = 0; i < vehicles.size(); ++i) {
+      const int id = vehicles[i]->sphere_id();
+      const State t = to_state(plant->truth(id));
+      truth_locks[static_cast<std::size_t>(id)].store(Truth{t.to_array()});
+      Stats& st = stats[i];
+      const exec::VehicleStatus vs = vehicles[i]->status();
+      if (vs.tests_completed != st.seen_tests) {  // a test just ended: how close to its target?
+        st.seen_tests = vs.tests_completed;
+        const State target = State::from_array(vs.last_test_target);
+        st.final_pos = (target.position - t.position).norm();
+        st.final_att = rotation_angle(attitude_error(target.attitude, t.attitude)) * 180.0 / kPi;
+      }
+      // Tracking: mean |target − truth| per test maneuver, sampled with the estimation figures.
+      if (now % 100 == 0 && vs.phase == exec::Phase::Test) {
+        if (st.tracking.empty() || st.tracking.back().maneuver != vs.maneuver || st.tracking.back().test != vs.test) {
+          if (st.tracking.size() < st.tracking.capacity()) st.tracking.push_back({vs.test, vs.maneuver, 0.0, 0.0});
+          st.track_sum = 0.0;
+          st.track_n = 0;
+        }
+        const Vec3 target(vs.target_position[0], vs.target_position[1], vs.target_position[2]);
+        st.track_sum += (target - t.position).norm();
+        ++st.track_n;
+        st.tracking.back().duration_s = 0.1 * static_cast<double>(st.track_n);
+        st.tracking.back().mean_position_error_m = st.track_sum / static_cast<double>(st.track_n);
+      }
+      // Estimation error once PADS has its first fix (before it the estimate is the table's init).
+      if (now % 100 == 0 && vehicles[i]->powered() && vs.acquired) {
+        const State e = vehicles[i]->estimate();
+        st.pos_sq += (e.position - t.position).squaredNorm();
+        const double a = rotation_angle(attitude_error(e.attitude, t.attitude));
+        st.att_sq += a * a;
+        ++st.n;
+      }
+    }
+  }
+  hal::Millis now_ms() const override { return plant->tick(); }
+  std::optional<State> truth(int id) const override {
+    if (id < 1 || id > 3) return std::nullopt;
+    return State::from_array(truth_locks[static_cast<std::size_t>(id)].load().s);
+  }
+  bool send(const hal::RadioPacket& p) override { return plant->ground_send(p); }
+
+  // Done: every expected test completed and nulled, then one more second so the telemetry
+  // shows the vehicles idle with their thrusters off.
+  hal::Millis done_at = -1;
+  bool done() {
+    if (stop_requested.load()) return true;
+    if (done_at < 0 && all_tests_done()) done_at = plant->tick();
+    return done_at >= 0 && plant->tick() >= done_at + 1000;
+  }
+  bool all_tests_done() const {
+    for (std::size_t i = 0; i < vehicles.size(); ++i) {
+      const exec::VehicleStatus vs = vehicles[i]->status();
+      if (vs.tests_completed < expected[i]) return false;
+      if (vs.phase == exec::Phase::Test || vs.phase == exec::Phase::NullingVelocity) return false;
+    }
+    return true;
+  }
+};
+
+Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.opt = options;
+  const config::Node root = config::Node::load_file(options.table);
+  sci::register_builtin_modules(m.registry);
+  m.plan = std::make_unique<sci::Plan>(sci::parse_table(root, m.registry, m.plugins));
+  m.scenario = plant::parse_plant_scenario(root);
+  m.pads = root.has("pads") ? estimation::parse_pads_config(root.at("pads")) : estimation::default_pads_config();
+  if (auto sim = root.find("simulation"))
+    if (auto d = sim->find("duration_limit")) m.duration_limit = d->as_double(config::Range{0.0, 1e6, false, true});
+  if (options.seed) m.scenario.seed = *options.seed;
+  if (options.filter) m.pads.filter = *options.filter;
+
+  m.plant = std::make_unique<plant::Plant>(m.scenario);
+  std::vector<exec::GroundCommand> schedule;
+  for (const sci::GroundCommand& g : m.plan->ground()) schedule.push_back({g.at, to_msg(g.cmd), g.test});
+  const std::uint8_t participants = m.plan->participants();
+  m.ground = std::make_unique<exec::GroundStation>(schedule, m, participants);
+  m.plant->set_ground_listener(m.ground.get());
+
+  if (!options.out_dir.empty()) std::filesystem::create_directories(options.out_dir);
+  m.contract_logs.resize(m.scenario.spheres.size());
+  for (std::size_t i = 0; i < m.scenario.spheres.size(); ++i) {
+    const plant::SphereSetup& ss = m.scenario.spheres[i];
+    const sci::SpherePlan* sp = m.plan->sphere(ss.id);
+    if (!sp) root.at("spheres").fail("sphere " + std::to_string(ss.id) + " has no tests");
+    m.programs.push_back(std::make_unique<exec::SciProgram>(*m.plan, ss.id, m.registry));
+    if (options.validate_contracts) m.programs.back()->set_contract_log(&m.contract_logs[i]);
+    exec::VehicleSetup vs;
+    vs.id = ss.id;
+    vs.pads_master = sp->pads_master || (m.plan->pads_master() == 0 && i == 0);
+    vs.control_frequency = sp->init.control_frequency;
+    vs.global_period = kDefaultGlobalPeriod;
+    vs.participants = participants;
+    // Flight software starts from what the table says (init), never from the truth.
+    vs.initial_estimate.position =
+        sp->init.position.value_or(0.5 * (m.scenario.testbed.volume_min + m.scenario.testbed.volume_max));
+    if (sp->init.attitude) vs.initial_estimate.attitude = *sp->init.attitude;
+    vs.model = &ss.vehicle;
+    vs.testbed = &m.scenario.testbed;
+    vs.pads = m.pads;
+    m.vehicles.push_back(std::make_unique<exec::Vehicle>(vs, m.plant->hardware(ss.id), *m.programs.back()));
+    m.vehicles.back()->set_truth_source(&m);
+    if (options.memory_telemetry) {
+      m.memory.push_back(std::make_unique<exec::MemorySink>());
+      m.vehicles.back()->set_telemetry_sink(m.memory.back().get());
+    } else if (!options.out_dir.empty()) {
+      m.csv.push_back(std::make_unique<exec::CsvSink>(options.out_dir));
+      m.vehicles.back()->set_telemetry_sink(m.csv.back().get());
+    }
+    int expected = 0;
+    for (const sci::GroundCommand& g : m.plan->ground())
+      if (g.cmd == sci::GroundCommandType::BeginTest && sp->test(g.test)) ++expected;
+    m.expected.push_back(expected);
+  }
+  m.stats.resize(m.vehicles.size());
+  for (auto& st : m.stats) st.tracking.reserve(4096);  // no allocation while flying
+}
+
+Simulation::~Simulation() = default;
+
+double Simulation::duration_limit() const { return impl_->duration_limit; }
+void Simulation::request_stop() { impl_->stop_requested.store(true); }
+plant::Plant& Simulation::plant() { return *impl_->plant; }
+exec::Vehicle& Simulation::vehicle(int id) {
+  for (auto& v : impl_->vehicles)
+    if (v->sphere_id() == id) return *v;
+  throw std::out_of_range("no sphere " + std::to_string(id));
+}
+const exec::MemorySink& Simulation::memory(int id) const {
+  for (std::size_t i = 0; i < impl_->vehicles.size(); ++i)
+    if (impl_->vehicles[i]->sphere_id() == id && i < impl_->memory.size()) return *impl_->memory[i];
+  throw std::out_of_range("no memory telemetry for sphere " + std::to_string(id));
+}
+
+void Simulation::advance(hal::Millis ms) {
+  impl_->start_wall();
+  impl_->lockstep_scheduler().run(ms, nullptr);
+}
+
+SimSummary Simulation::run() {
+  Impl& m = *impl_;
+  const std::vector<exec::VehicleTasks*> tasks = m.tasks();
+  const auto limit_ms = static_cast<hal::Millis>(std::llround(m.duration_limit * 1000.0)) - m.plant->tick();
+  m.start_wall();
+  const auto wall0 = m.wall_start;
+  auto last_progress = wall0;
+  auto progress = [&](hal::Millis now) {
+    if (!m.opt.progress) return;
+    const auto w = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(w - last_progress).count() < 0.5) return;
+    last_progress = w;
+    const double wall = std::chrono::duration<double>(w - wall0).count();
+    std::string line = "t = " + std::to_string(now / 1000) + " s, " +
+                       std::to_string(static_cast<long>(static_cast<double>(now) / 1000.0 / std::max(wall, 1e-9))) + "x |";
+    for (auto& v : m.vehicles) {
+      const exec::VehicleStatus s = v->status();
+      char buf[96];
+      std::snprintf(buf, sizeof buf, " sphere %d: test %d maneuver %d err %.3f m |", v->sphere_id(), s.test, s.maneuver,
+                    s.position_error);
+      line += buf;
+    }
+    std::fprintf(stderr, "\r%s   ", line.c_str());
+    std::fflush(stderr);
+  };
+
+  SimSummary out;
+  out.seed = m.scenario.seed;
+  std::string notice;
+  if (m.opt.realtime) {
+    out.scheduler = "realtime";
+    exec::Wakeup wakeup;
+    for (auto& v : m.vehicles) v->set_pads_wakeup(&wakeup);
+    exec::RealtimeScheduler rt(&m, tasks, wakeup);
+    if (m.opt.job_hook) rt.set_job_hook(m.opt.job_hook);
+    rt.run(limit_ms, [&] {
+      progress(m.plant->tick());
+      return m.done();
+    });
+    for (auto& v : m.vehicles) v->set_pads_wakeup(nullptr);
+    out.realtime_notice = rt.report().notice;
+  } else {
+    out.scheduler = "lockstep";
+    exec::LockstepScheduler& ls = m.lockstep_scheduler();
+    ls.set_after_tick(progress);
+    ls.run(limit_ms, [&] { return m.done(); });
+    ls.set_after_tick(nullptr);
+  }
+  const auto wall1 = std::chrono::steady_clock::now();
+  if (m.opt.progress) std::fprintf(stderr, "\n");
+  for (auto& v : m.vehicles) v->flush();
+  for (auto& c : m.csv) {
+    c->close();
+    out.telemetry_files.insert(out.telemetry_files.end(), c->files().begin(), c->files().end());
+  }
+
+  out.sim_seconds = m.plant->time();
+  out.wall_seconds = std::chrono::duration<double>(wall1 - wall0).count();
+  out.speedup = out.sim_seconds / std::max(out.wall_seconds, 1e-9);
+  out.completed = true;
+  for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
+    exec::Vehicle& v = *m.vehicles[i];
+    const exec::VehicleReport r = v.report();
+    const Impl::Stats& st = m.stats[i];
+    SphereSummary s;
+    s.id = v.sphere_id();
+    s.tests_expected = m.expected[i];
+    s.tests_completed = r.tests_completed;
+    s.maneuvers_run = r.maneuvers_run;
+    s.final_position_error_m = st.final_pos;
+    s.final_attitude_error_deg = st.final_att;
+    s.estimation_position_rms_m = st.n ? std::sqrt(st.pos_sq / static_cast<double>(st.n)) : 0.0;
+    s.estimation_attitude_rms_deg = st.n ? std::sqrt(st.att_sq / static_cast<double>(st.n)) * 180.0 / kPi : 0.0;
+    s.propellant_thruster_seconds = m.plant->thrusters(s.id).total_valve_open_seconds();
+    s.left_volume = r.left_volume;
+    s.velocity_nulled = r.velocity_nulled;
+    s.telemetry_dropped = r.telemetry_dropped;
+    s.tracking = st.tracking;
+    for (int k = 0; k < exec::kTaskCount; ++k) {
+      const exec::TimingStats& t = v.timing(static_cast<exec::TaskId>(k));
+      TaskTiming tt;
+      tt.task = exec::task_name(static_cast<exec::TaskId>(k));
+      tt.jobs = t.samples();
+      tt.overruns = t.overruns();
+      tt.p50_us = t.lateness_percentile_us(50);
+      tt.p99_us = t.lateness_percentile_us(99);
+      tt.p999_us = t.lateness_percentile_us(99.9);
+      tt.max_us = t.lateness_max_us();
+      tt.run_min_us = t.run_min_us();
+      tt.run_avg_us = t.run_avg_us();
+      tt.run_max_us = t.run_max_us();
+      s.timing.push_back(tt);
+    }
+    if (s.tests_completed < s.tests_expected) out.completed = false;
+    out.spheres.push_back(s);
+  }
+  out.exit_code = out.completed ? 0 : 1;
+  if (!m.opt.out_dir.empty()) {
+    std::ofstream(m.opt.out_dir + "/summary.json") << to_json(out).dump(2) << "\n";
+  }
+  return out;
+}
+
+nlohmann::json to_json(const SimSummary& s) {
+  nlohmann::json j;
+  j["run"] = {{"sim_seconds", s.sim_seconds}, {"wall_seconds", s.wall_seconds}, {"speedup", s.speedup},
+              {"seed", s.seed}, {"scheduler", s.scheduler}, {"completed", s.completed}};
+  if (!s.realtime_notice.empty()) j["run"]["notice"] = s.realtime_notice;
+  j["spheres"] = nlohmann::json::array();
+  for (const SphereSummary& x : s.spheres) {
+    nlohmann::json t = nlohmann::json::object();
+    for (const TaskTiming& tt : x.timing)
+      t[tt.task] = {{"jobs", tt.jobs}, {"overruns", tt.overruns}, {"lateness_p50_us", tt.p50_us},
+                    {"lateness_p99_us", tt.p99_us}, {"lateness_p999_us", tt.p999_us}, {"lateness_max_us", tt.max_us},
+                    {"run_min_us", tt.run_min_us}, {"run_avg_us", tt.run_avg_us}, {"run_max_us", tt.run_max_us}};
+    nlohmann::json tr = nlohmann::json::array();
+    for (const auto& m : x.tracking)
+      tr.push_back({{"test", m.test}, {"maneuver", m.maneuver}, {"duration_s", m.duration_s},
+                    {"mean_position_error_m", m.mean_position_error_m}});
+    j["spheres"].push_back({{"id", x.id},
+                            {"tests_expected", x.tests_expected},
+                            {"tests_completed", x.tests_completed},
+                            {"maneuvers_run", x.maneuvers_run},
+                            {"final_position_error_m", x.final_position_error_m},
+                            {"final_attitude_error_deg", x.final_attitude_error_deg},
+                            {"estimation_position_rms_m", x.estimation_position_rms_m},
+                            {"estimation_attitude_rms_deg", x.estimation_attitude_rms_deg},
+                            {"propellant_thruster_seconds", x.propellant_thruster_seconds},
+                            {"left_volume", x.left_volume},
+                            {"velocity_nulled", x.velocity_nulled},
+                            {"telemetry_dropped", x.telemetry_dropped},
+                            {"timing", t},
+                            {"tracking", tr}});
+  }
+  j["telemetry_files"] = s.telemetry_files;
+  return j;
+}
+
+}  // namespace spheres::sim

@@ -1,0 +1,111 @@
+// The simulation harness behind `sphere_sim run` and the scenario tests: loads a maneuver table
+// (SCI plan, plant scenario, PADS configuration), builds the plant, one Vehicle per sphere, the
+// ground station, and flies it with the lockstep or the real-time scheduler. It is the only place
+// where flight software and plant meet, through hal::Hardware (DESIGN.md §2).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "spheres/estimation/pads_config.hpp"
+#include "spheres/executive/tasks.hpp"
+#include "spheres/executive/telemetry.hpp"
+#include "spheres/executive/vehicle.hpp"
+
+namespace spheres::plant {
+class Plant;
+}
+
+namespace spheres::sim {
+
+struct SimOptions {
+  std::string table;                       ///< maneuver table path
+  std::optional<std::uint64_t> seed;       ///< overrides simulation.seed
+  bool realtime = false;                   ///< real-time scheduler instead of lockstep
+  std::string out_dir;                     ///< telemetry CSVs and summary.json; empty: none
+  bool progress = false;                   ///< live progress on stderr
+  bool memory_telemetry = false;           ///< keep every record in memory (tests)
+  bool validate_contracts = false;         ///< SCI validation mode (tests)
+  std::optional<estimation::FilterKind> filter;  ///< overrides pads.filter
+  /// Real time only: called at the start of every job (stall injection in tests).
+  std::function<void(exec::TaskId, int)> job_hook;
+};
+
+struct TaskTiming {
+  std::string task;
+  std::uint64_t jobs = 0, overruns = 0;
+  double p50_us = 0, p99_us = 0, p999_us = 0, max_us = 0;
+  double run_min_us = 0, run_avg_us = 0, run_max_us = 0;
+};
+
+struct SphereSummary {
+  int id = 0;
+  int tests_expected = 0;
+  int tests_completed = 0;
+  int maneuvers_run = 0;
+  double final_position_error_m = 0.0;      ///< |target − true position| when the last test ended
+  double final_attitude_error_deg = 0.0;
+  double estimation_position_rms_m = 0.0;   ///< |estimate − truth| every 100 ms once PADS has a fix
+  double estimation_attitude_rms_deg = 0.0;
+  double propellant_thruster_seconds = 0.0;
+  bool left_volume = false;
+  bool velocity_nulled = false;
+  std::uint64_t telemetry_dropped = 0;
+  std::vector<TaskTiming> timing;
+  /// Mean |target − true position| of each maneuver flown (test maneuvers only), in order.
+  struct ManeuverTracking {
+    int test = 0;
+    int maneuver = 0;
+    double duration_s = 0.0;
+    double mean_position_error_m = 0.0;
+  };
+  std::vector<ManeuverTracking> tracking;
+};
+
+struct SimSummary {
+  double sim_seconds = 0.0;
+  double wall_seconds = 0.0;
+  double speedup = 0.0;
+  std::uint64_t seed = 0;
+  std::string scheduler;     ///< "lockstep" | "realtime"
+  std::string realtime_notice;
+  bool completed = false;    ///< every expected test completed
+  int exit_code = 0;         ///< 0 completed, 1 a test did not finish within the duration limit
+  std::vector<SphereSummary> spheres;
+  std::vector<std::string> telemetry_files;
+};
+
+nlohmann::json to_json(const SimSummary& s);
+
+class Simulation {
+ public:
+  /// Loads and checks everything; throws config::ConfigError before anything flies.
+  explicit Simulation(const SimOptions& options);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  SimSummary run();
+  /// Lockstep only: advances `ms` milliseconds (tests that look at every tick); run() afterwards
+  /// continues from there.
+  void advance(hal::Millis ms);
+  /// Asks a running simulation to stop at the next millisecond (SIGINT/SIGTERM handler).
+  void request_stop();
+
+  plant::Plant& plant();
+  exec::Vehicle& vehicle(int id);
+  const exec::MemorySink& memory(int id) const;  ///< with memory_telemetry
+  double duration_limit() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace spheres::sim

@@ -1,0 +1,141 @@
+// PADS propagation at each IMU sample (Section 3.4.2, Eqs. 3.53–3.58) shared by both filters:
+// gyro rates → quaternion (exact for the interval's mean rate, A.27–A.28), accelerometer specific
+// force → acceleration of the body origin in the global frame (the ω-dependent lever-arm terms of
+// 3.2.1 removed, rotated with Θᵀ, the testbed's gravity added back), ṙ = v (Eq. 3.52), and the
+// position/velocity covariance of Eq. 3.36. A short history of propagated states lets a global
+// update evaluate each beacon's ranges at the moment its ultrasound arrived.
+#pragma once
+
+#include <array>
+
+#include "spheres/hal/types.hpp"
+#include "spheres/math/quaternion.hpp"
+#include "spheres/model/state.hpp"
+#include "spheres/model/testbed.hpp"
+#include "spheres/model/vehicle.hpp"
+
+namespace spheres::estimation {
+
+/// One propagated state, time-stamped on the onboard clock.
+struct Snapshot {
+  hal::Micros t_us = 0;
+  Vec3 position = Vec3::Zero();
+  Vec3 velocity = Vec3::Zero();
+  Quaternion attitude;
+  Vec3 rate = Vec3::Zero();
+};
+
+/// Ring of the last kSize propagated states (0.64 s at 100 Hz). at(t) interpolates (or extrapolates
+/// with the end state's velocity and rate); corrections made by an update are applied lazily:
+/// position += dr − dv (t_ref − t), velocity += dv, attitude ← q * dg (dg a global-frame rotation,
+/// Θ(q * dg) = Θ(q)Θ(dg), which is consistent for every past attitude), until commit().
+class StateHistory {
+ public:
+  static constexpr int kSize = 64;
+
+  void clear();
+  void push(const Snapshot& s);
+  bool empty() const { return count_ == 0; }
+  int size() const { return count_; }
+  Snapshot newest() const;
+  Snapshot at(hal::Micros t_us) const;
+
+  void correct(const Vec3& dr, const Vec3& dv, const Quaternion& dg, hal::Micros t_ref_us);
+  void commit();
+
+ private:
+  Snapshot raw(int i) const;  ///< i = 0 oldest .. count_-1 newest, uncorrected
+  Snapshot corrected(const Snapshot& s) const;
+  std::array<Snapshot, kSize> ring_{};
+  int head_ = 0;   ///< next slot to write
+  int count_ = 0;
+  bool pending_ = false;
+  Vec3 dr_ = Vec3::Zero(), dv_ = Vec3::Zero();
+  Quaternion dg_;
+  hal::Micros t_ref_us_ = 0;
+};
+
+/// The global-frame correction dg with q_new = q_old * dg (for StateHistory::correct).
+inline Quaternion global_correction(const Quaternion& q_old, const Quaternion& q_new) {
+  return normalized(compose(inverse(normalized(q_old)), normalized(q_new)));
+}
+
+/// Section 3.2.1: the specific force at the body origin (body frame) from the three single-axis
+/// accelerometers. Accelerometer i at p_i (body) along a_i reads a_iᵀ(f₀ + ω̇×p_i + ω×(ω×p_i)) plus
+/// its bias; the lever-arm terms are removed and the three axes solved for f₀.
+class LeverArm {
+ public:
+  explicit LeverArm(const VehicleModel& v);
+  Vec3 origin_specific_force(const std::array<double, 3>& accel, const Vec3& bias, const Vec3& w, const Vec3& wdot) const;
+  /// Body rate from the three gyros (their axes solved for ω), minus a body-frame bias.
+  Vec3 body_rate(const std::array<double, 3>& gyro, const Vec3& bias) const;
+  /// ∂f₀/∂(accelerometer bias vector): −A⁻¹ (A the accelerometer axes as rows).
+  const Mat3& accel_axes_inverse() const { return accel_inv_; }
+
+ private:
+  std::array<Vec3, 3> pos_;
+  std::array<Vec3, 3> axis_;
+  Mat3 accel_inv_ = Mat3::Identity();
+  Mat3 gyro_inv_ = Mat3::Identity();
+};
+
+/// Gravity, global frame: zero in the volume; on the lab table g = 9.80665 m/s² along the vertical,
+/// which the testbed's documented table slope (LabTable::tilt, part of the lab's geometry like the
+/// beacon positions) tilts against the table plane z = const. The accelerometers then read +g up.
+Vec3 testbed_gravity(const Testbed& tb);
+
+/// The propagation of Section 3.4.2 for one sphere.
+class InertialPropagator {
+ public:
+  InertialPropagator(const VehicleModel& v, const Testbed& tb);
+
+  /// What one IMU sample did (inputs of the filters' covariance propagation).
+  struct Step {
+    bool ok = false;               ///< false: sample not used (not newer, or not finite)
+    double dt = 0.0;               ///< [s] since the previous sample
+    Vec3 rate = Vec3::Zero();      ///< ω at the sample, bias removed [rad/s]
+    Vec3 mean_rate = Vec3::Zero(); ///< ω over the interval (used for the quaternion)
+    Vec3 f_body = Vec3::Zero();    ///< specific force at the origin, body [m/s²]
+    Vec3 accel = Vec3::Zero();     ///< acceleration of the origin over the interval, global [m/s²]
+    Vec3 accel_change = Vec3::Zero();  ///< sampled acceleration now minus at the previous sample, global
+    /// |acceleration| at the sample without the ω̇ × r terms, whose finite-difference noise (~1 cm/s²)
+    /// would hide whether thrusters fire [m/s²].
+    double thrust_indicator = 0.0;
+  };
+
+  void reset(const State& s, hal::Micros t_us);
+  /// Propagates the state to imu.t_us. Biases are body-frame values the MEKF estimates (thesis: 0).
+  Step propagate(const hal::ImuSample& imu, const Vec3& gyro_bias, const Vec3& accel_bias);
+  /// Replaces the current state (after an update), keeping the history consistent.
+  void apply_correction(const Vec3& dr, const Vec3& dv, const Quaternion& q_new);
+  /// Planar lab motion: yaw-only attitude and rate, no vertical velocity.
+  void constrain(State& s) const;
+
+  const State& state() const { return state_; }
+  hal::Micros time_us() const { return t_us_; }
+  StateHistory& history() { return history_; }
+  const StateHistory& history() const { return history_; }
+  const LeverArm& lever_arm() const { return lever_; }
+  const Vec3& gravity() const { return gravity_; }
+  bool planar() const { return planar_; }
+  /// Longest interval over which ω̇ is taken from successive gyro samples [s]; beyond it ω̇ = 0.
+  static constexpr double kMaxDifferenceInterval = 0.05;
+
+ private:
+  bool all_finite_state() const;
+  LeverArm lever_;
+  Vec3 gravity_;
+  bool planar_;
+  State state_;
+  hal::Micros t_us_ = 0;
+  bool have_sample_ = false;
+  Vec3 last_rate_ = Vec3::Zero();
+  Vec3 last_accel_ = Vec3::Zero();
+  StateHistory history_;
+};
+
+/// Eq. 3.36 with F of Eq. 3.58 and Q = diag(q_r I, q_v I) integrated exactly over dt:
+/// P ← Φ P Φᵀ + Q_d, Φ = [I dt·I; 0 I], Q_d = [(q_r dt + q_v dt³/3) I, q_v dt²/2 I; q_v dt²/2 I, q_v dt I].
+void propagate_pv_covariance(Mat6& P, double dt, double q_position, double q_velocity);
+
+}  // namespace spheres::estimation

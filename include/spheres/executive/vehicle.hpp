@@ -1,0 +1,262 @@
+// One sphere's flight software (DESIGN.md §3): the subsystem state of Table 4.1 as plain structs
+// owned by this object (no globals: one process flies three spheres), the four tasks, and the
+// hardware listener that feeds them. Tasks hand data to each other only through lock-free
+// buffers (SPSC rings, seqlocks), each datum with one writer:
+//   hardware events → rings → PADS task → SeqLock<State> → control and propulsion
+//   radio (background) → rings → control (commands, SCI messages); control → rings → background
+//   control → SeqLock<PropulsionCommand> → propulsion → valves
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+#include "spheres/estimation/estimator.hpp"
+#include "spheres/executive/propulsion.hpp"
+#include "spheres/executive/radio_protocol.hpp"
+#include "spheres/executive/tasks.hpp"
+#include "spheres/executive/telemetry.hpp"
+#include "spheres/hal/hardware.hpp"
+#include "spheres/model/testbed.hpp"
+#include "spheres/model/vehicle.hpp"
+#include "spheres/sci/types.hpp"
+#include "spheres/util/seqlock.hpp"
+#include "spheres/util/spsc_ring.hpp"
+
+namespace spheres::exec {
+
+/// The maneuvers a vehicle can fly: its part of the loaded table plus the housekeeping maneuvers
+/// of B.3.6 (station keeping; nulling residual velocity after a test). Implemented over the SCI
+/// (see sci_program.hpp); step() must not allocate.
+class ManeuverProgram {
+ public:
+  enum class Special { StationKeep, NullVelocity };
+  virtual ~ManeuverProgram() = default;
+  virtual int maneuver_count(int test) const = 0;  ///< 0 when this sphere has no such test
+  virtual void start(int test, int maneuver) = 0;  ///< resets every module of the maneuver
+  virtual void start_special(Special which) = 0;
+  virtual void step(const sci::ControlInputs& in, sci::ControlOutputs& out) = 0;
+};
+
+/// Where the true state comes from in simulation (telemetry only; flight code never uses it).
+class TruthSource {
+ public:
+  virtual ~TruthSource() = default;
+  virtual std::optional<State> truth(int sphere_id) const = 0;
+};
+
+struct VehicleSetup {
+  int id = 1;
+  bool pads_master = false;
+  int control_frequency = sci::kDefaultControlFrequency;  ///< [Hz] 1..25
+  double global_period = 1.0;            ///< [s] PADS master's IR flash period; 0 = no flashes
+  std::uint8_t participants = 0;         ///< bit k = sphere k takes part (init_comm)
+  State initial_estimate;                ///< PADS starts here at power on (init.position of the table)
+  const VehicleModel* model = nullptr;
+  const Testbed* testbed = nullptr;
+  estimation::PadsConfig pads;
+};
+
+/// ctrl (B.2.1): owned by the control task.
+struct CtrlData {
+  bool do_control = false;       ///< fDoControl
+  bool test_reset = false;       ///< fTestReset
+  bool test_done = false;        ///< fTestDone: nulling residual velocity
+  int test = 0;                  ///< testNum (0: station keeping)
+  int maneuver = 0;              ///< maneuverNum
+  int control_frequency = 10;    ///< [Hz]
+  double test_time = 0.0;        ///< [s]
+  double maneuver_time = 0.0;    ///< [s]
+  sci::ControlOutputs out;       ///< target, error, control, on-times of the last step
+  sci::SphereShared shared;      ///< pads.state1..3, fReady, commanded/forced maneuvers
+  bool special_running = false;  ///< station keeping or nulling velocity
+};
+
+/// sys (B.2.3).
+struct SysData {
+  int id = 1;
+  bool pads_master = false;
+  std::atomic<bool> powered{false};
+  std::atomic<std::int64_t> spheres_time_offset_ms{0};  ///< spheresTime = onboard + offset
+  std::atomic<std::int64_t> tstamp_next_ir_ms{-1};      ///< tstampNextIR, from the master
+  std::array<std::atomic<double>, 4> last_heard{};      ///< fAlive: onboard time last heard [s]
+};
+
+/// comm: radio counters (background task).
+struct CommData {
+  std::uint64_t received = 0, sent = 0, send_refused = 0, malformed = 0, dropped_rings = 0;
+};
+
+/// What the control task is doing (published every control period).
+enum class Phase : std::uint8_t { Off, Idle, StationKeeping, Test, NullingVelocity };
+
+/// A snapshot for displays and the simulation harness, published through a seqlock.
+struct VehicleStatus {
+  Phase phase = Phase::Off;
+  int test = 0;
+  int maneuver = 0;
+  double position_error = 0.0;        ///< |target − estimate| [m]
+  std::array<double, 3> target_position{};  ///< the current target (for tracking figures)
+  int tests_completed = 0;
+  int maneuvers_run = 0;
+  bool velocity_nulled = false;
+  bool acquired = false;              ///< PADS has a position and attitude fix
+  std::array<double, kStateSize> last_test_target{};  ///< target when the last test ended
+};
+
+/// What the vehicle did, for summary.json and tests.
+struct VehicleReport {
+  int tests_completed = 0;
+  int maneuvers_run = 0;
+  bool left_volume = false;
+  bool aborted = false;
+  bool velocity_nulled = false;     ///< the post-test nulling terminated (velocity held) or timed out
+  std::uint64_t telemetry_dropped = 0;
+  std::uint64_t global_updates = 0, global_rejected = 0;
+  std::uint64_t imu_dropped = 0;
+};
+
+class Vehicle final : public VehicleTasks, public hal::HardwareListener {
+ public:
+  /// Everything is allocated here; nothing after start.
+  Vehicle(const VehicleSetup& setup, hal::Hardware& hardware, ManeuverProgram& program);
+  ~Vehicle() override;
+
+  // --- VehicleTasks ---------------------------------------------------------------------------
+  int sphere_id() const override { return sys_.id; }
+  void propulsion_task(hal::Millis now_ms) override;
+  bool pads_has_work() const override;
+  void pads_task(hal::Millis now_ms) override;
+  int control_period_ms() const override { return 1000 / std::max(1, control_frequency_.load()); }
+  void control_task(hal::Millis now_ms) override;
+  void background_task(hal::Millis now_ms) override;
+  TimingStats& timing(TaskId id) override { return timing_[static_cast<std::size_t>(id)]; }
+  void on_overrun(TaskId id) override { overruns_[static_cast<std::size_t>(id)].fetch_add(1, std::memory_order_relaxed); }
+
+  // --- hal::HardwareListener (hardware thread) ------------------------------------------------
+  void on_imu(const hal::ImuSample& s) override;
+  void on_ir(const hal::IrEvent& e) override;
+  void on_tof(const hal::TofFrame& f) override;
+  void on_radio(const hal::RadioPacket& p) override;
+
+  /// Data-triggered wake-up of the PADS task (real-time scheduler); null in lockstep.
+  void set_pads_wakeup(class Wakeup* w) { pads_wakeup_ = w; }
+  void set_truth_source(const TruthSource* t) { truth_ = t; }
+  /// Telemetry drained by the background task goes here (may be null).
+  void set_telemetry_sink(TelemetrySink* sink) { sink_ = sink; }
+
+  State estimate() const { return published_state_.load(); }
+  const CtrlData& ctrl() const { return ctrl_; }
+  const Propulsion& propulsion() const { return prop_; }
+  const CommData& comm() const { return comm_; }
+  VehicleReport report() const;
+  VehicleStatus status() const { return status_.load(); }
+  bool powered() const { return sys_.powered.load(); }
+  bool thrusters_enabled() const { return thrusters_enabled_.load(); }
+  double spheres_time() const;  ///< test-bed clock [s]
+  /// Drains telemetry and the radio now (end of a run): the background task's work, once.
+  void flush();
+
+ private:
+  struct PropulsionCommand {
+    std::array<int, hal::kThrusters> on_ms{};
+    hal::Millis start_ms = 0;
+    std::uint32_t seq = 0;
+  };
+  enum class GroundCmd : std::uint8_t { PowerOn, Enable, BeginTest, Abort, PowerOff };
+  struct ControlEvent {
+    bool is_ground = true;
+    GroundCmd cmd = GroundCmd::Enable;
+    int test = 0;
+    int from = 0;
+    sci::SciMessage sci;
+  };
+  struct OutgoingMessage {
+    hal::Channel channel = hal::Channel::STS;
+    std::uint8_t to_mask = 0;
+    Message msg;
+  };
+
+  void power_on(hal::Millis now);
+  void handle_event(const ControlEvent& e, hal::Millis now);
+  void start_maneuver(int maneuver);
+  void start_special(ManeuverProgram::Special which);
+  void run_step(hal::Millis now, const State& est);
+  void finish_test(hal::Millis now);
+  void disable_control(hal::Millis now);
+  void command_thrusters(const std::array<int, hal::kThrusters>& on, hal::Millis now);
+  void send(hal::Channel ch, std::uint8_t to, const Message& m);
+  void transmit(const OutgoingMessage& o);
+  void push_telemetry(hal::Millis now, const State& est);
+  void publish_status(const State& est);
+  void send_sci(const sci::SciMessage& m);
+  void radio_in(hal::Millis now);
+
+  VehicleSetup setup_;
+  hal::Hardware& hw_;
+  ManeuverProgram& program_;
+  std::unique_ptr<estimation::Estimator> estimator_;
+
+  CtrlData ctrl_;
+  SysData sys_;
+  CommData comm_;
+  Propulsion prop_;
+  std::array<TimingStats, kTaskCount> timing_{};
+  std::array<std::atomic<std::uint32_t>, kTaskCount> overruns_{};  // for telemetry
+  std::atomic<int> control_frequency_{10};
+  std::atomic<bool> thrusters_enabled_{false};
+  std::atomic<bool> left_volume_{false};
+  std::atomic<bool> aborted_{false};
+  int tests_completed_ = 0;   // control task; others read status()
+  int maneuvers_run_ = 0;
+  bool velocity_nulled_ = false;
+  std::array<double, kStateSize> last_test_target_{};
+  util::SeqLock<VehicleStatus> status_;
+  std::atomic<std::uint64_t> global_updates_{0}, global_rejected_{0};
+  std::atomic<std::uint64_t> imu_dropped_{0};
+  std::atomic<std::uint64_t> telemetry_dropped_{0};
+  std::atomic<std::uint32_t> power_epoch_{0};
+  std::atomic<std::uint64_t> dropped_rx_{0}, dropped_tx_{0};  // ring overflows of other threads
+  std::uint32_t seen_power_epoch_ = 0;
+
+  // Hand-over buffers (one writer each).
+  util::SpscRing<hal::ImuSample, 64> imu_ring_;        // hardware → PADS
+  util::SpscRing<hal::TofFrame, 4> tof_ring_;          // hardware → PADS
+  util::SpscRing<hal::RadioPacket, 64> rx_ring_;       // hardware → background
+  util::SpscRing<ControlEvent, 64> control_events_;    // background → control
+  util::SpscRing<OutgoingMessage, 64> tx_ring_;        // control → background
+  TelemetryRing telemetry_;                            // control → background
+  /// A State through a seqlock, stored as its 13 numbers (Eigen types are not trivially copyable).
+  class StateLock {
+   public:
+    void store(const State& s) { lock_.store(s.to_array()); }
+    State load() const { return State::from_array(lock_.load()); }
+
+   private:
+    util::SeqLock<std::array<double, kStateSize>> lock_;
+  };
+  StateLock published_state_;                          // PADS → control, propulsion, background
+  util::SeqLock<PropulsionCommand> prop_command_;      // control → propulsion
+  std::array<StateLock, 4> peer_states_;               // background → PADS (inter-sphere ranges)
+  std::atomic<std::uint8_t> peer_valid_{0};
+  std::atomic<std::uint32_t> prop_seq_{0};
+  std::uint32_t prop_seen_seq_ = 0;
+  hal::Millis last_command_ms_ = 0;  // control task: start of the last command
+  std::uint16_t sent_mask_ = 0;      // propulsion task: valve states last sent to the hardware
+  std::atomic<bool> estimator_ready_{false};
+  std::atomic<bool> acquired_{false};           // PADS has a position and attitude fix
+  std::atomic<bool> reinit_estimator_{false};
+
+  // Background task's own state.
+  std::int64_t next_flash_ms_ = -1;
+  bool next_ir_sent_ = false;
+  std::uint32_t telemetry_seq_ = 0;
+
+  class Wakeup* pads_wakeup_ = nullptr;
+  const TruthSource* truth_ = nullptr;
+  TelemetrySink* sink_ = nullptr;
+};
+
+}  // namespace spheres::exec

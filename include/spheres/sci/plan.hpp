@@ -1,0 +1,137 @@
+// A maneuver table (config/tests/*.yaml, DESIGN.md §4) loaded into an immutable plan.
+//
+// load_table() checks everything before anything flies: the table's structure (an unknown key
+// anywhere is an error), `repeat` expansion, ${...} expressions (evaluated at load time with
+// muparser), module names and parameters against the registry's declarations, maneuver
+// references (number, name or `next`), sphere references, the sequence rules of 4.3, and the
+// plugins named under `plugins:` (loaded through the PluginLoader). Every module is instantiated
+// once to let its factory reject bad combinations. Every problem is a config::ConfigError
+// "file:line:column: key.path: message".
+//
+// Keys owned by other loaders pass through untouched: testbed, vehicle, simulation, pads at the
+// top level and true_initial_state, faults, vehicle in a sphere (the plant and PADS loaders
+// check them; `sphere_sim validate` runs all loaders).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "spheres/config/yaml_node.hpp"
+#include "spheres/sci/params.hpp"
+#include "spheres/sci/registry.hpp"
+
+namespace spheres::sci {
+
+class PluginLoader;
+
+/// Top-level keys of a table and keys of a sphere entry (the union over all loaders; the same
+/// lists as plant::kTableTopLevelKeys / kTableSphereKeys, which gnc cannot include).
+const std::vector<std::string>& table_keys();
+const std::vector<std::string>& table_sphere_keys();
+
+/// One entry of a module sequence, with its parameters resolved.
+struct ModuleSpec {
+  std::string name;
+  ModuleKind kind = ModuleKind::Command;
+  ParamValues params;
+  config::Location location;
+  std::shared_ptr<const ModuleInfo> info;  ///< the registry entry (keeps a plugin loaded)
+};
+
+struct ManeuverPlan {
+  int number = 0;  ///< 1..N within its test, after repeat expansion (ctrl.maneuverNum)
+  std::string name;
+  config::Location location;
+  std::vector<std::pair<std::string, double>> bindings;  ///< repeat variables in effect
+  std::vector<ModuleSpec> modules;                       ///< the module sequence, in order
+};
+
+struct TestPlan {
+  int number = 0;  ///< 1..200
+  config::Location location;
+  std::vector<ManeuverPlan> maneuvers;  ///< maneuvers[k-1] is maneuver k
+  const ManeuverPlan* maneuver(int k) const {
+    return k >= 1 && k <= static_cast<int>(maneuvers.size()) ? &maneuvers[static_cast<std::size_t>(k - 1)] : nullptr;
+  }
+};
+
+/// init_pos/vel/quat/rate and ctrl.controlFrequency of init_gsp() (4.4.1).
+struct InitPlan {
+  std::optional<Vec3> position;
+  std::optional<Vec3> velocity;
+  std::optional<spheres::Quaternion> attitude;
+  std::optional<Vec3> rate;
+  int control_frequency = kDefaultControlFrequency;  ///< [Hz] 1..25
+};
+
+struct SpherePlan {
+  int id = 1;
+  bool pads_master = false;
+  InitPlan init;
+  std::vector<TestPlan> tests;  ///< in table order
+  const TestPlan* test(int number) const {
+    for (const TestPlan& t : tests)
+      if (t.number == number) return &t;
+    return nullptr;
+  }
+};
+
+enum class GroundCommandType { PowerOn, Enable, BeginTest, Abort, PowerOff };
+const char* ground_command_name(GroundCommandType c);
+
+/// A control-panel command at a test-bed time (4.2.4, DESIGN.md §7).
+struct GroundCommand {
+  double at = 0.0;  ///< [s]
+  GroundCommandType cmd = GroundCommandType::PowerOn;
+  int test = 0;     ///< BeginTest only
+  config::Location location;
+};
+
+/// The immutable result of loading a table.
+class Plan {
+ public:
+  const std::string& name() const { return name_; }
+  const std::string& source() const { return source_; }  ///< the table file
+  const std::vector<std::string>& plugins() const { return plugins_; }  ///< resolved paths
+  const std::vector<GroundCommand>& ground() const { return ground_; }
+  const std::vector<SpherePlan>& spheres() const { return spheres_; }
+  const SpherePlan* sphere(int id) const {
+    for (const SpherePlan& s : spheres_)
+      if (s.id == id) return &s;
+    return nullptr;
+  }
+  std::uint8_t participants() const;  ///< bit k: sphere k is in the table
+  int pads_master() const;            ///< id of the sphere with pads_master
+
+ private:
+  friend class TableLoader;
+  std::string name_, source_;
+  std::vector<std::string> plugins_;
+  std::vector<GroundCommand> ground_;
+  std::vector<SpherePlan> spheres_;
+};
+
+/// Loads and checks a maneuver table; throws config::ConfigError.
+Plan load_table(const std::string& path, Registry& registry, PluginLoader& plugins);
+/// The same on an already parsed document (its file name is used for plugin paths).
+Plan parse_table(const config::Node& root, Registry& registry, PluginLoader& plugins);
+
+/// Checks `numbers` (or `text` for Choice/Maneuver) against a declaration; "" when fine, else
+/// what is wrong. Shared by the table loader and code that builds modules directly.
+std::string check_param(const ParamDecl& decl, const std::vector<double>& numbers);
+/// Builds checked ParamValues for `info` from name → numbers (declaration defaults fill the
+/// rest). Throws std::invalid_argument naming the module and parameter.
+ParamValues make_params(const ModuleInfo& info,
+                        const std::vector<std::pair<std::string, std::vector<double>>>& given);
+
+/// A parameter value as the table would write it, with its unit: "[1, 1, 1] m", "next".
+std::string format_param(const ParamValue& v, const ParamDecl* decl);
+/// The expanded plan as text: per sphere, test → numbered maneuvers → module sequence with
+/// resolved parameters (what `sphere_sim validate` prints).
+std::string describe(const Plan& plan);
+
+}  // namespace spheres::sci

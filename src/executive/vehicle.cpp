@@ -1,0 +1,512 @@
+#include "spheres/executive/vehicle.hpp"
+
+#include <cmath>
+
+#include "spheres/executive/realtime_scheduler.hpp"
+
+namespace spheres::exec {
+namespace {
+
+constexpr std::int64_t kNextIrLeadMs = 20;  // tstampNextIR goes out this long before the flash
+constexpr double kAliveTimeout = 3.0;       // [s] a sphere not heard for this long is not alive
+
+sci::SciMessage to_sci(const Message& m) {
+  sci::SciMessage s;
+  switch (m.type) {
+    case MsgType::Ready: s.type = sci::SciMessage::Ready; break;
+    case MsgType::TerminateCommand: s.type = sci::SciMessage::TerminateCommand; break;
+    case MsgType::ForceTerminate: s.type = sci::SciMessage::ForceTerminate; break;
+    case MsgType::ForceNext: s.type = sci::SciMessage::ForceNext; break;
+    default: s.type = sci::SciMessage::StateShare; break;
+  }
+  s.maneuver = m.maneuver;
+  // On the wire the action time travels as one absolute test time in ms (send_terminate, B.3.4).
+  s.test_time = m.time_ms * 1e-3;
+  s.delay = 0.0;
+  s.state = m.state;
+  return s;
+}
+
+}  // namespace
+
+Vehicle::Vehicle(const VehicleSetup& setup, hal::Hardware& hardware, ManeuverProgram& program)
+    : setup_(setup),
+      hw_(hardware),
+      program_(program),
+      estimator_(estimation::make_estimator(setup.pads, *setup.model, *setup.testbed, setup.id)) {
+  sys_.id = setup.id;
+  sys_.pads_master = setup.pads_master;
+  ctrl_.control_frequency = setup.control_frequency;
+  control_frequency_.store(setup.control_frequency);
+  ctrl_.shared.participants = setup.participants;
+  published_state_.store(setup.initial_estimate);
+  for (auto& a : sys_.last_heard) a.store(-1e9);
+  hw_.set_listener(this);
+}
+
+Vehicle::~Vehicle() { hw_.set_listener(nullptr); }
+
+double Vehicle::spheres_time() const {
+  return static_cast<double>(hw_.now_ms() + sys_.spheres_time_offset_ms.load()) * 1e-3;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hardware listener: runs on the hardware's thread; only pushes into rings.
+
+void Vehicle::on_imu(const hal::ImuSample& s) {
+  if (!sys_.powered.load(std::memory_order_relaxed)) return;
+  if (!imu_ring_.push(s)) imu_dropped_.fetch_add(1, std::memory_order_relaxed);
+  if (pads_wakeup_) pads_wakeup_->post();
+}
+
+void Vehicle::on_tof(const hal::TofFrame& f) {
+  if (!sys_.powered.load(std::memory_order_relaxed)) return;
+  tof_ring_.push(f);
+  if (pads_wakeup_) pads_wakeup_->post();
+}
+
+void Vehicle::on_ir(const hal::IrEvent& e) {
+  // B.2.3: on the IR flash every sphere sets spheresTime to the announced tstampNextIR.
+  const std::int64_t announced = sys_.tstamp_next_ir_ms.exchange(-1);
+  if (announced >= 0) sys_.spheres_time_offset_ms.store(announced - e.t_us / 1000);
+}
+
+void Vehicle::on_radio(const hal::RadioPacket& p) {
+  if (!rx_ring_.push(p)) dropped_rx_.fetch_add(1, std::memory_order_relaxed);  // heard even when off: PowerOn comes this way
+}
+
+// ---------------------------------------------------------------------------------------------
+// Propulsion task (1 kHz, highest priority).
+
+void Vehicle::propulsion_task(hal::Millis now) {
+  const PropulsionCommand cmd = prop_command_.load();
+  if (cmd.seq != prop_seen_seq_) {
+    prop_seen_seq_ = cmd.seq;
+    prop_.command(cmd.on_ms, cmd.start_ms);
+  }
+  // 4.2.4 rule 2: leaving the test volume disables the thrusters, within this very tick. "Leaving"
+  // = the estimated centre is less than a shell radius from a wall (the shell would touch it).
+  const State est = published_state_.load();
+  const Testbed& tb = *setup_.testbed;
+  const double margin = 0.5 * setup_.model->shell_diameter - 1e-3;
+  Vec3 p = est.position;
+  if (tb.gravity == GravityMode::Lab) p.z() = 0.5 * (tb.volume_min.z() + tb.volume_max.z());
+  if (sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire) &&
+      !tb.inside(p, margin))
+    left_volume_.store(true, std::memory_order_release);
+  const bool enabled = sys_.powered.load() && thrusters_enabled_.load() && !left_volume_.load();
+  if (enabled != prop_.enabled()) prop_.set_enabled(enabled);
+  const std::uint16_t mask = prop_.tick(now);
+  if (mask != sent_mask_ || prop_.stats().ticks == 1) {  // the valves follow every change, at its tick
+    hw_.set_valves({now, mask});
+    sent_mask_ = mask;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// PADS task (data-triggered). It owns the estimator: propagation and the global update run here,
+// so the filter state has a single writer (the reference ran the update in the background
+// process, racing the propagation in the PADS interrupt).
+
+bool Vehicle::pads_has_work() const {
+  return sys_.powered.load(std::memory_order_relaxed) &&
+         (!imu_ring_.empty() || !tof_ring_.empty() || reinit_estimator_.load(std::memory_order_relaxed));
+}
+
+void Vehicle::pads_task(hal::Millis now) {
+  if (reinit_estimator_.exchange(false)) {
+    estimator_->initialize(setup_.initial_estimate, now * 1000);
+    published_state_.store(estimator_->state());
+    estimator_ready_.store(true, std::memory_order_release);
+  }
+  if (!estimator_ready_.load(std::memory_order_acquire)) return;
+  acquired_.store(estimator_->acquired(), std::memory_order_release);
+  hal::ImuSample s;
+  while (imu_ring_.pop(s)) estimator_->propagate(s);
+  hal::TofFrame f;
+  while (tof_ring_.pop(f)) {
+    const std::uint8_t valid = peer_valid_.load(std::memory_order_acquire);
+    for (int k = 1; k <= 3; ++k)
+      if (k != sys_.id && ((valid >> k) & 1U)) estimator_->set_peer_state(k, peer_states_[static_cast<std::size_t>(k)].load());
+    const estimation::UpdateReport r = estimator_->update(f);
+    if (r.accepted) ++global_updates_;
+    else ++global_rejected_;
+  }
+  published_state_.store(estimator_->state());
+  acquired_.store(estimator_->acquired(), std::memory_order_release);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Control task: housekeeping (B.3.6, Fig. 4-5) around the maneuver's module sequence.
+
+void Vehicle::command_thrusters(const std::array<int, hal::kThrusters>& on, hal::Millis) {
+  // The on-times count from the millisecond they are handed over (a control job that was late
+  // still gets its whole pulse; the propulsion task never shortens or stretches it).
+  PropulsionCommand c;
+  c.on_ms = on;
+  c.start_ms = hw_.now_ms();
+  last_command_ms_ = c.start_ms;
+  c.seq = prop_seq_.fetch_add(1) + 1;
+  prop_command_.store(c);
+}
+
+void Vehicle::start_maneuver(int maneuver) {
+  ctrl_.maneuver = maneuver;
+  ctrl_.maneuver_time = 0.0;
+  ctrl_.special_running = false;
+  sci::begin_maneuver(ctrl_.shared, maneuver);
+  program_.start(ctrl_.test, maneuver);
+  ++maneuvers_run_;
+}
+
+void Vehicle::start_special(ManeuverProgram::Special which) {
+  ctrl_.maneuver_time = 0.0;
+  ctrl_.special_running = true;
+  program_.start_special(which);
+}
+
+void Vehicle::disable_control(hal::Millis now) {
+  ctrl_.do_control = false;
+  ctrl_.special_running = false;
+  ctrl_.test_done = false;
+  thrusters_enabled_.store(false);
+  ctrl_.out.on_times_ms.fill(0);
+  ctrl_.out.control.setZero();
+  command_thrusters({}, now);
+}
+
+void Vehicle::finish_test(hal::Millis) {
+  // 4.2.4 rule 3: notify the laptop, null residual velocity, then disable the thrusters.
+  Message m;
+  m.type = MsgType::TestDone;
+  m.stamp_ms = static_cast<std::int32_t>(std::lround(spheres_time() * 1000.0));
+  send(hal::Channel::STL, hal::kGroundMask, m);
+  ++tests_completed_;
+  last_test_target_ = ctrl_.out.target.to_array();
+  ctrl_.test_done = true;
+  start_special(ManeuverProgram::Special::NullVelocity);
+}
+
+void Vehicle::handle_event(const ControlEvent& e, hal::Millis now) {
+  if (!e.is_ground) {
+    sci::receive(e.sci, e.from, ctrl_.shared);
+    return;
+  }
+  switch (e.cmd) {
+    case GroundCmd::PowerOn:
+    case GroundCmd::PowerOff: break;  // handled by the background task
+    case GroundCmd::Enable:
+      // 4.2.4 rule 1: enable → station keeping where the sphere is.
+      ctrl_.do_control = true;
+      aborted_.store(false);
+      left_volume_.store(false);
+      thrusters_enabled_.store(true);
+      if (ctrl_.test == 0) start_special(ManeuverProgram::Special::StationKeep);
+      break;
+    case GroundCmd::BeginTest:
+      if (program_.maneuver_count(e.test) == 0) break;  // not a test of this sphere
+      ctrl_.do_control = true;
+      thrusters_enabled_.store(true);
+      ctrl_.test = e.test;
+      ctrl_.test_reset = true;
+      ctrl_.shared.commanded = {};
+      ctrl_.shared.forced = {};
+      break;
+    case GroundCmd::Abort:
+      // Thrusters off, drift; state determination goes on.
+      aborted_.store(true);
+      ctrl_.test = 0;
+      disable_control(now);
+      break;
+  }
+}
+
+void Vehicle::run_step(hal::Millis now, const State& est) {
+  sci::ControlOutputs& out = ctrl_.out;
+  out.terminate = false;
+  out.next_maneuver = sci::kNextManeuver;
+  out.control_frequency.reset();
+  out.consumed_command = false;
+  out.outbox.clear();
+  out.on_times_ms.fill(0);
+  const double period = 1.0 / ctrl_.control_frequency;
+  const sci::ControlInputs in{sys_.id, ctrl_.test, ctrl_.maneuver, ctrl_.test_time, ctrl_.maneuver_time, period,
+                              est, ctrl_.shared, *setup_.model, 0};
+  program_.step(in, out);
+  if (ctrl_.test > 0 && !ctrl_.test_done) sci::after_step(out, sys_.id, ctrl_.maneuver, ctrl_.shared);
+  for (const sci::SciMessage& m : out.outbox) send_sci(m);
+  if (out.control_frequency) {
+    ctrl_.control_frequency = std::clamp(*out.control_frequency, sci::kMinControlFrequency, sci::kMaxControlFrequency);
+    control_frequency_.store(ctrl_.control_frequency);
+  }
+  command_thrusters(out.on_times_ms, now);
+  push_telemetry(now, est);
+
+  if (ctrl_.special_running && !ctrl_.test_done) {  // station keeping: runs until told otherwise
+    ctrl_.maneuver_time += period;
+    return;
+  }
+  if (ctrl_.test_done) {  // nulling residual velocity (terminate_hold_vel or its timeout)
+    ctrl_.maneuver_time += period;
+    ctrl_.test_time += period;
+    if (out.terminate) {
+      velocity_nulled_ = true;
+      ctrl_.test = 0;
+      disable_control(now);
+    }
+    return;
+  }
+  if (out.terminate) {
+    int next = ctrl_.maneuver + 1;
+    if (ctrl_.shared.forced.valid && !ctrl_.shared.forced.terminate_now) {  // force_next: preference
+      next = ctrl_.shared.forced.maneuver == sci::kNextManeuver ? ctrl_.maneuver + 1 : ctrl_.shared.forced.maneuver;
+      ctrl_.shared.forced.valid = false;
+    } else if (out.next_maneuver == sci::kTestDone) {
+      next = 0;
+    } else if (out.next_maneuver > 0) {
+      next = out.next_maneuver;
+    }
+    ctrl_.test_time += period;
+    if (next <= 0 || next > program_.maneuver_count(ctrl_.test)) finish_test(now);
+    else start_maneuver(next);
+    return;
+  }
+  ctrl_.maneuver_time += period;
+  ctrl_.test_time += period;
+}
+
+void Vehicle::control_task(hal::Millis now) {
+  if (!sys_.powered.load()) return;
+  if (const std::uint32_t epoch = power_epoch_.load(); epoch != seen_power_epoch_) {  // just powered on
+    seen_power_epoch_ = epoch;
+    const sci::SphereShared fresh{};
+    ctrl_ = CtrlData{};
+    ctrl_.shared = fresh;
+    ctrl_.shared.participants = setup_.participants;
+    ctrl_.control_frequency = setup_.control_frequency;
+    control_frequency_.store(setup_.control_frequency);
+    left_volume_.store(false);
+    aborted_.store(false);
+  }
+  ControlEvent e;
+  while (control_events_.pop(e)) handle_event(e, now);
+  const State est = published_state_.load();
+  if (left_volume_.load() && ctrl_.do_control) disable_control(now);
+  if (!ctrl_.do_control) {
+    push_telemetry(now, est);
+    publish_status(est);
+    return;
+  }
+  // Forced maneuver from another sphere (force_terminate), B.3.6.
+  sci::SphereShared& sh = ctrl_.shared;
+  if (ctrl_.test > 0 && !ctrl_.test_done && sh.forced.valid && sh.forced.terminate_now &&
+      ctrl_.test_time + 1e-9 >= sh.forced.at_test_time) {
+    const int m = sh.forced.maneuver == sci::kNextManeuver ? ctrl_.maneuver + 1 : sh.forced.maneuver;
+    sh.forced.valid = false;
+    if (m > program_.maneuver_count(ctrl_.test)) finish_test(now);
+    else start_maneuver(m);
+  }
+  if (ctrl_.test_reset) {
+    ctrl_.test_reset = false;
+    ctrl_.test_done = false;
+    ctrl_.test_time = 0.0;
+    start_maneuver(1);
+  }
+  run_step(now, est);
+  publish_status(est);
+}
+
+void Vehicle::publish_status(const State& est) {
+  VehicleStatus st;
+  st.phase = !ctrl_.do_control ? Phase::Idle
+             : ctrl_.test_done ? Phase::NullingVelocity
+             : ctrl_.special_running ? Phase::StationKeeping
+                                     : Phase::Test;
+  st.test = ctrl_.test;
+  st.maneuver = ctrl_.maneuver;
+  st.position_error = (ctrl_.out.target.position - est.position).norm();
+  st.target_position = {ctrl_.out.target.position.x(), ctrl_.out.target.position.y(), ctrl_.out.target.position.z()};
+  st.tests_completed = tests_completed_;
+  st.maneuvers_run = maneuvers_run_;
+  st.velocity_nulled = velocity_nulled_;
+  st.acquired = acquired_.load();
+  st.last_test_target = last_test_target_;
+  status_.store(st);
+}
+
+void Vehicle::push_telemetry(hal::Millis now, const State& est) {
+  TelemetryRecord r;
+  r.time = spheres_time();
+  r.command_ms = last_command_ms_;
+  (void)now;
+  r.test_time = ctrl_.test_time;
+  r.maneuver_time = ctrl_.maneuver_time;
+  r.sphere = static_cast<std::uint8_t>(sys_.id);
+  r.test = static_cast<std::uint8_t>(ctrl_.test);
+  r.maneuver = static_cast<std::uint8_t>(ctrl_.special_running ? 0 : ctrl_.maneuver);
+  std::uint32_t f = 0;
+  if (ctrl_.do_control) f |= kFlagControlEnabled;
+  if (prop_.enabled()) f |= kFlagThrustersEnabled;
+  if (ctrl_.test > 0 && !ctrl_.test_done) f |= kFlagTestRunning;
+  if (ctrl_.test_done) f |= kFlagTestDone;
+  if (ctrl_.special_running && !ctrl_.test_done) f |= kFlagStationKeeping;
+  if (left_volume_.load()) f |= kFlagLeftVolume;
+  if (aborted_.load()) f |= kFlagAborted;
+  if (ctrl_.out.terminate) f |= kFlagManeuverTerminated;
+  if (acquired_.load()) f |= kFlagGlobalFix;
+  r.flags = f;
+  r.estimate = est.to_array();
+  r.target = ctrl_.out.target.to_array();
+  r.error = ctrl_.out.error.to_array();
+  for (int i = 0; i < kControlSize; ++i) r.control[static_cast<std::size_t>(i)] = ctrl_.out.control[i];
+  for (int j = 0; j < hal::kThrusters; ++j)
+    r.on_ms[static_cast<std::size_t>(j)] = static_cast<std::int16_t>(ctrl_.out.on_times_ms[static_cast<std::size_t>(j)]);
+  for (std::size_t k = 0; k < r.overruns.size(); ++k) r.overruns[k] = overruns_[k].load(std::memory_order_relaxed);
+  if (truth_) {
+    if (const auto t = truth_->truth(sys_.id)) {
+      r.has_truth = true;
+      r.truth = t->to_array();
+    }
+  }
+  if (!telemetry_.push(r)) telemetry_dropped_.fetch_add(1, std::memory_order_relaxed);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Background task: radio in and out, the PADS master's IR schedule, telemetry to the sinks.
+
+// Control task → background (the ring has one producer: the control task).
+void Vehicle::send(hal::Channel ch, std::uint8_t to, const Message& m) {
+  if (!tx_ring_.push(OutgoingMessage{ch, to, m})) dropped_tx_.fetch_add(1, std::memory_order_relaxed);
+}
+
+// Background task only: onto the radio.
+void Vehicle::transmit(const OutgoingMessage& o) {
+  hal::RadioPacket p;
+  p.channel = o.channel;
+  p.to_mask = o.to_mask;
+  p.from = static_cast<std::uint8_t>(sys_.id);
+  p.sent_us = hw_.now_us();
+  encode(o.msg, p);
+  if (hw_.radio_send(p)) ++comm_.sent;
+  else ++comm_.send_refused;
+}
+
+void Vehicle::send_sci(const sci::SciMessage& s) {
+  Message m;
+  m.stamp_ms = static_cast<std::int32_t>(std::lround(spheres_time() * 1000.0));
+  m.maneuver = static_cast<std::uint8_t>(std::clamp(s.maneuver, 0, 200));
+  m.time_ms = static_cast<std::int32_t>(std::lround((s.test_time + s.delay) * 1000.0));
+  m.state = s.state;
+  switch (s.type) {
+    case sci::SciMessage::Ready: m.type = MsgType::Ready; break;
+    case sci::SciMessage::TerminateCommand: m.type = MsgType::TerminateCommand; break;
+    case sci::SciMessage::ForceTerminate: m.type = MsgType::ForceTerminate; break;
+    case sci::SciMessage::ForceNext: m.type = MsgType::ForceNext; break;
+    case sci::SciMessage::StateShare: m.type = MsgType::State; break;
+  }
+  send(hal::Channel::STS, s.to_mask, m);
+}
+
+void Vehicle::radio_in(hal::Millis now) {
+  hal::RadioPacket p;
+  while (rx_ring_.pop(p)) {
+    ++comm_.received;
+    const auto m = decode(p);
+    if (!m) {
+      ++comm_.malformed;
+      continue;
+    }
+    if (p.from <= 3) sys_.last_heard[p.from].store(static_cast<double>(now) * 1e-3);
+    ControlEvent e;
+    e.from = p.from;
+    switch (m->type) {
+      case MsgType::PowerOn:
+        if (!sys_.powered.load()) {
+          power_epoch_.fetch_add(1);  // the control task starts from a clean ctrl
+          reinit_estimator_.store(true);
+          sys_.powered.store(true);
+        }
+        if (pads_wakeup_) pads_wakeup_->post();
+        continue;
+      case MsgType::PowerOff:
+        sys_.powered.store(false);
+        thrusters_enabled_.store(false);
+        continue;
+      case MsgType::Enable: e.cmd = GroundCmd::Enable; break;
+      case MsgType::BeginTest:
+        e.cmd = GroundCmd::BeginTest;
+        e.test = m->test;
+        break;
+      case MsgType::Abort: e.cmd = GroundCmd::Abort; break;
+      case MsgType::NextIrTime: sys_.tstamp_next_ir_ms.store(m->time_ms); continue;
+      case MsgType::TestDone: continue;  // for the ground
+      case MsgType::State:
+        if (p.from >= 1 && p.from <= 3) {
+          peer_states_[p.from].store(m->state);
+          peer_valid_.fetch_or(static_cast<std::uint8_t>(1U << p.from));
+        }
+        [[fallthrough]];
+      default:
+        e.is_ground = false;
+        e.sci = to_sci(*m);
+        break;
+    }
+    if (!sys_.powered.load()) continue;
+    if (!control_events_.push(e)) ++comm_.dropped_rings;  // background is this ring's only producer
+  }
+}
+
+void Vehicle::background_task(hal::Millis now) {
+  radio_in(now);
+  // The PADS master schedules the global updates (3.2.2) and announces each flash's test-bed
+  // time beforehand (tstampNextIR, B.2.3).
+  if (sys_.pads_master && sys_.powered.load() && setup_.global_period > 0.0) {
+    const auto period = static_cast<std::int64_t>(std::lround(setup_.global_period * 1000.0));
+    if (next_flash_ms_ < 0) next_flash_ms_ = now + period;
+    if (!next_ir_sent_ && now >= next_flash_ms_ - kNextIrLeadMs) {
+      Message m;
+      m.type = MsgType::NextIrTime;
+      m.time_ms = static_cast<std::int32_t>(next_flash_ms_ + sys_.spheres_time_offset_ms.load());
+      m.stamp_ms = static_cast<std::int32_t>(std::lround(spheres_time() * 1000.0));
+      transmit(OutgoingMessage{hal::Channel::STS,
+                               static_cast<std::uint8_t>(setup_.participants & ~sci::sphere_bit(sys_.id)), m});
+      sys_.tstamp_next_ir_ms.store(m.time_ms);  // the master hears its own flash too
+      next_ir_sent_ = true;
+    }
+    if (now >= next_flash_ms_) {
+      hw_.request_ir_flash();
+      next_flash_ms_ += period;
+      next_ir_sent_ = false;
+    }
+  }
+  flush();
+}
+
+void Vehicle::flush() {
+  OutgoingMessage o;
+  while (tx_ring_.pop(o)) transmit(o);
+  TelemetryRecord r;
+  while (telemetry_.pop(r)) {
+    if (!sink_) continue;
+    // The first record of a test (begin test N, maneuver 1, test time 0) opens its file (5.2.5).
+    if ((r.flags & kFlagTestRunning) && r.maneuver == 1 && r.test_time == 0.0) sink_->begin_test(r.sphere, r.test);
+    sink_->write(r);
+  }
+}
+
+VehicleReport Vehicle::report() const {
+  const VehicleStatus st = status_.load();
+  VehicleReport r;
+  r.tests_completed = st.tests_completed;
+  r.maneuvers_run = st.maneuvers_run;
+  r.left_volume = left_volume_.load();
+  r.aborted = aborted_.load();
+  r.velocity_nulled = st.velocity_nulled;
+  r.global_updates = global_updates_.load();
+  r.global_rejected = global_rejected_.load();
+  r.imu_dropped = imu_dropped_.load();
+  r.telemetry_dropped = telemetry_dropped_.load();
+  return r;
+}
+
+}  // namespace spheres::exec

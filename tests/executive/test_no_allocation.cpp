@@ -1,0 +1,49 @@
+// Real-time rule (DESIGN.md §3): after start, the propulsion, PADS and control tasks neither
+// allocate nor take a blocking lock. A counting operator new (alloc_guard_impl.hpp, this
+// executable only) is armed around each of those tasks for 20 s of a flown test.
+#include <catch2/catch.hpp>
+
+#include "../support/alloc_guard.hpp"
+#include "../support/alloc_guard_impl.hpp"
+#include "scenario_support.hpp"
+#include "spheres/executive/vehicle.hpp"
+#include "spheres/plant/plant.hpp"
+
+using namespace spheres;
+
+TEST_CASE("propulsion, PADS and control tasks do not allocate after start", "[executive][realtime][alloc]") {
+  for (auto filter : {estimation::FilterKind::Thesis, estimation::FilterKind::Mekf}) {
+    INFO("filter " << (filter == estimation::FilterKind::Thesis ? "thesis" : "mekf"));
+    auto o = test::lockstep_options(test::data_table("exec_hold.yaml"));
+    o.filter = filter;
+    sim::Simulation s(o);
+    exec::Vehicle& v = s.vehicle(1);
+    plant::Plant& p = s.plant();
+    s.advance(9000);  // powered, enabled, test 1 started at 8 s: everything is warm
+    std::size_t allocations = 0, jobs = 0;
+    hal::Millis next_control = p.tick();
+    for (int k = 0; k < 20000; ++k) {
+      p.step();  // the plant is test equipment here: not guarded
+      const hal::Millis now = p.tick();
+      {
+        test::AllocGuard g;
+        v.propulsion_task(now);
+        if (v.pads_has_work()) v.pads_task(now);
+        if (now >= next_control) {
+          v.control_task(now);
+          next_control += v.control_period_ms();
+        }
+        allocations += g.allocations();
+        ++jobs;
+      }
+      if (now % 10 == 0) v.background_task(now);  // radio and telemetry sinks: not real-time
+    }
+    REQUIRE(jobs == 20000);
+    REQUIRE(allocations == 0);
+    // The guard does catch allocations: prove it can fail.
+    test::AllocGuard g;
+    auto* leak = new int(3);
+    REQUIRE(g.allocations() == 1);
+    delete leak;
+  }
+}

@@ -1,0 +1,90 @@
+// Power off/on (4.2.4) and the test-bed clock (B.2.3: spheresTime set to tstampNextIR at the
+// IR flash).
+#include <catch2/catch.hpp>
+
+#include "scenario_support.hpp"
+#include "spheres/executive/radio_protocol.hpp"
+#include "spheres/plant/plant.hpp"
+
+using namespace spheres;
+
+TEST_CASE("power off stops everything; power on starts from a clean state", "[executive][rules][power]") {
+  sim::Simulation s(test::lockstep_options(test::data_table("exec_power.yaml")));
+  exec::Vehicle& v = s.vehicle(1);
+  s.advance(3500);
+  REQUIRE(v.status().phase == exec::Phase::Test);
+  REQUIRE(s.plant().thrusters(1).total_valve_open_seconds() > 0.0);
+  s.advance(1200);  // power off at 4.0 s
+  REQUIRE_FALSE(v.powered());
+  REQUIRE(s.plant().thrusters(1).valve_mask() == 0);
+  const double used = s.plant().thrusters(1).total_valve_open_seconds();
+  const auto imu_before = s.plant().counters().imu_samples;
+  s.advance(1500);
+  REQUIRE(s.plant().thrusters(1).total_valve_open_seconds() == used);  // nothing fires while off
+  REQUIRE(s.plant().counters().imu_samples > imu_before);             // the hardware still runs
+  s.advance(1000);  // power on at 6.0 s: powered, not enabled, no test
+  REQUIRE(v.powered());
+  REQUIRE(v.status().phase == exec::Phase::Idle);
+  REQUIRE(v.status().test == 0);
+  s.advance(2500);  // enable at 8.0 s → station keeping
+  REQUIRE(v.status().phase == exec::Phase::StationKeeping);
+  REQUIRE(v.thrusters_enabled());
+}
+
+namespace {
+
+// The smallest hardware a Vehicle can run on: a settable clock, nothing else.
+struct ClockOnlyHardware final : hal::Hardware {
+  hal::Micros t = 0;
+  hal::HardwareListener* listener = nullptr;
+  hal::Micros now_us() const override { return t; }
+  void set_listener(hal::HardwareListener* l) override { listener = l; }
+  void set_valves(const hal::ValveCommand&) override {}
+  void request_ir_flash() override {}
+  bool radio_send(const hal::RadioPacket&) override { return true; }
+};
+
+struct IdleProgram final : exec::ManeuverProgram {
+  int maneuver_count(int) const override { return 0; }
+  void start(int, int) override {}
+  void start_special(Special) override {}
+  void step(const sci::ControlInputs&, sci::ControlOutputs&) override {}
+};
+
+}  // namespace
+
+TEST_CASE("spheresTime is set to the announced tstampNextIR when the IR flash arrives", "[executive][clock]") {
+  const VehicleModel model = load_vehicle(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/vehicles/flight.yaml");
+  const Testbed tb = load_testbed(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/testbeds/iss.yaml");
+  ClockOnlyHardware hw;
+  IdleProgram program;
+  exec::VehicleSetup setup;
+  setup.id = 2;
+  setup.model = &model;
+  setup.testbed = &tb;
+  setup.pads = estimation::default_pads_config();
+  exec::Vehicle v(setup, hw, program);
+  REQUIRE(hw.listener == &v);
+  hw.t = 1200000;  // onboard 1.2 s
+  REQUIRE(v.spheres_time() == Approx(1.2));
+  // The master announces that its next flash happens at test-bed time 5.000 s …
+  exec::Message m;
+  m.type = exec::MsgType::NextIrTime;
+  m.time_ms = 5000;
+  hal::RadioPacket p;
+  p.channel = hal::Channel::STS;
+  p.from = 1;
+  p.to_mask = hal::sphere_mask(2);
+  exec::encode(m, p);
+  v.on_radio(p);
+  v.background_task(1200);
+  // … and it arrives at onboard 1.25 s: from now on spheresTime = onboard + 3.75 s.
+  hw.t = 1250000;
+  v.on_ir(hal::IrEvent{1250000, 1});
+  REQUIRE(v.spheres_time() == Approx(5.0));
+  hw.t = 2250000;
+  REQUIRE(v.spheres_time() == Approx(6.0));
+  // A flash without an announcement leaves the clock alone.
+  v.on_ir(hal::IrEvent{2250000, 1});
+  REQUIRE(v.spheres_time() == Approx(6.0));
+}

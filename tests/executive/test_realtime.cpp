@@ -1,0 +1,95 @@
+// Real-time scheduler under injected stalls (DESIGN.md §3, issue 6 item 12): 20 ms stalls in the
+// control and PADS tasks are counted as overruns, the higher-priority propulsion task keeps the
+// commanded on-times meanwhile (checked against the valve time stamps the plant logged), and the
+// test still completes. This runs in real time (≈ 12 s).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include "scenario_support.hpp"
+#include "spheres/plant/plant.hpp"
+
+using namespace spheres;
+
+namespace {
+
+void spin_for_ms(int ms) {  // a compute-bound stall: the thread keeps the CPU
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+  while (std::chrono::steady_clock::now() < end) {
+  }
+}
+
+// Milliseconds thruster `j` (0-based) was open in [t0, t1) according to the valve log.
+int open_ms(const std::vector<plant::ValveSwitch>& log, int j, hal::Millis t0, hal::Millis t1) {
+  int total = 0;
+  bool open = false;
+  hal::Millis since = 0;
+  for (const auto& sw : log) {
+    const bool now_open = (sw.mask >> j) & 1U;
+    if (now_open && !open) since = sw.applied_ms;
+    if (!now_open && open) total += static_cast<int>(std::max<hal::Millis>(0, std::min(sw.applied_ms, t1) - std::max(since, t0)));
+    open = now_open;
+  }
+  if (open) total += static_cast<int>(std::max<hal::Millis>(0, t1 - std::max(since, t0)));
+  return total;
+}
+
+}  // namespace
+
+TEST_CASE("20 ms stalls in control and PADS: overruns counted, on-times kept, test completes", "[executive][realtime][stress]") {
+  auto o = test::lockstep_options(test::data_table("exec_rt.yaml"));
+  o.realtime = true;
+  int control_jobs = 0, pads_jobs = 0, control_stalls = 0, pads_stalls = 0;
+  o.job_hook = [&](exec::TaskId id, int) {
+    if (id == exec::TaskId::Control && ++control_jobs % 7 == 0) {
+      ++control_stalls;
+      spin_for_ms(20);
+    }
+    if (id == exec::TaskId::Pads && ++pads_jobs % 50 == 0) {
+      ++pads_stalls;
+      spin_for_ms(20);
+    }
+  };
+  sim::Simulation s(o);
+  const sim::SimSummary sum = s.run();
+  INFO(sim::to_json(sum).dump(2));
+  REQUIRE(sum.completed);
+  REQUIRE(sum.scheduler == "realtime");
+  const auto& timing = sum.spheres.at(0).timing;
+  auto task = [&](const char* name) {
+    return *std::find_if(timing.begin(), timing.end(), [&](const sim::TaskTiming& t) { return t.task == name; });
+  };
+  REQUIRE(control_stalls > 5);
+  REQUIRE(pads_stalls > 5);
+  // Every injected stall is an overrun (the host may add a few of its own).
+  REQUIRE(task("control").overruns >= static_cast<std::uint64_t>(control_stalls));
+  REQUIRE(task("pads").overruns >= static_cast<std::uint64_t>(pads_stalls));
+  REQUIRE(task("propulsion").jobs > 5000);
+  // The telemetry carries the same counts (the last record has them all).
+  const auto& last = s.memory(1).records.back();
+  REQUIRE(last.overruns[1] <= task("pads").overruns);
+  REQUIRE(last.overruns[1] + 2 >= static_cast<std::uint64_t>(pads_stalls));
+  REQUIRE(last.overruns[2] + 2 >= static_cast<std::uint64_t>(control_stalls));
+
+  // On-time error per commanded pulse: valve open time within each command's window vs command.
+  const auto log = s.plant().valve_log(1);
+  const auto& rec = s.memory(1).records;
+  std::vector<int> errors;
+  for (std::size_t i = 0; i + 1 < rec.size(); ++i) {
+    const hal::Millis t0 = rec[i].command_ms, t1 = rec[i + 1].command_ms;
+    if (!(rec[i].flags & exec::kFlagThrustersEnabled) || t1 <= t0) continue;
+    for (int j = 0; j < 12; ++j) {
+      const int want = std::min<int>(rec[i].on_ms[static_cast<std::size_t>(j)], static_cast<int>(t1 - t0));
+      if (want == 0 && open_ms(log, j, t0, t1) == 0) continue;
+      errors.push_back(std::abs(open_ms(log, j, t0, t1) - want));
+    }
+  }
+  REQUIRE(errors.size() > 50);
+  std::sort(errors.begin(), errors.end());
+  const int p99 = errors[static_cast<std::size_t>(0.99 * static_cast<double>(errors.size() - 1))];
+  INFO(errors.size() << " pulses, p99 on-time error " << p99 << " ms, max " << errors.back() << " ms");
+  REQUIRE(p99 <= 1);
+}
