@@ -23,7 +23,6 @@ namespace spheres::sim {
 namespace {
 
 constexpr double kDefaultDurationLimit = 600.0;  // [s] when simulation.duration_limit is absent
-constexpr double kDefaultGlobalPeriod = 1.0;     // [s] PADS global updates at 1 Hz (3.2.2)
 constexpr double kPi = 3.14159265358979323846;
 
 exec::MsgType to_msg(sci::GroundCommandType c) {
@@ -198,7 +197,7 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
     vs.id = ss.id;
     vs.pads_master = sp->pads_master || (m.plan->pads_master() == 0 && i == 0);
     vs.control_frequency = sp->init.control_frequency;
-    vs.global_period = kDefaultGlobalPeriod;
+    vs.global_period = m.pads.global_rate > 0.0 ? 1.0 / m.pads.global_rate : 0.0;
     vs.participants = participants;
     // Flight software starts from what the table says (init), never from the truth.
     vs.initial_estimate.position =

@@ -94,8 +94,10 @@ PadsConfig default_pads_config() {
 
 PadsConfig parse_pads_config(const Node& pads) {
   expect_map(pads);
-  pads.expect_keys({"filter", "acquire", "bias_table", "logic", "thesis", "mekf"});
+  pads.expect_keys({"filter", "acquire", "global_rate", "bias_table", "logic", "thesis", "mekf"});
   PadsConfig c;
+  // pads.globalPeriod (B.2.2) as a rate: the PADS master's IR flashes, 0–8 Hz (3.2.2); 0 = none.
+  if (auto g = pads.find("global_rate")) c.global_rate = g->as_double(config::Range::closed(0.0, 8.0));
   if (auto f = pads.find("filter")) c.filter = f->as_enum({"thesis", "mekf"}) == "mekf" ? FilterKind::Mekf : FilterKind::Thesis;
   read(pads, "acquire", c.acquire);
   std::string table = "bias_table";

@@ -2,6 +2,7 @@
 // IR flash).
 #include <catch2/catch.hpp>
 
+#include "../support/temp_file.hpp"
 #include "scenario_support.hpp"
 #include "spheres/executive/radio_protocol.hpp"
 #include "spheres/plant/plant.hpp"
@@ -87,4 +88,18 @@ TEST_CASE("spheresTime is set to the announced tstampNextIR when the IR flash ar
   // A flash without an announcement leaves the clock alone.
   v.on_ir(hal::IrEvent{2250000, 1});
   REQUIRE(v.spheres_time() == Approx(6.0));
+}
+
+TEST_CASE("the PADS master flashes at pads.global_rate (default 1 Hz, here 4 Hz)", "[executive][pads]") {
+  const std::string base = test::read_text(test::data_table("exec_hold.yaml"));
+  for (double rate : {1.0, 4.0}) {
+    std::string text = base;
+    if (rate != 1.0) text.insert(text.find("ground:"), "pads: {global_rate: 4.0}\n");
+    test::TempFile f("exec_rate.yaml", text);
+    sim::Simulation s(test::lockstep_options(f.path()));
+    s.advance(3000);
+    const auto before = s.plant().counters().flashes;
+    s.advance(5000);
+    REQUIRE(s.plant().counters().flashes - before == Approx(5.0 * rate).margin(1.0));
+  }
 }

@@ -4,65 +4,14 @@
 #include <cstdlib>
 #include <new>
 
+#include "../support/alloc_guard.hpp"
+#include "../support/alloc_guard_impl.hpp"
 #include "sci_fixtures.hpp"
 
 using namespace spheres;
 using namespace spheres::test;
 
-// --- allocation counter (this test binary only) ----------------------------------------------------
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-void* counted(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* counted_aligned(std::size_t n, std::size_t align) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  void* p = nullptr;
-  if (posix_memalign(&p, align < sizeof(void*) ? sizeof(void*) : align, n ? n : 1) != 0) throw std::bad_alloc();
-  return p;
-}
-}  // namespace
-// Every replaceable form, nothrow ones included (Catch allocates with new (std::nothrow)): under
-// ASan a form left out would pair ASan's operator new with this free() and abort.
-// (tests/support/alloc_guard_impl.hpp lacks the nothrow and aligned forms, hence this copy.)
-void* operator new(std::size_t n) { return counted(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return counted(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
-void* operator new(std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
-  try {
-    return counted_aligned(n, static_cast<std::size_t>(a));
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t n, std::align_val_t a, const std::nothrow_t& t) noexcept { return operator new(n, a, t); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
-void* operator new[](std::size_t n) { return counted(n); }
-void* operator new(std::size_t n, std::align_val_t a) { return counted_aligned(n, static_cast<std::size_t>(a)); }
-void* operator new[](std::size_t n, std::align_val_t a) { return counted_aligned(n, static_cast<std::size_t>(a)); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-#pragma GCC diagnostic pop
+// The allocation counter of this test binary: tests/support/alloc_guard_impl.hpp.
 
 namespace {
 
@@ -264,8 +213,7 @@ TEST_CASE("stepping maneuvers does not allocate", "[sci][contract][runner]") {
     follower.start(1, maneuver);
     keep.reset();
     null_v.reset();
-    g_allocations = 0;
-    g_counting = true;
+    spheres::test::AllocGuard guard;
     for (int k = 0; k < 30; ++k) {
       leader.step(s1.inputs(), s1.out);
       follower.step(s2.inputs(), s2.out);
@@ -276,8 +224,7 @@ TEST_CASE("stepping maneuvers does not allocate", "[sci][contract][runner]") {
       deliver(s1, {&s2});
       deliver(s2, {&s1});
     }
-    g_counting = false;
-    allocations = g_allocations;
+    allocations = static_cast<long>(guard.allocations());
     REQUIRE(allocations == 0);
   }
   REQUIRE(log.empty());

@@ -70,6 +70,9 @@ struct PadsConfig {
   /// Position and attitude come from the first global update that yields a memoryless solution
   /// (steps 1–10); the state given to initialize() only seeds it. false: trust initialize().
   bool acquire = true;
+  /// Global updates per second requested by the PADS master (3.2.2: 0–8 Hz, default 1 Hz);
+  /// the executive flashes the IR every 1/global_rate s. 0: no global updates.
+  double global_rate = 1.0;
   LogicConfig logic;
   ThesisConfig thesis;
   MekfConfig mekf;
