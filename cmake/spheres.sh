@@ -37,6 +37,8 @@ install_deps() {
 }
 
 JOBS="${SPHERES_JOBS:-$(nproc)}"
+# Let ccache share objects between clones in different folders (CI builds a fresh clone).
+export CCACHE_BASEDIR="$ROOT" CCACHE_NOHASHDIR=true
 
 build() {  # build DIR [cmake args...]
   local dir="$1"; shift

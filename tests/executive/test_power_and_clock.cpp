@@ -103,3 +103,54 @@ TEST_CASE("the PADS master flashes at pads.global_rate (default 1 Hz, here 4 Hz)
     REQUIRE(s.plant().counters().flashes - before == Approx(5.0 * rate).margin(1.0));
   }
 }
+
+namespace {
+
+// A program whose module sequence asks for another control frequency (ctrl.controlFrequency can
+// be changed at any time by the control code, B.2.1).
+struct FrequencyProgram final : exec::ManeuverProgram {
+  int requested = 25;
+  int maneuver_count(int) const override { return 0; }
+  void start(int, int) override {}
+  void start_special(Special) override {}
+  void step(const sci::ControlInputs&, sci::ControlOutputs& out) override { out.control_frequency = requested; }
+};
+
+hal::RadioPacket ground_packet(exec::MsgType type) {
+  exec::Message m;
+  m.type = type;
+  hal::RadioPacket p;
+  p.channel = hal::Channel::STL;
+  p.from = 0;
+  p.to_mask = hal::sphere_mask(1);
+  exec::encode(m, p);
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("the control frequency can be changed at run time, within 1-25 Hz", "[executive][control]") {
+  const VehicleModel model = load_vehicle(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/vehicles/flight.yaml");
+  const Testbed tb = load_testbed(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/testbeds/iss.yaml");
+  ClockOnlyHardware hw;
+  FrequencyProgram program;
+  exec::VehicleSetup setup;
+  setup.id = 1;
+  setup.model = &model;
+  setup.testbed = &tb;
+  setup.pads = estimation::default_pads_config();
+  exec::Vehicle v(setup, hw, program);
+  REQUIRE(v.control_period_ms() == 100);  // 10 Hz default
+  v.on_radio(ground_packet(exec::MsgType::PowerOn));
+  v.on_radio(ground_packet(exec::MsgType::Enable));
+  v.background_task(0);  // radio in
+  v.control_task(0);     // enable → station keeping; the sequence asks for 25 Hz
+  REQUIRE(v.status().phase == exec::Phase::StationKeeping);
+  REQUIRE(v.control_period_ms() == 40);
+  program.requested = 3;
+  v.control_task(40);
+  REQUIRE(v.control_period_ms() == 333);
+  program.requested = 100;  // out of range: clamped to 25 Hz
+  v.control_task(373);
+  REQUIRE(v.control_period_ms() == 40);
+}
