@@ -48,7 +48,7 @@ plant::PlantScenario make_scenario(int n) {
   return sc;
 }
 
-nlohmann::json run_case(int n, double seconds) {
+nlohmann::json run_once(int n, double seconds) {
   plant::Plant p(make_scenario(n));
   std::vector<Sink> sinks(static_cast<std::size_t>(n));
   for (int id = 1; id <= n; ++id) p.hardware(id).set_listener(&sinks[static_cast<std::size_t>(id - 1)]);
@@ -83,6 +83,20 @@ nlohmann::json run_case(int n, double seconds) {
           {"imu_samples", imu},
           {"tof_frames", tof},
           {"receptions", p.ultrasound().receptions()}};
+}
+
+// The host steals the CPU now and then (MACHINE.md): the best of three runs is the figure, the
+// others are reported too.
+nlohmann::json run_case(int n, double seconds) {
+  nlohmann::json best;
+  std::vector<double> walls;
+  for (int rep = 0; rep < 3; ++rep) {
+    nlohmann::json r = run_once(n, seconds);
+    walls.push_back(r["wall_seconds"].get<double>());
+    if (best.is_null() || r["wall_seconds"].get<double>() < best["wall_seconds"].get<double>()) best = r;
+  }
+  best["wall_seconds_all_runs"] = walls;
+  return best;
 }
 
 }  // namespace
