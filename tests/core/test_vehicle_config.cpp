@@ -4,6 +4,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "../support/config_error.hpp"
 #include "../support/temp_file.hpp"
 #include "spheres/config/paths.hpp"
 #include "spheres/config/yaml_node.hpp"
@@ -58,17 +59,6 @@ void check_table(const VehicleModel& v, const Row (&table)[12]) {
   }
 }
 
-template <typename F>
-config::ConfigError expect_error(F&& fn) {
-  try {
-    fn();
-  } catch (const config::ConfigError& e) {
-    return e;
-  }
-  FAIL("expected a ConfigError");
-  throw std::logic_error("unreachable");
-}
-
 }  // namespace
 
 TEST_CASE("flight.yaml reproduces Table 2.3 and pairs (i, i+6)", "[config][vehicle]") {
@@ -121,7 +111,7 @@ TEST_CASE("receiver faces follow the sensor-plane convention of Fig. 3-4", "[con
 
 TEST_CASE("names resolve to the shipped files; unknown names list the known ones", "[config][vehicle]") {
   REQUIRE(config::resolve("vehicles", "flight").find("vehicles/flight.yaml") != std::string::npos);
-  const auto e = expect_error([] { config::resolve("vehicles", "flihgt"); });
+  const auto e = spheres::test::expect_config_error([] { config::resolve("vehicles", "flihgt"); });
   REQUIRE_THAT(e.what(), Catch::Contains("unknown vehicle 'flihgt'") && Catch::Contains("flight") &&
                              Catch::Contains("prototype"));
   REQUIRE_THROWS_AS(config::resolve("vehicles", "/no/such/file.yaml"), config::ConfigError);
@@ -170,7 +160,7 @@ TEST_CASE("malformed vehicle files name file, line, column and key path", "[conf
     std::string bad = good;
     bad.replace(pos, c.from.size(), c.to);
     test::TempFile file("bad_vehicle.yaml", bad);
-    const auto e = expect_error([&] { load_vehicle(file.path()); });
+    const auto e = spheres::test::expect_config_error([&] { load_vehicle(file.path()); });
     INFO(e.what());
     REQUIRE(e.where().file == file.path());
     REQUIRE(e.key_path() == c.key_path);

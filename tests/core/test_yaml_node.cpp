@@ -1,6 +1,7 @@
 // Located YAML reading: each error names file, 1-based line and column, and the key path.
 #include <catch2/catch.hpp>
 
+#include "../support/config_error.hpp"
 #include "../support/temp_file.hpp"
 #include "spheres/config/yaml_node.hpp"
 
@@ -9,18 +10,6 @@ using spheres::config::Node;
 using spheres::config::Range;
 
 namespace {
-
-// Runs `fn` and returns the ConfigError it must throw.
-template <typename F>
-ConfigError expect_error(F&& fn) {
-  try {
-    fn();
-  } catch (const ConfigError& e) {
-    return e;
-  }
-  FAIL("expected a ConfigError");
-  throw std::logic_error("unreachable");
-}
 
 const char* kText =
     "a: 1.5\n"
@@ -50,52 +39,52 @@ TEST_CASE("values are read with their key paths", "[config]") {
 TEST_CASE("each kind of problem is reported at its place", "[config]") {
   const Node root = Node::load_string(kText, "x.yaml");
   SECTION("missing key: at the parent") {
-    const auto e = expect_error([&] { root.at("b").at("zz"); });
+    const auto e = spheres::test::expect_config_error([&] { root.at("b").at("zz"); });
     REQUIRE(e.key_path() == "b");
     REQUIRE(e.where().line == 3);  // the map under b starts on line 3
     REQUIRE_THAT(e.what(), Catch::Contains("missing required key 'zz'"));
   }
   SECTION("wrong type") {
-    const auto e = expect_error([&] { root.at("b").at("d").as_double(); });
+    const auto e = spheres::test::expect_config_error([&] { root.at("b").at("d").as_double(); });
     REQUIRE(std::string(e.what()) == "x.yaml:4:6: b.d: expected a number, got 'hello'");
   }
   SECTION("out of range") {
-    const auto e = expect_error([&] { root.at("a").as_double(Range::closed(0.0, 1.0)); });
+    const auto e = spheres::test::expect_config_error([&] { root.at("a").as_double(Range::closed(0.0, 1.0)); });
     REQUIRE(std::string(e.what()) == "x.yaml:1:4: a: value 1.5 is out of range [0, 1]");
   }
   SECTION("non-finite numbers are rejected") {
-    const auto e = expect_error([&] { root.at("n").as_double(); });
+    const auto e = spheres::test::expect_config_error([&] { root.at("n").as_double(); });
     REQUIRE_THAT(e.what(), Catch::Contains("finite"));
   }
   SECTION("bad vector length and matrix shape") {
-    auto e = expect_error([&] { root.at("m").as_matrix(3, 2); });
+    auto e = spheres::test::expect_config_error([&] { root.at("m").as_matrix(3, 2); });
     REQUIRE(e.key_path() == "m");
     REQUIRE_THAT(e.what(), Catch::Contains("3x2 matrix"));
-    e = expect_error([&] { root.at("m").as_matrix(2, 3); });
+    e = spheres::test::expect_config_error([&] { root.at("m").as_matrix(2, 3); });
     REQUIRE(e.key_path() == "m[0]");
     REQUIRE(e.where().line == 5);
-    e = expect_error([&] { root.at("b").at("c").as_vector(4); });
+    e = spheres::test::expect_config_error([&] { root.at("b").at("c").as_vector(4); });
     REQUIRE_THAT(e.what(), Catch::Contains("expected a list of 4 numbers, got 3"));
   }
   SECTION("unknown key with a suggestion, at the key itself") {
-    const auto e = expect_error([&] { root.at("b").expect_keys({"c", "dd"}); });
+    const auto e = spheres::test::expect_config_error([&] { root.at("b").expect_keys({"c", "dd"}); });
     REQUIRE(std::string(e.what()) == "x.yaml:4:3: b.d: unknown key 'd' (did you mean c, dd?)");
   }
   SECTION("integers") {
-    const auto e = expect_error([&] { root.at("a").as_int(0, 10); });
+    const auto e = spheres::test::expect_config_error([&] { root.at("a").as_int(0, 10); });
     REQUIRE_THAT(e.what(), Catch::Contains("expected an integer"));
   }
 }
 
 TEST_CASE("duplicate keys, syntax errors and missing files", "[config]") {
-  auto e = expect_error([] { Node::load_string("a: 1\nb: 2\na: 3\n", "d.yaml").expect_keys({"a", "b"}); });
+  auto e = spheres::test::expect_config_error([] { Node::load_string("a: 1\nb: 2\na: 3\n", "d.yaml").expect_keys({"a", "b"}); });
   REQUIRE(e.where().line == 3);
   REQUIRE_THAT(e.what(), Catch::Contains("appears twice"));
-  e = expect_error([] { Node::load_string("a: [1, 2\nb: 3\n", "s.yaml"); });
+  e = spheres::test::expect_config_error([] { Node::load_string("a: [1, 2\nb: 3\n", "s.yaml"); });
   REQUIRE_THAT(e.what(), Catch::StartsWith("s.yaml:") && Catch::Contains("YAML syntax error"));
-  e = expect_error([] { Node::load_string("- 1\n- 2\n", "l.yaml"); });
+  e = spheres::test::expect_config_error([] { Node::load_string("- 1\n- 2\n", "l.yaml"); });
   REQUIRE_THAT(e.what(), Catch::Contains("top level"));
-  e = expect_error([] { Node::load_file("/nonexistent/v.yaml"); });
+  e = spheres::test::expect_config_error([] { Node::load_file("/nonexistent/v.yaml"); });
   REQUIRE(std::string(e.what()) == "/nonexistent/v.yaml: cannot open file");
 }
 

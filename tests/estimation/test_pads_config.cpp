@@ -6,6 +6,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "../support/config_error.hpp"
 #include "../support/random.hpp"
 #include "../support/temp_file.hpp"
 #include "pads_harness.hpp"
@@ -19,17 +20,6 @@ using estimation::FilterKind;
 using estimation::parse_pads_config;
 
 namespace {
-
-template <typename F>
-ConfigError expect_error(F&& fn) {
-  try {
-    fn();
-  } catch (const ConfigError& e) {
-    return e;
-  }
-  FAIL("expected a ConfigError");
-  throw std::logic_error("unreachable");
-}
 
 estimation::PadsConfig parse(const std::string& text, const std::string& name = "table.yaml") {
   return parse_pads_config(Node::load_string(text, name).at("pads"));
@@ -77,37 +67,37 @@ TEST_CASE("parse_pads_config reads the filter choice and overrides", "[estimatio
 
 TEST_CASE("parse_pads_config rejects bad input at its place", "[estimation][config]") {
   SECTION("unknown key, with a suggestion") {
-    const auto e = expect_error([] { parse("x: 1\npads:\n  filtre: mekf\n"); });
+    const auto e = spheres::test::expect_config_error([] { parse("x: 1\npads:\n  filtre: mekf\n"); });
     REQUIRE(e.where().file == "table.yaml");
     REQUIRE(e.where().line == 3);
     REQUIRE_THAT(e.what(), Catch::Contains("filtre") && Catch::Contains("filter"));
   }
   SECTION("unknown filter") {
-    const auto e = expect_error([] { parse("pads:\n  filter: ukf\n"); });
+    const auto e = spheres::test::expect_config_error([] { parse("pads:\n  filter: ukf\n"); });
     REQUIRE(e.key_path() == "pads.filter");
     REQUIRE(e.where().line == 2);
     REQUIRE(e.where().column == 11);
   }
   SECTION("out of range, nested") {
-    const auto e = expect_error([] { parse("pads:\n  mekf:\n    range_sigma: -1\n"); });
+    const auto e = spheres::test::expect_config_error([] { parse("pads:\n  mekf:\n    range_sigma: -1\n"); });
     REQUIRE(e.key_path() == "pads.mekf.range_sigma");
     REQUIRE(e.where().line == 3);
   }
   SECTION("wrong type") {
-    const auto e = expect_error([] { parse("pads: {thesis: {q_position: lots}}\n"); });
+    const auto e = spheres::test::expect_config_error([] { parse("pads: {thesis: {q_position: lots}}\n"); });
     REQUIRE(e.key_path() == "pads.thesis.q_position");
   }
   SECTION("range gate upside down") {
-    const auto e = expect_error([] { parse("pads: {logic: {range_min: 3.0}}\n"); });
+    const auto e = spheres::test::expect_config_error([] { parse("pads: {logic: {range_min: 3.0}}\n"); });
     REQUIRE(e.key_path() == "pads.logic.range_min");
   }
   SECTION("missing bias table file") {
-    const auto e = expect_error([] { parse("pads:\n  bias_table: nowhere/table.yaml\n", "/tmp/t.yaml"); });
+    const auto e = spheres::test::expect_config_error([] { parse("pads:\n  bias_table: nowhere/table.yaml\n", "/tmp/t.yaml"); });
     REQUIRE(e.key_path() == "pads.bias_table");
     REQUIRE(e.where().line == 2);
   }
   SECTION("not a map") {
-    const auto e = expect_error([] { parse("pads: [1, 2]\n"); });
+    const auto e = spheres::test::expect_config_error([] { parse("pads: [1, 2]\n"); });
     REQUIRE(e.key_path() == "pads");
   }
 }
@@ -137,22 +127,22 @@ TEST_CASE("bias table: malformed files are located errors", "[estimation][config
   auto load = [](const std::string& text) { return estimation::parse_bias_table(Node::load_string(text, "b.yaml")); };
   REQUIRE(load(head + "bias: [[[0, 0], [0, 0]], [[0, 0], [0, 0.01]]]\n")(1.0, 1.0, 3.0) == Approx(0.01));
   SECTION("wrong shape") {
-    const auto e = expect_error([&] { load(head + "bias: [[[0, 0], [0, 0]]]\n"); });
+    const auto e = spheres::test::expect_config_error([&] { load(head + "bias: [[[0, 0], [0, 0]]]\n"); });
     REQUIRE(e.key_path() == "bias");
   }
   SECTION("wrong row length") {
-    const auto e = expect_error([&] { load(head + "bias: [[[0, 0], [0, 0]], [[0, 0], [0]]]\n"); });
+    const auto e = spheres::test::expect_config_error([&] { load(head + "bias: [[[0, 0], [0, 0]], [[0, 0], [0]]]\n"); });
     REQUIRE(e.key_path() == "bias[1][1]");
     REQUIRE(e.where().line == 6);
   }
   SECTION("nodes not increasing") {
-    const auto e = expect_error([] {
+    const auto e = spheres::test::expect_config_error([] {
       estimation::parse_bias_table(Node::load_string("format: spheres-pads-bias/1\nphi: [0, 1, 0.5]\n", "b.yaml"));
     });
     REQUIRE(e.key_path() == "phi[2]");
   }
   SECTION("unknown format") {
-    const auto e = expect_error([] { estimation::parse_bias_table(Node::load_string("format: other/1\n", "b.yaml")); });
+    const auto e = spheres::test::expect_config_error([] { estimation::parse_bias_table(Node::load_string("format: other/1\n", "b.yaml")); });
     REQUIRE(e.key_path() == "format");
   }
 }

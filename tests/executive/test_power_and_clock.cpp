@@ -52,19 +52,28 @@ struct IdleProgram final : exec::ManeuverProgram {
   void step(const sci::ControlInputs&, sci::ControlOutputs&) override {}
 };
 
+// A vehicle of id `id` on a bare clock, with the flight model in the ISS volume.
+struct BareVehicle {
+  VehicleModel model = load_vehicle(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/vehicles/flight.yaml");
+  Testbed testbed = load_testbed(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/testbeds/iss.yaml");
+  ClockOnlyHardware hw;
+  exec::VehicleSetup setup(int id) {
+    exec::VehicleSetup s;
+    s.id = id;
+    s.model = &model;
+    s.testbed = &testbed;
+    s.pads = estimation::default_pads_config();
+    return s;
+  }
+};
+
 }  // namespace
 
 TEST_CASE("spheresTime is set to the announced tstampNextIR when the IR flash arrives", "[executive][clock]") {
-  const VehicleModel model = load_vehicle(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/vehicles/flight.yaml");
-  const Testbed tb = load_testbed(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/testbeds/iss.yaml");
-  ClockOnlyHardware hw;
+  BareVehicle bare;
+  ClockOnlyHardware& hw = bare.hw;
   IdleProgram program;
-  exec::VehicleSetup setup;
-  setup.id = 2;
-  setup.model = &model;
-  setup.testbed = &tb;
-  setup.pads = estimation::default_pads_config();
-  exec::Vehicle v(setup, hw, program);
+  exec::Vehicle v(bare.setup(2), hw, program);
   REQUIRE(hw.listener == &v);
   hw.t = 1200000;  // onboard 1.2 s
   REQUIRE(v.spheres_time() == Approx(1.2));
@@ -130,16 +139,9 @@ hal::RadioPacket ground_packet(exec::MsgType type) {
 }  // namespace
 
 TEST_CASE("the control frequency can be changed at run time, within 1-25 Hz", "[executive][control]") {
-  const VehicleModel model = load_vehicle(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/vehicles/flight.yaml");
-  const Testbed tb = load_testbed(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/testbeds/iss.yaml");
-  ClockOnlyHardware hw;
+  BareVehicle bare;
   FrequencyProgram program;
-  exec::VehicleSetup setup;
-  setup.id = 1;
-  setup.model = &model;
-  setup.testbed = &tb;
-  setup.pads = estimation::default_pads_config();
-  exec::Vehicle v(setup, hw, program);
+  exec::Vehicle v(bare.setup(1), bare.hw, program);
   REQUIRE(v.control_period_ms() == 100);  // 10 Hz default
   v.on_radio(ground_packet(exec::MsgType::PowerOn));
   v.on_radio(ground_packet(exec::MsgType::Enable));
