@@ -1,2 +1,6 @@
 add_subdirectory(sim)
 add_subdirectory(sphere_sim)
+add_subdirectory(hil)
+add_subdirectory(sphere_exec)
+add_subdirectory(sphere_plant)
+add_subdirectory(sphere_ctl)

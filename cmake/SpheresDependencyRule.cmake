@@ -1,5 +1,5 @@
 # The dependency rule of DESIGN.md §2, checked mechanically: flight code (core, gnc, estimation,
-# executive, and later sphere_exec) never includes a plant header and never links the plant
+# executive, sphere_exec and the HIL node library it uses) never includes a plant header and never links the plant
 # library. The link closure is computed here at configure time from the targets' link
 # properties; the include scan runs at test time over the source tree (check_flight_deps.cmake).
 
@@ -30,9 +30,11 @@ function(spheres_link_closure target out_var)
   set(${out_var} ${seen} PARENT_SCOPE)
 endfunction()
 
-# spheres_hil_wires is what sphere_exec will link for its hardware over DDS: on the HAL types only.
-set(SPHERES_FLIGHT_TARGETS spheres_core spheres_gnc spheres_estimation spheres_executive spheres_hil_wires)
-set(SPHERES_FLIGHT_DIRS src/core src/gnc src/estimation src/executive src/plant/hil include/spheres/hil
+# sphere_exec flies over DDS through spheres_hil_node and spheres_hil_wires (HAL types only).
+set(SPHERES_FLIGHT_TARGETS spheres_core spheres_gnc spheres_estimation spheres_executive spheres_hil_wires
+    spheres_hil_node sphere_exec)
+set(SPHERES_FLIGHT_DIRS src/core src/gnc src/estimation src/executive src/plant/hil apps/hil apps/sphere_exec
+    include/spheres/hil
     include/spheres/config include/spheres/estimation include/spheres/executive include/spheres/gnc
     include/spheres/hal include/spheres/math include/spheres/model include/spheres/sci include/spheres/util)
 set(_links "")

@@ -27,17 +27,6 @@ namespace {
 constexpr double kDefaultDurationLimit = 600.0;  // [s] when simulation.duration_limit is absent
 constexpr double kPi = 3.14159265358979323846;
 
-exec::MsgType to_msg(sci::GroundCommandType c) {
-  switch (c) {
-    case sci::GroundCommandType::PowerOn: return exec::MsgType::PowerOn;
-    case sci::GroundCommandType::Enable: return exec::MsgType::Enable;
-    case sci::GroundCommandType::BeginTest: return exec::MsgType::BeginTest;
-    case sci::GroundCommandType::Abort: return exec::MsgType::Abort;
-    case sci::GroundCommandType::PowerOff: return exec::MsgType::PowerOff;
-  }
-  return exec::MsgType::Abort;
-}
-
 std::string fmt_m(double metres) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3f m", metres);
@@ -186,19 +175,15 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
   m.flight = std::make_unique<exec::FlightSoftware>(root);
   m.scenario = plant::parse_plant_scenario(root);
   const sci::Plan& plan = m.flight->plan();
-  if (auto sim = root.find("simulation"))
-  {
-    if (auto d = sim->find("duration_limit")) m.duration_limit = d->as_double(config::Range{0.0, 1e6, false, true});
-    if (auto d = sim->find("target_tolerance")) m.target_tolerance = d->as_double(config::Range{0.0, 10.0, false, true});
-  }
+  const RunLimits limits = read_run_limits(root);
+  m.duration_limit = limits.duration_limit;
+  m.target_tolerance = limits.target_tolerance;
   if (options.seed) m.scenario.seed = *options.seed;
   if (options.filter) m.flight->pads().filter = *options.filter;
 
   m.plant = std::make_unique<plant::Plant>(m.scenario);
-  std::vector<exec::GroundCommand> schedule;
-  for (const sci::GroundCommand& g : plan.ground()) schedule.push_back({g.at, to_msg(g.cmd), g.test});
   const std::uint8_t participants = plan.participants();
-  m.ground = std::make_unique<exec::GroundStation>(schedule, m, participants);
+  m.ground = std::make_unique<exec::GroundStation>(exec::ground_schedule(plan), m, participants);
   m.plant->set_ground_listener(m.ground.get());
 
   if (!options.out_dir.empty()) std::filesystem::create_directories(options.out_dir);
@@ -308,7 +293,6 @@ SimSummary Simulation::run() {
   out.sim_seconds = m.plant->time();
   out.wall_seconds = std::chrono::duration<double>(wall1 - wall0).count();
   out.speedup = out.sim_seconds / std::max(out.wall_seconds, 1e-9);
-  out.completed = true;
   for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
     exec::Vehicle& v = *m.vehicles[i];
     const exec::VehicleReport r = v.report();
@@ -348,6 +332,30 @@ SimSummary Simulation::run() {
       tt.run_max_us = t.run_max_us();
       s.timing.push_back(tt);
     }
+    out.spheres.push_back(s);
+  }
+  out.target_tolerance = m.target_tolerance;
+  judge(out);
+  if (!m.opt.out_dir.empty()) {
+    std::ofstream(m.opt.out_dir + "/summary.json") << to_json(out).dump(2) << "\n";
+  }
+  return out;
+}
+
+RunLimits read_run_limits(const config::Node& root) {
+  RunLimits l;
+  l.duration_limit = kDefaultDurationLimit;
+  if (auto sim = root.find("simulation")) {
+    if (auto d = sim->find("duration_limit")) l.duration_limit = d->as_double(config::Range{0.0, 1e6, false, true});
+    if (auto d = sim->find("target_tolerance")) l.target_tolerance = d->as_double(config::Range{0.0, 10.0, false, true});
+  }
+  return l;
+}
+
+void judge(SimSummary& out) {
+  out.completed = true;
+  out.failures.clear();
+  for (const SphereSummary& s : out.spheres) {
     const std::string who = "sphere " + std::to_string(s.id) + ": ";
     if (s.tests_completed < s.tests_expected) {
       out.completed = false;
@@ -358,22 +366,16 @@ SimSummary Simulation::run() {
       out.failures.push_back(who + "estimator diverged (|estimate - truth| > 0.1 m for more than 5 s; worst " +
                              fmt_m(s.estimation_error_max_m) + ")");
     if (s.left_volume) out.failures.push_back(who + "left the test volume (true position)");
-    if (s.tests_expected > 0 && s.tests_completed > 0 && s.final_position_error_m > m.target_tolerance)
+    if (s.tests_expected > 0 && s.tests_completed > 0 && s.final_position_error_m > out.target_tolerance)
       out.failures.push_back(who + "ended " + fmt_m(s.final_position_error_m) + " from its target (tolerance " +
-                             fmt_m(m.target_tolerance) + ")");
-    out.spheres.push_back(s);
+                             fmt_m(out.target_tolerance) + ")");
   }
-  out.target_tolerance = m.target_tolerance;
   out.exit_code = out.failures.empty() ? 0 : 1;
-  if (!m.opt.out_dir.empty()) {
-    std::ofstream(m.opt.out_dir + "/summary.json") << to_json(out).dump(2) << "\n";
-  }
-  return out;
 }
 
 nlohmann::json to_json(const SimSummary& s) {
   nlohmann::json j;
-  const bool realtime = s.scheduler == "realtime";
+  const bool realtime = s.scheduler == "realtime" || s.scheduler == "hil-realtime";
   j["run"] = {{"sim_seconds", s.sim_seconds}, {"wall_seconds", s.wall_seconds}, {"speedup", s.speedup},
               {"seed", s.seed}, {"scheduler", s.scheduler}, {"completed", s.completed},
               {"timing_clock", realtime ? "monotonic" : "thread_cpu"}, {"target_tolerance_m", s.target_tolerance},

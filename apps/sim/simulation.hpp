@@ -21,6 +21,9 @@
 namespace spheres::plant {
 class Plant;
 }
+namespace spheres::config {
+class Node;
+}
 
 namespace spheres::sim {
 
@@ -98,6 +101,17 @@ struct SimSummary {
 };
 
 nlohmann::json to_json(const SimSummary& s);
+
+/// The run's limits from a table's simulation section (simulation.duration_limit, .target_tolerance).
+struct RunLimits {
+  double duration_limit = 600.0;  ///< [s]
+  double target_tolerance = kDefaultTargetTolerance;  ///< [m]
+};
+RunLimits read_run_limits(const config::Node& root);
+
+/// Fills completed, failures and exit_code from the spheres' figures (and target_tolerance): the
+/// one judgement of sphere_sim and sphere_plant.
+void judge(SimSummary& s);
 
 class Simulation {
  public:

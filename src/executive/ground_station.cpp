@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace spheres::exec {
 
@@ -9,6 +10,29 @@ GroundStation::GroundStation(std::vector<GroundCommand> schedule, GroundLink& li
     : schedule_(std::move(schedule)), link_(link), mask_(sphere_mask) {
   std::stable_sort(schedule_.begin(), schedule_.end(),
                    [](const GroundCommand& a, const GroundCommand& b) { return a.at < b.at; });
+}
+
+namespace {
+MsgType to_msg(sci::GroundCommandType c) {
+  switch (c) {
+    case sci::GroundCommandType::PowerOn: return MsgType::PowerOn;
+    case sci::GroundCommandType::Enable: return MsgType::Enable;
+    case sci::GroundCommandType::BeginTest: return MsgType::BeginTest;
+    case sci::GroundCommandType::Abort: return MsgType::Abort;
+    case sci::GroundCommandType::PowerOff: return MsgType::PowerOff;
+  }
+  return MsgType::Abort;
+}
+}  // namespace
+
+std::vector<GroundCommand> ground_schedule(const sci::Plan& plan) {
+  std::vector<GroundCommand> out;
+  for (const sci::GroundCommand& g : plan.ground()) out.push_back({g.at, to_msg(g.cmd), g.test});
+  return out;
+}
+
+double GroundStation::next_due() const {
+  return next_ < schedule_.size() ? schedule_[next_].at : std::numeric_limits<double>::infinity();
 }
 
 void GroundStation::tick(double t) {

@@ -88,17 +88,11 @@ void Vehicle::propulsion_task(hal::Millis now) {
     prop_seen_seq_ = cmd.seq;
     prop_.command(cmd.on_ms, cmd.start_ms);
   }
-  // 4.2.4 rule 2: leaving the test volume disables the thrusters, within this very tick. "Leaving"
-  // = the estimated centre is less than a shell radius from a wall (the shell would touch it).
-  const State est = published_state_.load();
-  const Testbed& tb = *setup_.testbed;
-  const double margin = 0.5 * setup_.model->shell_diameter - 1e-3;
-  Vec3 p = est.position;
-  if (tb.gravity == GravityMode::Lab) p.z() = 0.5 * (tb.volume_min.z() + tb.volume_max.z());
+  // 4.2.4 rule 2: leaving the test volume disables the thrusters, within this very tick.
   if (sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire) &&
-      !tb.inside(p, margin))
+      outside_volume(published_state_.load()))
     left_volume_.store(true, std::memory_order_release);
-  const bool enabled = sys_.powered.load() && thrusters_enabled_.load() && !left_volume_.load();
+  const bool enabled = propulsion_enabled(left_volume_.load());
   if (enabled != prop_.enabled()) prop_.set_enabled(enabled);
   const std::uint16_t mask = prop_.tick(now);
   const std::array<int, hal::kThrusters> used = prop_.take_used();  // open ms charged by this tick
@@ -108,6 +102,68 @@ void Vehicle::propulsion_task(hal::Millis now) {
     hw_.set_valves({now, mask});
     sent_mask_ = mask;
   }
+}
+
+// "Leaving" = the estimated centre is less than a shell radius from a wall (the shell would touch
+// it); on the lab table only x and y count.
+bool Vehicle::outside_volume(const State& est) const {
+  const Testbed& tb = *setup_.testbed;
+  const double margin = 0.5 * setup_.model->shell_diameter - 1e-3;
+  Vec3 p = est.position;
+  if (tb.gravity == GravityMode::Lab) p.z() = 0.5 * (tb.volume_min.z() + tb.volume_max.z());
+  return !tb.inside(p, margin);
+}
+
+bool Vehicle::propulsion_enabled(bool left_volume) const {
+  return sys_.powered.load() && thrusters_enabled_.load() && !left_volume;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Look-ahead (HIL lockstep). Both mirror the tasks above and below; the lockstep link checks every
+// command against what was foreseen and counts a difference (a broken promise), so a change to a
+// task that these do not follow shows at once in the HIL tests.
+
+std::size_t Vehicle::preview_valves(hal::Millis now, hal::Millis until, hal::ValveCommand* out, std::size_t capacity,
+                                    hal::Millis& last_open_ms) const {
+  last_open_ms = now;
+  Propulsion prop = prop_;  // a copy: the same state machine over the same command
+  const PropulsionCommand cmd = prop_command_.load();
+  bool seen = cmd.seq == prop_seen_seq_;
+  bool left = left_volume_.load();
+  // The estimate stays what it is until PADS runs again, which only a sensor event makes it do.
+  if (sys_.powered.load() && acquired_.load() && outside_volume(published_state_.load())) left = true;
+  const bool enabled = propulsion_enabled(left);
+  std::uint16_t sent = sent_mask_;
+  std::size_t n = 0;
+  for (hal::Millis t = now + 1; t < until && n < capacity; ++t) {
+    if (!seen) {
+      seen = true;
+      prop.command(cmd.on_ms, cmd.start_ms);
+    }
+    if (enabled != prop.enabled()) prop.set_enabled(enabled);
+    const std::uint16_t mask = prop.tick(t);
+    (void)prop.take_used();
+    if (mask != 0) last_open_ms = t;
+    if (mask != sent || prop.stats().ticks == 1) {
+      out[n++] = hal::ValveCommand{t, mask};
+      sent = mask;
+    }
+  }
+  return n;
+}
+
+hal::Millis Vehicle::next_unforeseen_ms(hal::Millis now, hal::Millis next_control_ms) const {
+  const auto bg = static_cast<hal::Millis>(kPriorityTable[static_cast<std::size_t>(TaskId::Background)].period_ms);
+  const auto background_at_or_after = [bg](hal::Millis t) { return (t + bg - 1) / bg * bg; };
+  hal::Millis next = std::max(next_control_ms, now + 1);
+  // Queued radio traffic: the next background job sends it, or acts on what arrived (power off).
+  if (!tx_ring_.empty() || !rx_ring_.empty()) next = std::min(next, background_at_or_after(now + 1));
+  if (sys_.pads_master && sys_.powered.load() && setup_.global_period > 0.0) {
+    hal::Millis due = now + 1;  // the schedule starts at the next background job
+    if (next_flash_ms_ >= 0) due = next_ir_sent_ ? next_flash_ms_ : next_flash_ms_ - kNextIrLeadMs;
+    next = std::min(next, background_at_or_after(std::max(due, now + 1)));
+  }
+  return next;
 }
 
 // ---------------------------------------------------------------------------------------------

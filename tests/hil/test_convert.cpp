@@ -353,7 +353,7 @@ TEST_CASE("the QoS table: reliable everywhere, MANUAL_BY_TOPIC heartbeats, lates
     CHECK(q.history == History::keep_last);
     CHECK(q.depth >= 1);
     CHECK(q.liveliness_lease_ms == (s == Stream::heartbeat ? kHeartbeatLeaseMs : 0));
-    CHECK(q.durability == (s == Stream::status ? Durability::transient_local : Durability::volatile_));
+    CHECK(q.durability == (s == Stream::status || s == Stream::summary ? Durability::transient_local : Durability::volatile_));
     for (Transport t : {Transport::shm, Transport::udp}) {
       const auto w = make_writer_qos(q, t);
       const auto r = make_reader_qos(q, t);

@@ -9,6 +9,7 @@
 
 #include "spheres/executive/radio_protocol.hpp"
 #include "spheres/hal/hardware.hpp"
+#include "spheres/sci/plan.hpp"
 
 namespace spheres::exec {
 
@@ -25,6 +26,9 @@ class GroundLink {
   virtual bool send(const hal::RadioPacket& packet) = 0;
 };
 
+/// The ground script of a loaded table (its ground: section), as the station sends it.
+std::vector<GroundCommand> ground_schedule(const sci::Plan& plan);
+
 class GroundStation final : public hal::HardwareListener {
  public:
   GroundStation(std::vector<GroundCommand> schedule, GroundLink& link, std::uint8_t sphere_mask);
@@ -36,6 +40,8 @@ class GroundStation final : public hal::HardwareListener {
   std::uint8_t done_mask() const { return done_mask_; }       ///< spheres that reported test done
   int tests_done(int sphere) const { return tests_done_[static_cast<std::size_t>(sphere)]; }
   bool schedule_finished() const { return next_ >= schedule_.size(); }
+  /// Test-bed time [s] of the next command still to send; +infinity when none is left.
+  double next_due() const;
   std::uint64_t malformed() const { return malformed_; }
 
   void on_imu(const hal::ImuSample&) override {}

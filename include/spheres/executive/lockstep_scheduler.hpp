@@ -20,6 +20,8 @@ class LockstepScheduler {
   hal::Millis run(hal::Millis max_ms, const std::function<bool()>& stop);
   /// Called every millisecond after the tasks (ground station, progress display, …).
   void set_after_tick(std::function<void(hal::Millis)> f) { after_tick_ = std::move(f); }
+  /// The millisecond vehicle `index` (constructor order) runs its next control job.
+  hal::Millis next_control_ms(std::size_t index) const { return next_control_[index]; }
 
  private:
   hal::SteppedHardware& hw_;

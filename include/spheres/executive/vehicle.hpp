@@ -149,6 +149,24 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   /// Drains telemetry and the radio now (end of a run): the background task's work, once.
   void flush();
 
+  // --- Look-ahead for the lockstep over a link (HIL, DESIGN.md §7) ------------------------------
+  // Called between milliseconds (every task of `now` has run, none of now + 1), from the
+  // lockstep's thread. Together they say what the vehicle will command before it must run again,
+  // so the plant can step ahead without a round trip per millisecond (conservative synchronisation).
+  /// The first millisecond after `now` in which this vehicle may command its hardware in a way
+  /// preview_valves() does not foresee, if no new event arrives: its next control job
+  /// (`next_control_ms`, the scheduler's), or a background job with radio traffic queued or the
+  /// PADS master's IR schedule due. A radio delivery may bring that earlier; a sensor event only
+  /// through the volume rule (see preview_valves).
+  hal::Millis next_unforeseen_ms(hal::Millis now, hal::Millis next_control_ms) const;
+  /// The valve commands the propulsion task will issue in the milliseconds (now, until), in order,
+  /// if no new event arrives: it runs a copy of the propulsion state machine over the current
+  /// command. Writes at most `capacity` commands to `out` and returns how many; `last_open_ms`
+  /// gets the last of those milliseconds with a valve open (now when there is none): an IMU
+  /// sample or ToF frame delivered before it could still close valves early (4.2.4 rule 2).
+  std::size_t preview_valves(hal::Millis now, hal::Millis until, hal::ValveCommand* out, std::size_t capacity,
+                             hal::Millis& last_open_ms) const;
+
  private:
   struct PropulsionCommand {
     std::array<int, hal::kThrusters> on_ms{};
@@ -184,6 +202,10 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   Phase phase() const;  ///< control task: the housekeeping phase now
   void send_sci(const sci::SciMessage& m);
   void radio_in(hal::Millis now);
+  /// The volume rule's test (4.2.4 rule 2) on an estimate: true when the shell would touch a wall.
+  bool outside_volume(const State& est) const;
+  /// The propulsion task's enable condition with `left_volume` for the latch.
+  bool propulsion_enabled(bool left_volume) const;
 
   VehicleSetup setup_;
   hal::Hardware& hw_;

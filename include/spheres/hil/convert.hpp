@@ -72,9 +72,9 @@ enum class Stream : std::uint8_t {
   // plant -> node
   imu, ir, tof, radio_rx, grant, truth,
   // node -> plant / panel / recorder
-  valves, ir_flash, radio_tx, report, heartbeat, status, telemetry,
+  valves, ir_flash, radio_tx, report, heartbeat, status, telemetry, summary,
 };
-constexpr int kStreamCount = 13;
+constexpr int kStreamCount = 14;
 
 /// The wire type of each stream.
 template <Stream S> struct StreamType;
@@ -91,6 +91,7 @@ template <> struct StreamType<Stream::report> { using type = wire::Report; };
 template <> struct StreamType<Stream::heartbeat> { using type = wire::Heartbeat; };
 template <> struct StreamType<Stream::status> { using type = wire::Status; };
 template <> struct StreamType<Stream::telemetry> { using type = wire::Telemetry; };
+template <> struct StreamType<Stream::summary> { using type = wire::Summary; };
 template <Stream S> using StreamType_t = typename StreamType<S>::type;
 
 const char* stream_name(Stream s);       ///< "imu", "radio_rx", ... (the topic's last part)

@@ -95,6 +95,7 @@ void to_wire(const hal::ValveCommand& in, const Stamp& stamp, wire::ValveCommand
   set_stamp(out, stamp);
   out.at_ms(in.at_ms);
   out.open_mask(in.open_mask);
+  out.cancel(false);
 }
 
 bool to_wire(const hal::RadioPacket& in, const Stamp& stamp, wire::RadioPacket& out) {
@@ -180,6 +181,7 @@ const char* stream_name(Stream s) {
     case Stream::heartbeat: return "heartbeat";
     case Stream::status: return "status";
     case Stream::telemetry: return "telemetry";
+    case Stream::summary: return "summary";
   }
   return "?";
 }
@@ -199,6 +201,7 @@ const char* stream_type_name(Stream s) {
     case Stream::heartbeat: return "spheres::hil::wire::Heartbeat";
     case Stream::status: return "spheres::hil::wire::Status";
     case Stream::telemetry: return "spheres::hil::wire::Telemetry";
+    case Stream::summary: return "spheres::hil::wire::Summary";
   }
   return "?";
 }
@@ -248,6 +251,10 @@ TopicQos default_qos(Stream s) {
       q.durability = Durability::transient_local;
       break;
     case Stream::telemetry: q.depth = 1024; break;
+    case Stream::summary:
+      q.depth = 1;
+      q.durability = Durability::transient_local;
+      break;
   }
   return q;
 }

@@ -110,6 +110,7 @@ void register_types(dds::DomainParticipant* p) {
       dds::TypeSupport(new wire::HeartbeatPubSubType()),  dds::TypeSupport(new wire::StatusPubSubType()),
       dds::TypeSupport(new wire::TelemetryPubSubType()),  dds::TypeSupport(new wire::TruthPubSubType()),
       dds::TypeSupport(new wire::GrantPubSubType()),      dds::TypeSupport(new wire::ReportPubSubType()),
+      dds::TypeSupport(new wire::SummaryPubSubType()),
   };
   for (const auto& t : types)
     if (t.register_type(p) != ReturnCode::RETCODE_OK)

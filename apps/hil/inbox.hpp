@@ -1,0 +1,89 @@
+// One topic of one node, received into a fixed ring: a Fast DDS listener thread pushes every
+// sample that passes the checks below and rings the process's doorbell; the main loop peeks and
+// pops in order. Nothing is allocated per sample (the ring is sized at construction).
+//
+// Checks (issue 10 item 8: a rogue or broken publisher is counted and dropped, never trusted): the
+// sample must name this inbox's node and carry the next seq of its writer (1, 2, ...); a repeat or
+// an older seq is dropped and counted as rejected; a gap (samples the wire lost) is counted and
+// the sample kept, so the lockstep can stop with a clear error rather than wait for it forever.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "doorbell.hpp"
+#include "spheres/hil/participant.hpp"
+#include "spheres/util/spsc_ring.hpp"
+
+namespace spheres::hilnode {
+
+template <hil::Stream S, std::size_t N>
+class Inbox {
+ public:
+  using Type = hil::StreamType_t<S>;
+
+  Inbox(hil::Participant& participant, int node, Doorbell& bell, const hil::TopicQos& qos = hil::default_qos(S))
+      : node_(node), bell_(bell), reader_(participant, node, [this](const Type& s) { on_sample(s); }, qos) {}
+
+  const Type* peek() const { return ring_.peek(); }
+  bool pop(Type& out) { return ring_.pop(out); }
+  bool empty() const { return ring_.empty(); }
+  /// seq of the last sample accepted (0: none yet).
+  std::uint32_t last_seq() const { return last_seq_.load(std::memory_order_acquire); }
+  std::uint64_t rejected() const { return rejected_.load(std::memory_order_relaxed); }
+  std::uint64_t gaps() const { return gaps_.load(std::memory_order_relaxed); }
+  std::uint64_t overflows() const { return overflows_.load(std::memory_order_relaxed); }
+  hil::Reader<S>& reader() { return reader_; }
+  const hil::Reader<S>& reader() const { return reader_; }
+
+ private:
+  void on_sample(const Type& s) {
+    const std::uint32_t last = last_seq_.load(std::memory_order_relaxed);
+    if (s.sphere() != node_ || s.seq() <= last) {
+      rejected_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    if (s.seq() != last + 1) gaps_.fetch_add(1, std::memory_order_relaxed);
+    if (!ring_.push(s)) {
+      overflows_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    last_seq_.store(s.seq(), std::memory_order_release);
+    bell_.ring();
+  }
+
+  const int node_;
+  Doorbell& bell_;
+  util::SpscRing<Type, N> ring_;
+  std::atomic<std::uint32_t> last_seq_{0};
+  std::atomic<std::uint64_t> rejected_{0}, gaps_{0}, overflows_{0};
+  hil::Reader<S> reader_;  // last: it delivers as soon as it exists, and goes first
+};
+
+/// A writer that numbers its samples (seq 1, 2, ...) and stamps the node.
+template <hil::Stream S>
+class Outbox {
+ public:
+  using Type = hil::StreamType_t<S>;
+  Outbox(hil::Participant& participant, int node, const hil::TopicQos& qos = hil::default_qos(S))
+      : node_(node), writer_(participant, node, qos) {}
+  /// Sets sphere and seq, then writes; false when DDS refused the sample (counted).
+  bool write(Type& sample) {
+    sample.sphere(static_cast<std::uint8_t>(node_));
+    sample.seq(++seq_);
+    const bool ok = writer_.write(sample);
+    if (!ok) ++failed_;
+    return ok;
+  }
+  std::uint32_t seq() const { return seq_; }
+  std::uint64_t failed() const { return failed_; }
+  hil::Writer<S>& writer() { return writer_; }
+
+ private:
+  int node_;
+  std::uint32_t seq_ = 0;
+  std::uint64_t failed_ = 0;
+  hil::Writer<S> writer_;
+};
+
+}  // namespace spheres::hilnode

@@ -1,0 +1,98 @@
+#include "ground_link.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "spheres/hil/convert.hpp"
+
+namespace spheres::hilnode {
+
+GroundLink::GroundLink(hil::Participant& participant)
+    : grants_(participant, hil::kGround, bell_),
+      radio_rx_(participant, hil::kGround, bell_),
+      radio_tx_(participant, hil::kGround),
+      report_(participant, hil::kGround) {}
+
+bool GroundLink::send(const hal::RadioPacket& packet) {
+  hal::RadioPacket p = packet;
+  p.from = 0;
+  if (!hil::to_wire(p, hil::Stamp{0, 0, now_}, sample_)) return false;
+  return radio_tx_.write(sample_);
+}
+
+bool GroundLink::wait_plant(std::chrono::milliseconds timeout) {
+  return grants_.reader().wait_matched(1, timeout) && radio_rx_.reader().wait_matched(1, timeout) &&
+         radio_tx_.writer().wait_matched(1, timeout) && report_.writer().wait_matched(1, timeout);
+}
+
+bool GroundLink::wait_plant_gone(std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (grants_.reader().matched() > 0) {
+    if (std::chrono::steady_clock::now() >= until) return false;
+    bell_.wait_for(std::chrono::microseconds(10000));
+  }
+  return true;
+}
+
+void GroundLink::report(hal::Millis next, bool last) {
+  hil::wire::Report r;
+  r.reached_ms(now_);
+  r.next_ms(next);
+  r.wake_until_ms(now_);
+  r.radio_seq(radio_tx_.seq());
+  r.done(true);
+  r.last(last);
+  report_.write(r);
+}
+
+bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& stop, std::string& error) {
+  // The first ms whose test-bed time (ms * 1e-3, as the plant counts it) reaches the next command.
+  auto next_ms = [&]() -> hal::Millis {
+    const double at = station.next_due();
+    if (!std::isfinite(at)) return hil::kNoNextAction;
+    hal::Millis t = std::max<hal::Millis>(now_ + 1, static_cast<hal::Millis>(std::floor(at * 1000.0)) - 2);
+    while (!(at <= static_cast<double>(t) * 1e-3 + 1e-9)) ++t;
+    return t;
+  };
+  hil::wire::Grant pending;
+  bool have = false;
+  auto quiet = std::chrono::steady_clock::now();
+  report(next_ms(), false);
+  for (;;) {
+    hil::wire::Grant g;
+    while (grants_.pop(g)) {
+      pending = g;
+      have = true;
+    }
+    if (have && pending.grant_until_ms() >= now_ && radio_rx_.last_seq() >= pending.radio_seq()) {
+      have = false;
+      quiet = std::chrono::steady_clock::now();
+      while (now_ < pending.grant_until_ms()) {
+        ++now_;
+        hil::wire::RadioPacket w;
+        while (const auto* front = radio_rx_.peek()) {
+          if (front->stamp_ms() > now_) break;
+          radio_rx_.pop(w);
+          hal::RadioPacket p;
+          if (hil::from_wire(w, p)) station.on_radio(p);
+        }
+        station.tick(static_cast<double>(now_) * 1e-3);
+      }
+      if (pending.end_of_run()) {
+        report(hil::kNoNextAction, true);
+        return true;
+      }
+      report(next_ms(), false);
+      continue;
+    }
+    if (stop.load()) return false;
+    if (bell_.wait_for(std::chrono::milliseconds(100))) continue;
+    if (now_ == 0) report(next_ms(), false);  // the first report may have preceded the plant's reader (exec_link.cpp)
+    if (std::chrono::steady_clock::now() - quiet > std::chrono::seconds(30)) {
+      error = "no grant from sphere_plant for 30 s (plant gone?)";
+      return false;
+    }
+  }
+}
+
+}  // namespace spheres::hilnode

@@ -1,0 +1,37 @@
+// The ground's radio on the wires (sphere_ctl): the laptop is node 0 of the plant's radio model
+// (Section 5.2; DESIGN.md §7), so its commands travel as STL packets through the same channel
+// model as in sphere_sim. Scripted (lockstep), the ground is synchronised like a sphere: it runs
+// its schedule up to each grant and reports the next instant it will send.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+
+#include "inbox.hpp"
+#include "spheres/executive/ground_station.hpp"
+
+namespace spheres::hilnode {
+
+class GroundLink final : public exec::GroundLink {
+ public:
+  explicit GroundLink(hil::Participant& participant);
+  bool send(const hal::RadioPacket& packet) override;
+
+  bool wait_plant(std::chrono::milliseconds timeout);
+  /// Plays `station`'s schedule in lockstep with the plant until the end of the run; false when
+  /// stopped by `stop` or when the plant vanished (`error` says why).
+  bool play(exec::GroundStation& station, const std::atomic<bool>& stop, std::string& error);
+  bool wait_plant_gone(std::chrono::milliseconds timeout);
+
+ private:
+  void report(hal::Millis next, bool last);
+  Doorbell bell_;
+  Inbox<hil::Stream::grant, 64> grants_;
+  Inbox<hil::Stream::radio_rx, 256> radio_rx_;
+  Outbox<hil::Stream::radio_tx> radio_tx_;
+  Outbox<hil::Stream::report> report_;
+  hal::Millis now_ = 0;
+  hil::wire::RadioPacket sample_{};
+};
+
+}  // namespace spheres::hilnode

@@ -1,0 +1,58 @@
+// sphere_ctl: the laptop control panel of Section 5.2 on the HIL wires (DESIGN.md §7).
+//   sphere_ctl --script TABLE [--domain D] [--transport shm|udp]
+//       plays the table's ground script in lockstep with sphere_plant (what sphere_hil runs).
+// Exit codes: 0 the run ended, 1 the plant vanished, 2 bad input, 130/143 stopped by a signal.
+#include <cstdio>
+#include <exception>
+
+#include <fmt/core.h>
+
+#include "ground_link.hpp"
+#include "node_options.hpp"
+#include "spheres/config/yaml_node.hpp"
+#include "spheres/executive/flight_software.hpp"
+
+int main(int argc, char** argv) {
+  using namespace spheres;
+  CLI::App app{"the test bed's control panel (Section 5.2) on the HIL wires", "sphere_ctl"};
+  std::string script;
+  double wait_peers = 20.0;
+  hilnode::WireOptions wires;
+  app.add_option("--script", script, "play this maneuver table's ground script in lockstep with sphere_plant")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
+  hilnode::add_wire_options(app, wires);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  const std::atomic<bool>& stop = hilnode::install_stop_signals();
+  try {
+    const config::Node root = config::Node::load_file(script);
+    exec::FlightSoftware flight(root);
+    hil::Participant participant(wires.participant("sphere_ctl"));
+    hilnode::GroundLink link(participant);
+    exec::GroundStation station(exec::ground_schedule(flight.plan()), link, flight.plan().participants());
+    if (!link.wait_plant(std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0)))) {
+      fmt::print(stderr, "sphere_ctl: no sphere_plant on domain {} within {} s\n", wires.domain, wait_peers);
+      return 1;
+    }
+    std::string error;
+    if (!link.play(station, stop, error)) {
+      if (stop.load()) return 128 + hilnode::stop_signal();
+      fmt::print(stderr, "sphere_ctl: {}\n", error);
+      return 1;
+    }
+    link.wait_plant_gone(std::chrono::seconds(10));
+    return 0;
+  } catch (const config::ConfigError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sphere_ctl: error: {}\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,137 @@
+// sphere_exec: one sphere's flight software in its own process, flying against sphere_plant over
+// DDS (DESIGN.md §7). The same Vehicle, tasks and scheduler as sphere_sim; only the hardware
+// differs (exec_link.hpp). Links no plant code (the dependency_rule CTest checks).
+//   sphere_exec TABLE --sphere N [--domain D] [--transport shm|udp] [--wait-peers S]
+// Exit codes: 0 the run ended (the plant said so), 1 the plant vanished or the wires failed,
+// 2 bad input (one line naming file, line and key), 130/143 stopped by SIGINT/SIGTERM.
+#include <chrono>
+#include <cstdio>
+#include <exception>
+
+#include <fmt/core.h>
+
+#include "exec_link.hpp"
+#include "inbox.hpp"
+#include "node_options.hpp"
+#include "spheres/config/yaml_node.hpp"
+#include "spheres/executive/flight_software.hpp"
+#include "spheres/executive/lockstep_scheduler.hpp"
+#include "spheres/executive/sci_program.hpp"
+#include "spheres/executive/vehicle.hpp"
+#include "telemetry_wire.hpp"
+
+namespace {
+
+using namespace spheres;
+
+hil::wire::TaskFigures figures(const exec::TimingStats& t) {
+  hil::wire::TaskFigures f;
+  f.jobs(t.samples());
+  f.run_measured(t.run_samples());
+  f.overruns(t.overruns());
+  f.p50_us(t.lateness_percentile_us(50));
+  f.p99_us(t.lateness_percentile_us(99));
+  f.p999_us(t.lateness_percentile_us(99.9));
+  f.max_us(t.lateness_max_us());
+  f.run_min_us(t.run_min_us());
+  f.run_avg_us(t.run_avg_us());
+  f.run_max_us(t.run_max_us());
+  return f;
+}
+
+int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers) {
+  const std::atomic<bool>& stop = hilnode::install_stop_signals();
+  const config::Node root = config::Node::load_file(table);
+  exec::FlightSoftware flight(root);
+  if (!flight.plan().sphere(sphere))
+    root.at("spheres").fail("sphere " + std::to_string(sphere) + " has no tests in this table");
+  const int expected = flight.tests_expected(sphere);
+
+  hil::Participant participant(wires.participant("sphere_exec s" + std::to_string(sphere)));
+  hilnode::ExecLink link(participant, sphere);
+  std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
+  exec::Vehicle vehicle(flight.setup(sphere), link, *program);
+  hilnode::TelemetryWriter telemetry(participant, sphere);
+  hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
+  vehicle.set_telemetry_sink(&telemetry);
+  exec::LockstepScheduler scheduler(link, {&vehicle});
+  link.attach(vehicle, scheduler);
+  link.set_stop_flag(&stop);
+
+  const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
+  if (!link.wait_plant(peers)) {
+    fmt::print(stderr, "sphere_exec {}: no sphere_plant on domain {} within {} s\n", sphere, wires.domain, wait_peers);
+    return 1;
+  }
+  // The plant records the telemetry: wait for its reader too, so the first rows are not lost.
+  if (!telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
+    fmt::print(stderr, "sphere_exec {}: the plant's recorder did not appear within {} s\n", sphere, wait_peers);
+    return 1;
+  }
+  auto done = [&] {
+    const exec::VehicleStatus s = vehicle.status();
+    return s.tests_completed >= expected && s.phase != exec::Phase::Test && s.phase != exec::Phase::NullingVelocity;
+  };
+  scheduler.run(std::numeric_limits<hal::Millis>::max(), [&] { return link.window_end(done()); });
+  if (stop.load()) {
+    fmt::print(stderr, "sphere_exec {}: stopped by signal {}\n", sphere, hilnode::stop_signal());
+    return 128 + hilnode::stop_signal();
+  }
+  vehicle.flush();
+
+  const exec::VehicleReport r = vehicle.report();
+  hil::wire::Summary s;
+  s.onboard_ms(link.now_ms());
+  s.tests_expected(expected);
+  s.tests_completed(r.tests_completed);
+  s.maneuvers_run(r.maneuvers_run);
+  s.volume_rule_tripped(r.left_volume);
+  s.aborted(r.aborted);
+  s.velocity_nulled(r.velocity_nulled);
+  s.telemetry_dropped(r.telemetry_dropped);
+  s.global_updates(r.global_updates);
+  s.global_rejected(r.global_rejected);
+  s.imu_dropped(r.imu_dropped);
+  s.reacquisitions(r.reacquisitions);
+  s.gyro_saturated_samples(r.gyro_saturated_samples);
+  s.promise_violations(link.counters().revisions);
+  s.samples_rejected(link.samples_rejected());
+  for (int k = 0; k < exec::kTaskCount; ++k)
+    s.tasks()[static_cast<std::size_t>(k)] = figures(vehicle.timing(static_cast<exec::TaskId>(k)));
+  summary.write(s);
+  link.final_report(done(), telemetry.seq());
+  if (!link.wait_plant_gone(std::chrono::seconds(10)))
+    fmt::print(stderr, "sphere_exec {}: the plant did not finish within 10 s of the last report\n", sphere);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"one sphere's flight executive, flying against sphere_plant over DDS", "sphere_exec"};
+  std::string table;
+  int sphere = 1;
+  double wait_peers = 20.0;
+  hilnode::WireOptions wires;
+  app.add_option("TABLE", table, "maneuver table (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--sphere", sphere, "which sphere of the table this process flies (1-3)")
+      ->required()
+      ->check(CLI::Range(1, 3));
+  app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
+  hilnode::add_wire_options(app, wires);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  try {
+    return run(table, sphere, wires, wait_peers);
+  } catch (const config::ConfigError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sphere_exec {}: error: {}\n", sphere, e.what());
+    return 1;
+  }
+}

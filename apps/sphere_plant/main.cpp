@@ -1,0 +1,57 @@
+// sphere_plant: the test bed's physics (the in-process plant of sphere_sim: ODE world, thrusters,
+// IMU, ultrasound, radio) in a process of its own, serving one sphere_exec per sphere and the
+// ground (sphere_ctl --script) over DDS (DESIGN.md §7). It owns simulated time (plant_node.hpp),
+// joins the truth into the spheres' telemetry and writes the same CSVs and summary.json as
+// sphere_sim run.
+//   sphere_plant TABLE [--out DIR] [--seed N] [--domain D] [--transport shm|udp] [--progress]
+// Exit codes: as sphere_sim run (0 success, 1 a test did not finish or a sphere was lost, or a
+// node vanished; 2 bad input), 130/143 when stopped by SIGINT/SIGTERM.
+#include <cstdio>
+#include <exception>
+
+#include <fmt/core.h>
+
+#include "node_options.hpp"
+#include "plant_node.hpp"
+#include "spheres/config/yaml_node.hpp"
+
+int main(int argc, char** argv) {
+  using namespace spheres;
+  CLI::App app{"the test bed's physics for sphere_exec processes over DDS (lockstep: it owns simulated time)",
+               "sphere_plant"};
+  hilnode::PlantNodeOptions opt;
+  std::uint64_t seed = 0;
+  hilnode::WireOptions wires;
+  app.add_option("TABLE", opt.table, "maneuver table (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--out", opt.out_dir, "directory for the telemetry CSVs and summary.json");
+  auto* seed_opt = app.add_option("--seed", seed, "overrides simulation.seed");
+  app.add_option("--wait-peers", opt.wait_peers_s, "seconds to wait for every node at start")->check(CLI::Range(0.1, 3600.0));
+  app.add_option("--node-timeout", opt.node_timeout_s, "seconds without a report before a node counts as gone")
+      ->check(CLI::Range(0.1, 3600.0));
+  app.add_flag("--progress", opt.progress, "live progress on stderr");
+  hilnode::add_wire_options(app, wires);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  if (*seed_opt) opt.seed = seed;
+  opt.stop = &hilnode::install_stop_signals();
+  try {
+    hil::Participant participant(wires.participant("sphere_plant"));
+    const sim::SimSummary s = hilnode::run_plant_lockstep(participant, opt);
+    for (const std::string& f : s.failures) fmt::print(stderr, "sphere_plant: {}\n", f);
+    fmt::print(stderr, "sphere_plant: {:.1f} s flown in {:.2f} s wall ({:.0f}x real time)\n", s.sim_seconds,
+               s.wall_seconds, s.speedup);
+    if (hilnode::stop_signal() != 0) return 128 + hilnode::stop_signal();
+    return s.exit_code;
+  } catch (const config::ConfigError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sphere_plant: error: {}\n", e.what());
+    if (hilnode::stop_signal() != 0) return 128 + hilnode::stop_signal();
+    return 1;
+  }
+}

@@ -1,0 +1,648 @@
+#include "plant_node.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <stdexcept>
+
+#include "inbox.hpp"
+#include "spheres/config/yaml_node.hpp"
+#include "spheres/hil/convert.hpp"
+#include "spheres/plant/plant.hpp"
+#include "telemetry_wire.hpp"
+
+namespace spheres::hilnode {
+namespace {
+
+using hal::Millis;
+constexpr Millis kNever = std::numeric_limits<Millis>::max();
+constexpr double kPi = 3.14159265358979323846;
+
+[[noreturn]] void protocol_error(const std::string& what) { throw std::runtime_error("lockstep: " + what); }
+
+/// What the plant knows of one node's progress (from its latest complete report).
+struct NodeSync {
+  Millis reached = 0;     ///< every task up to here has run
+  Millis next = 1;        ///< first ms not foreseen
+  Millis wake_until = 0;  ///< sensor events before it wake the node
+  Millis granted = 0;
+  bool done = false, last = false;
+  std::uint32_t telemetry_seq = 0;
+  std::deque<Millis> radio_events, sensor_events;  ///< delivery ms after `reached`, ascending
+
+  /// The first ms whose commands are not yet known.
+  Millis known_until() const {
+    Millis u = next;
+    for (Millis s : radio_events)
+      if (s > reached) {
+        u = std::min(u, s + 1);
+        break;
+      }
+    for (Millis s : sensor_events)
+      if (s > reached && s < wake_until) {
+        u = std::min(u, s + 1);
+        break;
+      }
+    return u;
+  }
+  void accept(const hil::wire::Report& r) {
+    if (r.reached_ms() < reached) protocol_error("a report went back in time");
+    reached = r.reached_ms();
+    next = r.next_ms();
+    wake_until = r.wake_until_ms();
+    done = r.done();
+    last = r.last();
+    telemetry_seq = r.telemetry_seq();
+    while (!radio_events.empty() && radio_events.front() <= reached) radio_events.pop_front();
+    while (!sensor_events.empty() && sensor_events.front() <= reached) sensor_events.pop_front();
+  }
+};
+
+/// The truth of every millisecond of the last kMillis, for the telemetry join.
+class TruthRing {
+ public:
+  static constexpr Millis kMillis = 1 << 16;  // 65 s: far beyond a node's lag behind the plant
+  TruthRing() : slots_(static_cast<std::size_t>(kMillis)) {}
+  void record(Millis ms, const std::array<double, kStateSize>& s) { slots_[slot(ms)] = {ms, s}; }
+  bool find(Millis ms, std::array<double, kStateSize>& out) const {
+    if (ms < 0) return false;
+    const Entry& e = slots_[slot(ms)];
+    if (e.ms != ms) return false;
+    out = e.state;
+    return true;
+  }
+
+ private:
+  struct Entry {
+    Millis ms = -1;
+    std::array<double, kStateSize> state{};
+  };
+  static std::size_t slot(Millis ms) { return static_cast<std::size_t>(ms % kMillis); }
+  std::vector<Entry> slots_;
+};
+
+/// Judges a sphere from its telemetry rows joined with the truth (summary.json): the estimation
+/// error at every row once PADS has a fix, the tracking error per test maneuver, the final error
+/// when a test ends. sphere_sim samples the same figures every 100 ms in the plant's thread; under
+/// HIL the estimate exists only in the rows, so these are taken at the control rate.
+struct RowJudge {
+  double pos_sq = 0, att_sq = 0;
+  std::uint64_t n = 0;
+  double est_err_max = 0;
+  double far_since = -1;
+  bool diverged = false;
+  double final_pos = 0, final_att = 0;
+  bool in_test = false;
+  std::array<double, kStateSize> last_test_target{};
+  std::vector<sim::SphereSummary::ManeuverTracking> tracking;
+  double track_sum = 0, track_t0 = 0;
+  std::uint64_t track_n = 0;
+
+  void add(const exec::TelemetryRecord& r) {
+    if (!r.has_truth) return;
+    const State t = State::from_array(r.truth);
+    const State e = State::from_array(r.estimate);
+    if (r.phase != exec::Phase::Off) {
+      const double err = (e.position - t.position).norm();
+      est_err_max = std::max(est_err_max, err);
+      if (err > sim::kDivergedDistance) {
+        if (far_since < 0) far_since = r.time;
+        if (r.time - far_since > sim::kDivergedSeconds + 1e-9) diverged = true;
+      } else {
+        far_since = -1;
+      }
+      if (r.flags & exec::kFlagGlobalFix) {
+        pos_sq += err * err;
+        const double a = rotation_angle(attitude_error(e.attitude, t.attitude));
+        att_sq += a * a;
+        ++n;
+      }
+    }
+    const bool test = r.phase == exec::Phase::Test;
+    if (in_test && !test) {  // the test just ended: how close to its last target?
+      const State target = State::from_array(last_test_target);
+      final_pos = (target.position - t.position).norm();
+      final_att = rotation_angle(attitude_error(target.attitude, t.attitude)) * 180.0 / kPi;
+    }
+    in_test = test;
+    if (test) {
+      last_test_target = r.target;
+      if (tracking.empty() || tracking.back().maneuver != r.maneuver || tracking.back().test != r.test) {
+        tracking.push_back({r.test, r.maneuver, 0.0, 0.0});
+        track_sum = 0;
+        track_n = 0;
+        track_t0 = r.time;
+      }
+      const State target = State::from_array(r.target);
+      track_sum += (target.position - t.position).norm();
+      ++track_n;
+      tracking.back().duration_s = r.time - track_t0;
+      tracking.back().mean_position_error_m = track_sum / static_cast<double>(track_n);
+    }
+  }
+};
+
+/// One sphere as the plant sees it over the wires: its events out, its commands in.
+struct SphereNode final : hal::HardwareListener {
+  SphereNode(hil::Participant& p, plant::Plant& plant_, int id_, Doorbell& bell)
+      : id(id_),
+        plant(plant_),
+        imu(p, id),
+        ir(p, id),
+        tof(p, id),
+        radio_rx(p, id),
+        grant(p, id),
+        truth(p, id),
+        valves(p, id, bell),
+        ir_flash(p, id, bell),
+        radio_tx(p, id, bell),
+        report(p, id, bell),
+        telemetry(p, id, bell),
+        summary(p, id, bell) {}
+
+  int id;
+  plant::Plant& plant;
+  Outbox<hil::Stream::imu> imu;
+  Outbox<hil::Stream::ir> ir;
+  Outbox<hil::Stream::tof> tof;
+  Outbox<hil::Stream::radio_rx> radio_rx;
+  Outbox<hil::Stream::grant> grant;
+  Outbox<hil::Stream::truth> truth;
+  Inbox<hil::Stream::valves, 4096> valves;
+  Inbox<hil::Stream::ir_flash, 64> ir_flash;
+  Inbox<hil::Stream::radio_tx, 256> radio_tx;
+  Inbox<hil::Stream::report, 64> report;
+  Inbox<hil::Stream::telemetry, 2048> telemetry;
+  Inbox<hil::Stream::summary, 4> summary;
+
+  NodeSync sync;
+  hil::wire::Report pending{};
+  bool have_pending = false;
+  std::deque<hal::ValveCommand> valve_queue;
+  std::deque<std::pair<Millis, hal::RadioPacket>> radio_queue;
+  std::deque<Millis> flash_queue;
+  std::optional<hil::wire::Summary> final_summary;
+  std::uint64_t rejected = 0;
+  bool touched_wall = false;
+  TruthRing truth_ring;
+  RowJudge judge;
+  exec::TelemetrySink* sink = nullptr;
+  std::uint32_t telemetry_rows = 0;
+
+  hil::wire::ImuSample w_imu;
+  hil::wire::IrEvent w_ir;
+  hil::wire::TofFrame w_tof;
+  hil::wire::RadioPacket w_radio;
+
+  hil::Stamp stamp() const { return hil::Stamp{static_cast<std::uint8_t>(id), 0, plant.tick()}; }
+  void on_imu(const hal::ImuSample& s) override {
+    hil::to_wire(s, stamp(), w_imu);
+    imu.write(w_imu);
+    sync.sensor_events.push_back(plant.tick());
+  }
+  void on_ir(const hal::IrEvent& e) override {
+    hil::to_wire(e, stamp(), w_ir);
+    ir.write(w_ir);
+  }
+  void on_tof(const hal::TofFrame& f) override {
+    hil::to_wire(f, stamp(), w_tof);
+    tof.write(w_tof);
+    sync.sensor_events.push_back(plant.tick());
+  }
+  void on_radio(const hal::RadioPacket& p) override {
+    if (!hil::to_wire(p, stamp(), w_radio)) return;
+    radio_rx.write(w_radio);
+    sync.radio_events.push_back(plant.tick());
+  }
+
+  bool matched() {
+    return imu.writer().matched() && ir.writer().matched() && tof.writer().matched() &&
+           radio_rx.writer().matched() && grant.writer().matched() && valves.reader().matched() &&
+           ir_flash.reader().matched() && radio_tx.reader().matched() && report.reader().matched() &&
+           telemetry.reader().matched() && summary.reader().matched();
+  }
+  void send_grant(Millis until, bool end) {
+    hil::wire::Grant g;
+    g.grant_until_ms(until);
+    g.imu_seq(imu.seq());
+    g.ir_seq(ir.seq());
+    g.tof_seq(tof.seq());
+    g.radio_seq(radio_rx.seq());
+    g.end_of_run(end);
+    grant.write(g);
+    sync.granted = until;
+  }
+  void publish_truth() {
+    const plant::BodyState& b = plant.truth(id);
+    hil::wire::Truth t;
+    t.stamp_ms(plant.tick());
+    t.time(plant.time());
+    State s;
+    s.position = b.position;
+    s.velocity = b.velocity;
+    s.attitude = b.attitude;
+    s.rate = b.rate;
+    t.state(s.to_array());
+    t.touched_wall(touched_wall);
+    t.valve_open_seconds(plant.thrusters(id).total_valve_open_seconds());
+    truth.write(t);
+  }
+
+  /// Takes what arrived; `next_apply` is the first ms whose commands are not applied yet.
+  void drain(Millis next_apply) {
+    // Whether the newest report is complete is decided before the commands are taken: an inbox
+    // counts a sample only once it is in the ring, so every command the report counts is then
+    // taken below (deciding after would race with a command arriving in between).
+    hil::wire::Report rep;
+    while (report.pop(rep)) {
+      pending = rep;
+      have_pending = true;
+    }
+    const bool complete = have_pending && valves.last_seq() >= pending.valve_seq() &&
+                          ir_flash.last_seq() >= pending.ir_flash_seq() && radio_tx.last_seq() >= pending.radio_seq();
+    hil::wire::ValveCommand v;
+    while (valves.pop(v)) {
+      if (v.at_ms() < next_apply)
+        protocol_error("sphere " + std::to_string(id) + " sent a valve command for ms " + std::to_string(v.at_ms()) +
+                       ", already flown (at " + std::to_string(next_apply) + ")");
+      // A command for at_ms voids every command sent before for at_ms or later (exec_link.hpp).
+      while (!valve_queue.empty() && valve_queue.back().at_ms >= v.at_ms()) valve_queue.pop_back();
+      if (v.cancel()) continue;
+      hal::ValveCommand c;
+      if (!hil::from_wire(v, c)) {
+        ++rejected;
+        continue;
+      }
+      valve_queue.push_back(c);
+    }
+    hil::wire::IrFlashRequest f;
+    while (ir_flash.pop(f)) {
+      if (f.stamp_ms() < next_apply) protocol_error("sphere " + std::to_string(id) + " asked for an IR flash too late");
+      flash_queue.push_back(f.stamp_ms());
+    }
+    hil::wire::RadioPacket r;
+    while (radio_tx.pop(r)) {
+      hal::RadioPacket p;
+      if (!hil::from_wire(r, p) || p.from != id) {
+        ++rejected;
+        continue;
+      }
+      if (r.stamp_ms() < next_apply)
+        protocol_error("sphere " + std::to_string(id) + " sent a radio packet for ms " + std::to_string(r.stamp_ms()) +
+                       ", already flown (at " + std::to_string(next_apply) + "; its last report: reached " +
+                       std::to_string(sync.reached) + ", next " + std::to_string(sync.next) + ")");
+      radio_queue.emplace_back(r.stamp_ms(), p);
+    }
+    if (complete) {
+      sync.accept(pending);
+      have_pending = false;
+    }
+    hil::wire::Telemetry t;
+    while (telemetry.pop(t)) {
+      exec::TelemetryRecord rec;
+      if (!from_wire(t, rec) || rec.sphere != id) {
+        ++rejected;
+        continue;
+      }
+      rec.has_truth = truth_ring.find(rec.onboard_ms, rec.truth);  // the join, outside flight code
+      judge.add(rec);
+      ++telemetry_rows;
+      if (sink) {
+        if (t.opens_test()) sink->begin_test(rec.sphere, rec.test);
+        sink->write(rec);
+      }
+    }
+    hil::wire::Summary s;
+    while (summary.pop(s)) final_summary = s;
+  }
+
+  /// The commands of ms `now`, onto the plant's hardware (queued there for the next step).
+  void apply(Millis now) {
+    hal::Hardware& hw = plant.hardware(id);
+    while (!valve_queue.empty() && valve_queue.front().at_ms == now) {
+      hw.set_valves(valve_queue.front());
+      valve_queue.pop_front();
+    }
+    while (!radio_queue.empty() && radio_queue.front().first == now) {
+      hw.radio_send(radio_queue.front().second);
+      radio_queue.pop_front();
+    }
+    while (!flash_queue.empty() && flash_queue.front() == now) {
+      hw.request_ir_flash();
+      flash_queue.pop_front();
+    }
+  }
+};
+
+/// The ground (the laptop's radio, sphere_ctl --script): radio both ways, synchronised like a sphere.
+struct GroundNode final : hal::HardwareListener {
+  GroundNode(hil::Participant& p, plant::Plant& plant_, Doorbell& bell)
+      : plant(plant_), radio_rx(p, hil::kGround), grant(p, hil::kGround), radio_tx(p, hil::kGround, bell),
+        report(p, hil::kGround, bell) {}
+  plant::Plant& plant;
+  Outbox<hil::Stream::radio_rx> radio_rx;
+  Outbox<hil::Stream::grant> grant;
+  Inbox<hil::Stream::radio_tx, 256> radio_tx;
+  Inbox<hil::Stream::report, 64> report;
+  NodeSync sync;
+  hil::wire::Report pending{};
+  bool have_pending = false;
+  std::deque<std::pair<Millis, hal::RadioPacket>> radio_queue;
+  std::uint64_t rejected = 0;
+  hil::wire::RadioPacket w_radio;
+
+  void on_imu(const hal::ImuSample&) override {}
+  void on_ir(const hal::IrEvent&) override {}
+  void on_tof(const hal::TofFrame&) override {}
+  void on_radio(const hal::RadioPacket& p) override {  // the ground acts on its schedule only: no wake
+    if (hil::to_wire(p, hil::Stamp{0, 0, plant.tick()}, w_radio)) radio_rx.write(w_radio);
+  }
+  bool matched() {
+    return radio_rx.writer().matched() && grant.writer().matched() && radio_tx.reader().matched() &&
+           report.reader().matched();
+  }
+  void send_grant(Millis until, bool end) {
+    hil::wire::Grant g;
+    g.grant_until_ms(until);
+    g.radio_seq(radio_rx.seq());
+    g.end_of_run(end);
+    grant.write(g);
+    sync.granted = until;
+  }
+  void drain(Millis next_apply) {
+    hil::wire::Report rep;
+    while (report.pop(rep)) {
+      pending = rep;
+      have_pending = true;
+    }
+    const bool complete = have_pending && radio_tx.last_seq() >= pending.radio_seq();  // as SphereNode::drain
+    hil::wire::RadioPacket r;
+    while (radio_tx.pop(r)) {
+      hal::RadioPacket p;
+      if (!hil::from_wire(r, p) || p.from != 0) {
+        ++rejected;
+        continue;
+      }
+      if (r.stamp_ms() < next_apply) protocol_error("the ground sent a radio packet too late");
+      radio_queue.emplace_back(r.stamp_ms(), p);
+    }
+    if (complete) {
+      sync.accept(pending);
+      have_pending = false;
+    }
+  }
+  void apply(Millis now) {  // in-process: the ground station sends right after the step to `now`
+    while (!radio_queue.empty() && radio_queue.front().first == now) {
+      plant.ground_send(radio_queue.front().second);
+      radio_queue.pop_front();
+    }
+  }
+};
+
+State to_state(const plant::BodyState& b) {
+  State s;
+  s.position = b.position;
+  s.velocity = b.velocity;
+  s.attitude = b.attitude;
+  s.rate = b.rate;
+  return s;
+}
+
+sim::TaskTiming timing_of(const char* name, const hil::wire::TaskFigures& f) {
+  sim::TaskTiming t;
+  t.task = name;
+  t.jobs = f.jobs();
+  t.run_measured = f.run_measured();
+  t.overruns = f.overruns();
+  t.p50_us = f.p50_us();
+  t.p99_us = f.p99_us();
+  t.p999_us = f.p999_us();
+  t.max_us = f.max_us();
+  t.run_min_us = f.run_min_us();
+  t.run_avg_us = f.run_avg_us();
+  t.run_max_us = f.run_max_us();
+  return t;
+}
+
+}  // namespace
+
+sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNodeOptions& opt) {
+  const config::Node root = config::Node::load_file(opt.table);
+  plant::PlantScenario scenario = plant::parse_plant_scenario(root);
+  if (opt.seed) scenario.seed = *opt.seed;
+  const sim::RunLimits limits = sim::read_run_limits(root);
+  plant::Plant plant(scenario);
+
+  Doorbell bell;
+  std::vector<std::unique_ptr<SphereNode>> spheres;
+  for (const plant::SphereSetup& s : scenario.spheres) {
+    spheres.push_back(std::make_unique<SphereNode>(participant, plant, s.id, bell));
+    plant.hardware(s.id).set_listener(spheres.back().get());
+  }
+  GroundNode ground(participant, plant, bell);
+  plant.set_ground_listener(&ground);
+
+  std::vector<std::unique_ptr<exec::CsvSink>> csv;
+  if (!opt.out_dir.empty()) {
+    std::filesystem::create_directories(opt.out_dir);
+    for (auto& s : spheres) {
+      csv.push_back(std::make_unique<exec::CsvSink>(opt.out_dir));
+      s->sink = csv.back().get();
+    }
+  }
+
+  auto stopping = [&] { return opt.stop && opt.stop->load(); };
+  // Every node's endpoints matched both ways, then its first report (ms 0).
+  const auto wall_start_wait = std::chrono::steady_clock::now();
+  auto waited_s = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_wait).count();
+  };
+  for (;;) {
+    bool all = ground.matched();
+    for (auto& s : spheres) all = all && s->matched();
+    if (all) break;
+    if (stopping()) throw std::runtime_error("stopped before the run started");
+    if (waited_s() > opt.wait_peers_s) {
+      std::string missing;
+      for (auto& s : spheres)
+        if (!s->matched()) missing += " sphere_exec --sphere " + std::to_string(s->id) + ",";
+      if (!ground.matched()) missing += " sphere_ctl --script,";
+      throw std::runtime_error("these nodes did not join within " + std::to_string(static_cast<int>(opt.wait_peers_s)) +
+                               " s:" + missing.substr(0, missing.size() - 1));
+    }
+    bell.wait_for(std::chrono::milliseconds(20));
+  }
+
+  const Millis limit_ms = static_cast<Millis>(std::llround(limits.duration_limit * 1000.0));
+  Millis done_at = -1;
+  const auto wall0 = std::chrono::steady_clock::now();
+  auto last_progress = wall0;
+  auto last_answer = wall0;
+  std::uint64_t stops = 0;
+
+  // Wait for the first report of every node (their ms-0 report says next_ms = 1 at least).
+  std::vector<bool> got_first(spheres.size() + 1, false);
+  for (;;) {
+    bool all = true;
+    for (std::size_t i = 0; i < spheres.size(); ++i) {
+      spheres[i]->drain(1);
+      got_first[i] = got_first[i] || spheres[i]->report.last_seq() > 0;
+      all = all && got_first[i] && !spheres[i]->have_pending;
+    }
+    ground.drain(1);
+    got_first.back() = got_first.back() || ground.report.last_seq() > 0;
+    all = all && got_first.back() && !ground.have_pending;
+    if (all) break;
+    if (stopping()) throw std::runtime_error("stopped before the run started");
+    if (waited_s() > opt.wait_peers_s) throw std::runtime_error("a node joined but never reported");
+    bell.wait_for(std::chrono::milliseconds(20));
+  }
+
+  bool ended = false;
+  Millis P = plant.tick();
+  while (!ended) {
+    for (auto& s : spheres) s->drain(P);
+    ground.drain(P);
+    // Who cannot be stepped past yet?
+    bool blocked = false;
+    for (auto& s : spheres)
+      if (s->sync.reached < P && s->sync.known_until() <= P) {
+        blocked = true;
+        if (s->sync.granted < P) {
+          s->publish_truth();
+          s->send_grant(P, false);
+        }
+      }
+    if (ground.sync.reached < P && ground.sync.known_until() <= P) {
+      blocked = true;
+      if (ground.sync.granted < P) ground.send_grant(P, false);
+    }
+    if (blocked) {
+      ++stops;
+      if (!bell.wait_for(std::chrono::milliseconds(100))) {
+        const double quiet = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_answer).count();
+        if (stopping()) break;
+        if (quiet > opt.node_timeout_s) {
+          std::string who;
+          for (auto& s : spheres)
+            if (s->sync.reached < P && s->sync.known_until() <= P) who += " sphere " + std::to_string(s->id);
+          if (ground.sync.reached < P && ground.sync.known_until() <= P) who += " ground";
+          throw std::runtime_error("no report for " + std::to_string(static_cast<int>(quiet)) + " s at t = " +
+                                   std::to_string(P) + " ms from:" + who + " (process gone?)");
+        }
+      } else {
+        last_answer = std::chrono::steady_clock::now();
+      }
+      continue;
+    }
+    last_answer = std::chrono::steady_clock::now();
+    // Everyone is known up to P: the in-process lockstep's end conditions, then step.
+    bool end = stopping() || P >= limit_ms;
+    if (!end) {
+      bool all_done = true;
+      for (auto& s : spheres) all_done = all_done && s->sync.done;
+      if (done_at < 0 && all_done) done_at = P;
+      end = done_at >= 0 && P >= done_at + 1000;
+    }
+    if (end) break;
+    ground.apply(P);
+    for (auto& s : spheres) s->apply(P);
+    plant.step();
+    P = plant.tick();
+    for (auto& s : spheres) {
+      const State t = to_state(plant.truth(s->id));
+      s->truth_ring.record(P, t.to_array());
+      const plant::SphereSetup* setup = nullptr;
+      for (const auto& ss : scenario.spheres)
+        if (ss.id == s->id) setup = &ss;
+      if (!scenario.testbed.inside(t.position, 0.5 * setup->vehicle.shell_diameter + 1e-3)) s->touched_wall = true;
+    }
+    if (opt.progress) {
+      const auto w = std::chrono::steady_clock::now();
+      if (std::chrono::duration<double>(w - last_progress).count() >= 0.5) {
+        last_progress = w;
+        const double wall = std::chrono::duration<double>(w - wall0).count();
+        std::fprintf(stderr, "\rt = %lld s, %ldx (hil lockstep, %llu stops)   ", static_cast<long long>(P / 1000),
+                     static_cast<long>(static_cast<double>(P) / 1000.0 / std::max(wall, 1e-9)),
+                     static_cast<unsigned long long>(stops));
+        std::fflush(stderr);
+      }
+    }
+  }
+  const auto wall1 = std::chrono::steady_clock::now();
+  if (opt.progress) std::fprintf(stderr, "\n");
+
+  // The end: every node runs up to P, flushes, and sends its last report and summary.
+  for (auto& s : spheres) {
+    s->publish_truth();
+    s->send_grant(P, true);
+  }
+  ground.send_grant(P, true);
+  const auto end_wait = std::chrono::steady_clock::now();
+  for (;;) {
+    for (auto& s : spheres) s->drain(P + 1);
+    ground.drain(P + 1);
+    bool all = ground.sync.last;
+    for (auto& s : spheres)
+      all = all && s->sync.last && s->final_summary && s->telemetry.last_seq() >= s->sync.telemetry_seq &&
+            s->telemetry.empty();
+    if (all) break;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - end_wait).count() > opt.node_timeout_s)
+      throw std::runtime_error("the nodes did not finish within " + std::to_string(static_cast<int>(opt.node_timeout_s)) +
+                               " s of the end of the run");
+    bell.wait_for(std::chrono::milliseconds(20));
+  }
+  for (auto& c : csv) c->close();
+
+  sim::SimSummary out;
+  out.seed = scenario.seed;
+  out.scheduler = "hil-lockstep";
+  out.sim_seconds = plant.time();
+  out.wall_seconds = std::chrono::duration<double>(wall1 - wall0).count();
+  out.speedup = out.sim_seconds / std::max(out.wall_seconds, 1e-9);
+  out.target_tolerance = limits.target_tolerance;
+  for (auto& c : csv) out.telemetry_files.insert(out.telemetry_files.end(), c->files().begin(), c->files().end());
+  for (auto& sp : spheres) {
+    const hil::wire::Summary& f = *sp->final_summary;
+    const RowJudge& j = sp->judge;
+    sim::SphereSummary s;
+    s.id = sp->id;
+    s.tests_expected = f.tests_expected();
+    s.tests_completed = f.tests_completed();
+    s.maneuvers_run = f.maneuvers_run();
+    s.final_position_error_m = j.final_pos;
+    s.final_attitude_error_deg = j.final_att;
+    s.estimation_position_rms_m = j.n ? std::sqrt(j.pos_sq / static_cast<double>(j.n)) : 0.0;
+    s.estimation_attitude_rms_deg = j.n ? std::sqrt(j.att_sq / static_cast<double>(j.n)) * 180.0 / kPi : 0.0;
+    s.propellant_thruster_seconds = plant.thrusters(sp->id).total_valve_open_seconds();
+    s.left_volume = sp->touched_wall;
+    s.volume_rule_tripped = f.volume_rule_tripped();
+    s.estimator_diverged = j.diverged;
+    s.estimation_error_max_m = j.est_err_max;
+    s.reacquisitions = f.reacquisitions();
+    s.gyro_saturated_samples = f.gyro_saturated_samples();
+    s.velocity_nulled = f.velocity_nulled();
+    s.telemetry_dropped = f.telemetry_dropped();
+    s.tracking = j.tracking;
+    for (int k = 0; k < exec::kTaskCount; ++k)
+      s.timing.push_back(timing_of(exec::task_name(static_cast<exec::TaskId>(k)), f.tasks()[static_cast<std::size_t>(k)]));
+    out.spheres.push_back(s);
+    if (f.promise_violations() != 0)
+      std::fprintf(stderr, "sphere_plant: sphere %d revised %llu foreseen valve commands after wake events\n", sp->id,
+                   static_cast<unsigned long long>(f.promise_violations()));
+  }
+  sim::judge(out);
+  if (stopping()) {
+    out.completed = false;
+    out.failures.push_back("stopped by a signal");
+    out.exit_code = 1;
+  }
+  if (!opt.out_dir.empty()) std::ofstream(opt.out_dir + "/summary.json") << sim::to_json(out).dump(2) << "\n";
+  return out;
+}
+
+}  // namespace spheres::hilnode
