@@ -12,7 +12,11 @@ function(spheres_test name)
   target_compile_definitions(${name} PRIVATE
     SPHERES_SOURCE_CONFIG_DIR="${SPHERES_SOURCE_CONFIG_DIR}"
     SPHERES_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 300)
+  if(name STREQUAL "test_hil_process")
+    catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE LABELS hil)
+  else()
+    catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 300)
+  endif()
 endfunction()
 
 # Each folder's *.cpp form one executable (globbed: adding a test file needs no edit here).
@@ -31,6 +35,14 @@ spheres_test_folder(test_sci sci spheres_gnc)
 spheres_test_folder(test_hil hil spheres_hil_wires)
 spheres_test_folder(test_executive executive spheres_executive spheres_plant spheres_simulation)
 spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json)
+# The HIL processes (sphere_hil, sphere_plant, sphere_exec, sphere_ctl) against sphere_sim. Serial:
+# the tests count processes and /dev/shm files, and time-share two cores with four processes.
+spheres_test_folder(test_hil_process hil_process)
+if(TARGET test_hil_process)
+  target_compile_definitions(test_hil_process PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>"
+                             SPHERE_HIL_EXE="$<TARGET_FILE:sphere_hil>")
+  add_dependencies(test_hil_process sphere_sim sphere_hil sphere_plant sphere_exec sphere_ctl)
+endif()
 if(TARGET test_apps)
   target_compile_definitions(test_apps PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
   add_dependencies(test_apps sphere_sim)

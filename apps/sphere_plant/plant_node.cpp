@@ -591,7 +591,9 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
       all = all && s->sync.last && s->final_summary && s->telemetry.last_seq() >= s->sync.telemetry_seq &&
             s->telemetry.empty();
     if (all) break;
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - end_wait).count() > opt.node_timeout_s)
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - end_wait).count();
+    if (stopping() && waited > 2.0) break;  // stopped: the nodes were told too, and may be gone
+    if (waited > opt.node_timeout_s)
       throw std::runtime_error("the nodes did not finish within " + std::to_string(static_cast<int>(opt.node_timeout_s)) +
                                " s of the end of the run");
     bell.wait_for(std::chrono::milliseconds(20));
@@ -607,7 +609,7 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
   out.target_tolerance = limits.target_tolerance;
   for (auto& c : csv) out.telemetry_files.insert(out.telemetry_files.end(), c->files().begin(), c->files().end());
   for (auto& sp : spheres) {
-    const hil::wire::Summary& f = *sp->final_summary;
+    const hil::wire::Summary f = sp->final_summary.value_or(hil::wire::Summary{});  // none when stopped
     const RowJudge& j = sp->judge;
     sim::SphereSummary s;
     s.id = sp->id;

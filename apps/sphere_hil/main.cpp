@@ -1,0 +1,158 @@
+// sphere_hil: flies a maneuver table on the hardware-in-the-loop substitute (DESIGN.md §7): starts
+// sphere_plant, one sphere_exec per sphere of the table and the scripted ground (sphere_ctl
+// --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
+// sphere_sim run (the plant writes the CSVs and summary.json).
+//   sphere_hil run TABLE [--out DIR] [--seed N] [--domain D] [--transport shm|udp] [--quiet]
+// Every child is stopped by its PID on exit, error, SIGINT or SIGTERM (children.hpp).
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <thread>
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include "children.hpp"
+#include "node_options.hpp"
+#include "simulation.hpp"
+#include "spheres/config/yaml_node.hpp"
+#include "spheres/plant/plant.hpp"
+
+namespace {
+
+using namespace spheres;
+
+struct RunOptions {
+  std::string table, out_dir;
+  std::optional<long long> seed;
+  bool quiet = false;
+  hilnode::WireOptions wires;
+};
+
+void print_summary(const nlohmann::json& j) {
+  const auto& r = j.at("run");
+  fmt::print("{} s flown in {:.2f} s ({:.0f}x real time, {} scheduler, seed {})\n", r.at("sim_seconds").get<double>(),
+             r.at("wall_seconds").get<double>(), r.at("speedup").get<double>(), r.at("scheduler").get<std::string>(),
+             r.at("seed").get<std::uint64_t>());
+  for (const auto& s : j.at("spheres"))
+    fmt::print("sphere {}: {}/{} tests, {} maneuvers, final error {:.4f} m {:.2f} deg, estimation RMS {:.4f} m, {:.2f} "
+               "thruster-s{}\n",
+               s.at("id").get<int>(), s.at("tests_completed").get<int>(), s.at("tests_expected").get<int>(),
+               s.at("maneuvers_run").get<int>(), s.at("final_position_error_m").get<double>(),
+               s.at("final_attitude_error_deg").get<double>(), s.at("estimation_position_rms_m").get<double>(),
+               s.at("propellant_thruster_seconds").get<double>(), s.at("left_volume").get<bool>() ? ", LEFT THE VOLUME" : "");
+  for (const auto& f : r.at("failures")) fmt::print(stderr, "failed: {}\n", f.get<std::string>());
+}
+
+int run(RunOptions o) {
+  const std::atomic<bool>& stop = hilnode::install_stop_signals();
+  if (o.out_dir.empty()) {
+    std::string stem = o.table.substr(o.table.find_last_of('/') + 1);
+    o.out_dir = "out/" + stem.substr(0, stem.find_last_of('.'));
+  }
+  // Everything is loaded and checked here first, as sphere_sim run does: bad input starts nothing.
+  sim::SimOptions check;
+  check.table = o.table;
+  sim::Simulation validated(check);
+  std::vector<int> ids;
+  for (const auto& s : validated.plant().scenario().spheres) ids.push_back(s.id);
+
+  const std::string plant = hilnode::find_program("sphere_plant");
+  const std::string exec = hilnode::find_program("sphere_exec");
+  const std::string ctl = hilnode::find_program("sphere_ctl");
+  const std::vector<std::string> wire_args = {"--domain", std::to_string(o.wires.domain), "--transport",
+                                              o.wires.transport};
+  auto with_wires = [&](std::vector<std::string> a) {
+    a.insert(a.end(), wire_args.begin(), wire_args.end());
+    return a;
+  };
+  std::error_code ec;
+  std::filesystem::remove(o.out_dir + "/summary.json", ec);  // a summary left by an earlier run must not pass for this one
+
+  hilnode::Children children;
+  std::vector<std::string> plant_args = with_wires({plant, o.table, "--out", o.out_dir});
+  if (o.seed) plant_args.insert(plant_args.end(), {"--seed", std::to_string(*o.seed)});
+  if (!o.quiet && isatty(STDERR_FILENO)) plant_args.push_back("--progress");
+  children.start("sphere_plant", plant_args);
+  for (int id : ids)
+    children.start("sphere_exec " + std::to_string(id), with_wires({exec, o.table, "--sphere", std::to_string(id)}));
+  children.start("sphere_ctl", with_wires({ctl, "--script", o.table}));
+  if (!o.quiet)
+    for (const auto& c : children.all()) fmt::print(stderr, "sphere_hil: started {} (pid {})\n", c.name, c.pid);
+
+  int failed_child = 0;
+  std::string failure;
+  while (children.poll() > 0) {
+    if (stop.load()) break;
+    for (const auto& c : children.all())
+      if (c.exited && c.status != 0 && failed_child == 0) {
+        failed_child = c.status;
+        failure = c.name + " exited with status " + std::to_string(c.status);
+      }
+    if (failed_child != 0) break;
+    const hilnode::Child* p = children.find("sphere_plant");
+    if (p && p->exited) {  // the plant is done: the nodes follow within seconds
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+      while (children.poll() > 0 && std::chrono::steady_clock::now() < until && !stop.load())
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  children.stop_all(std::chrono::milliseconds(5000));
+  for (const auto& c : children.all())
+    if (c.status != 0 && failure.empty()) failure = c.name + " exited with status " + std::to_string(c.status);
+
+  if (stop.load()) {
+    fmt::print(stderr, "sphere_hil: stopped by signal {}; every child stopped\n", hilnode::stop_signal());
+    return 128 + hilnode::stop_signal();
+  }
+  std::ifstream in(o.out_dir + "/summary.json");
+  if (!in) {
+    fmt::print(stderr, "sphere_hil: the run failed ({}); no summary.json\n", failure.empty() ? "unknown" : failure);
+    return 1;
+  }
+  const nlohmann::json j = nlohmann::json::parse(in);
+  print_summary(j);
+  fmt::print("telemetry and summary.json in {}/\n", o.out_dir);
+  const hilnode::Child* p = children.find("sphere_plant");
+  if (!failure.empty()) fmt::print(stderr, "sphere_hil: {}\n", failure);
+  if (p && p->status != 0) return p->status;
+  return failure.empty() ? j.at("run").at("exit_code").get<int>() : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fly a maneuver table on the hardware-in-the-loop substitute (sphere_plant + one sphere_exec per sphere)",
+               "sphere_hil"};
+  app.require_subcommand(1);
+  RunOptions o;
+  long long seed = 0;
+  auto* cmd = app.add_subcommand("run", "start the plant, the executives and the scripted ground, fly, collect");
+  cmd->add_option("TABLE", o.table, "maneuver table (YAML)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--out", o.out_dir, "folder for telemetry CSVs and summary.json (default: out/<table name>)");
+  auto* seed_opt = cmd->add_option("--seed", seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
+  cmd->add_flag("--quiet", o.quiet, "no progress");
+  hilnode::add_wire_options(*cmd, o.wires);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  if (*seed_opt) o.seed = seed;
+  try {
+    return run(o);
+  } catch (const config::ConfigError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sphere_hil: error: {}\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,139 @@
+// The HIL substitute in lockstep, as processes (issue 10 items 3, 5, 6, 7): sphere_hil run starts
+// sphere_plant, one sphere_exec per sphere and sphere_ctl --script; their telemetry must be byte
+// for byte what sphere_sim run writes for the same table and seed, over shared memory and over
+// UDP, two sessions on different domains must not hear each other, and every child must be gone
+// after a clean run or a SIGTERM, with nothing left in /dev/shm. Run serially (CMake): the /dev/shm
+// census and the process census must not see another test's processes.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <set>
+
+#include "../hil/hil_fixtures.hpp"
+#include "process.hpp"
+
+namespace fs = std::filesystem;
+using namespace spheres::test;
+
+namespace {
+
+const std::string kConfig = SPHERES_SOURCE_CONFIG_DIR;
+const std::string kSim = SPHERE_SIM_EXE;
+const std::string kHil = SPHERE_HIL_EXE;
+constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
+
+std::string scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("spheres_hil_test_" + std::to_string(getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+std::set<std::string> csvs(const std::string& dir) {
+  std::set<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".csv") out.insert(e.path().filename().string());
+  return out;
+}
+
+/// sphere_sim run and sphere_hil run of `table`: the same CSV files, byte for byte.
+void check_identical(const std::string& table, int domain, const std::string& transport) {
+  const std::string base = scratch(fs::path(table).stem().string() + "_" + transport);
+  const std::string sim = base + "/sim", hil = base + "/hil";
+  const std::string path = kConfig + "/tests/" + table;
+  REQUIRE(run({kSim, "run", path, "--out", sim, "--quiet"}, base + "/sim.out", base + "/sim.err", kRunTimeout) == 0);
+  const int rc = run({kHil, "run", path, "--out", hil, "--quiet", "--domain", std::to_string(domain), "--transport",
+                      transport},
+                     base + "/hil.out", base + "/hil.err", kRunTimeout);
+  INFO(read_file(base + "/hil.err"));
+  REQUIRE(rc == 0);
+  const auto a = csvs(sim), b = csvs(hil);
+  REQUIRE(!a.empty());
+  CHECK(a == b);
+  for (const auto& f : a) {
+    INFO(f);
+    const std::string x = read_file(sim + "/" + f), y = read_file(hil + "/" + f);
+    CHECK(x.size() > 1000);
+    CHECK(x == y);
+  }
+  const std::string summary = read_file(hil + "/summary.json");
+  CHECK(summary.find("\"scheduler\": \"hil-lockstep\"") != std::string::npos);
+  CHECK(summary.find("\"exit_code\": 0") != std::string::npos);
+  // No valve command had to be revised: the schedules sent ahead held (exec_link.hpp).
+  CHECK(read_file(base + "/hil.err").find("revised") == std::string::npos);
+}
+
+}  // namespace
+
+TEST_CASE("sphere_hil run over shared memory writes telemetry byte-identical to sphere_sim run", "[hil][process]") {
+  const auto before = fastdds_shm_files();
+  SECTION("example 1, one sphere") { check_identical("example1_waypoints.yaml", 101, "shm"); }
+  SECTION("example 2, two spheres in formation") { check_identical("example2_formation.yaml", 102, "shm"); }
+  SECTION("example 3, three spheres") { check_identical("example3_triangle.yaml", 103, "shm"); }
+  // A clean run leaves nothing in /dev/shm (every DDS entity deleted in order).
+  CHECK(fastdds_shm_files() == before);
+}
+
+TEST_CASE("sphere_hil run over UDP on 127.0.0.1 writes the same telemetry", "[hil][process]") {
+  check_identical("example3_triangle.yaml", 104, "udp");
+}
+
+TEST_CASE("two HIL sessions on different domains fly at the same time without crosstalk", "[hil][process]") {
+  const std::string base = scratch("two_domains");
+  const std::string t1 = kConfig + "/tests/example1_waypoints.yaml", t3 = kConfig + "/tests/example3_triangle.yaml";
+  REQUIRE(run({kSim, "run", t1, "--out", base + "/sim1", "--quiet"}, base + "/s1.out", base + "/s1.err", kRunTimeout) == 0);
+  REQUIRE(run({kSim, "run", t3, "--out", base + "/sim3", "--quiet"}, base + "/s3.out", base + "/s3.err", kRunTimeout) == 0);
+  Proc a = spawn({kHil, "run", t1, "--out", base + "/hil1", "--quiet", "--domain", "105"}, base + "/a.out", base + "/a.err");
+  Proc b = spawn({kHil, "run", t3, "--out", base + "/hil3", "--quiet", "--domain", "106"}, base + "/b.out", base + "/b.err");
+  const bool a_done = wait_for(a, kRunTimeout), b_done = wait_for(b, kRunTimeout);
+  kill_and_reap(a);
+  kill_and_reap(b);
+  INFO(read_file(base + "/a.err") + read_file(base + "/b.err"));
+  REQUIRE(a_done);
+  REQUIRE(b_done);
+  CHECK(a.status == 0);
+  CHECK(b.status == 0);
+  // Each session's sphere 1 flew its own table: both files equal their in-process runs.
+  CHECK(read_file(base + "/hil1/sphere1_test1_1.csv") == read_file(base + "/sim1/sphere1_test1_1.csv"));
+  for (int s = 1; s <= 3; ++s) {
+    const std::string f = "/sphere" + std::to_string(s) + "_test1_1.csv";
+    CHECK(read_file(base + "/hil3" + f) == read_file(base + "/sim3" + f));
+  }
+  CHECK(!fs::exists(base + "/hil1/sphere2_test1_1.csv"));
+}
+
+TEST_CASE("SIGTERM to sphere_hil stops every child it started, by PID, and leaves no orphan", "[hil][process]") {
+  const std::string base = scratch("sigterm");
+  const auto before = fastdds_shm_files();
+  Proc p = spawn({kHil, "run", kConfig + "/tests/example2_formation.yaml", "--out", base + "/out", "--domain", "107"},
+                 base + "/out.txt", base + "/err.txt");
+  // Wait until the four children are up and the run is under way.
+  std::vector<pid_t> pids;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (pids.size() < 4 && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    pids = started_pids(read_file(base + "/err.txt"));
+  }
+  REQUIRE(pids.size() == 4);  // plant, two executives, ground
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  for (pid_t c : pids) CHECK(pid_alive(c));
+  kill(p.pid, SIGTERM);
+  const bool ended = wait_for(p, std::chrono::milliseconds(30000));
+  kill_and_reap(p);
+  INFO(read_file(base + "/err.txt"));
+  REQUIRE(ended);
+  CHECK(p.status == 128 + SIGTERM);
+  for (pid_t c : pids) CHECK_FALSE(pid_alive(c));
+  CHECK(fastdds_shm_files() == before);
+}
+
+TEST_CASE("sphere_hil run refuses a bad table before it starts any process", "[hil][process]") {
+  const std::string base = scratch("bad");
+  std::ofstream(base + "/bad.yaml") << "spheres: [ {id: 1, tests: nope} ]\n";
+  const int rc = run({kHil, "run", base + "/bad.yaml", "--out", base + "/out", "--domain", "108"}, base + "/o.txt",
+                     base + "/e.txt", std::chrono::milliseconds(30000));
+  CHECK(rc == 2);
+  const std::string err = read_file(base + "/e.txt");
+  CHECK(err.find("bad.yaml") != std::string::npos);
+  CHECK(started_pids(err).empty());
+}
