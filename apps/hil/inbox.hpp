@@ -11,7 +11,10 @@
 #include <atomic>
 #include <cstdint>
 
+#include <type_traits>
+
 #include "doorbell.hpp"
+#include "latency.hpp"
 #include "spheres/hil/participant.hpp"
 #include "spheres/util/spsc_ring.hpp"
 
@@ -35,6 +38,9 @@ class Inbox {
   std::uint64_t overflows() const { return overflows_.load(std::memory_order_relaxed); }
   hil::Reader<S>& reader() { return reader_; }
   const hil::Reader<S>& reader() const { return reader_; }
+  /// Real time: time every accepted sample carrying wall_ns from its writer to here (set before
+  /// samples flow).
+  void set_latency(LatencyHistogram* h) { latency_.store(h); }
 
  private:
   void on_sample(const Type& s) {
@@ -49,11 +55,19 @@ class Inbox {
       return;
     }
     last_seq_.store(s.seq(), std::memory_order_release);
+    if constexpr (kHasWallNs) {
+      LatencyHistogram* h = latency_.load(std::memory_order_relaxed);
+      if (h && s.wall_ns() > 0) h->add_ns(monotonic_ns() - s.wall_ns());
+    }
     bell_.ring();
   }
 
+  static constexpr bool kHasWallNs =
+      std::is_same_v<Type, hil::wire::ValveCommand> || std::is_same_v<Type, hil::wire::RadioPacket> ||
+      std::is_same_v<Type, hil::wire::ImuSample> || std::is_same_v<Type, hil::wire::TofFrame>;
   const int node_;
   Doorbell& bell_;
+  std::atomic<LatencyHistogram*> latency_{nullptr};
   util::SpscRing<Type, N> ring_;
   std::atomic<std::uint32_t> last_seq_{0};
   std::atomic<std::uint64_t> rejected_{0}, gaps_{0}, overflows_{0};

@@ -423,6 +423,7 @@ nlohmann::json to_json(const SimSummary& s) {
                             {"tracking", tr}});
   }
   j["telemetry_files"] = s.telemetry_files;
+  for (const auto& [k, v] : s.extra.items()) j[k] = v;
   return j;
 }
 

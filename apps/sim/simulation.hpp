@@ -98,6 +98,7 @@ struct SimSummary {
   double target_tolerance = 0.1;  ///< [m]
   std::vector<SphereSummary> spheres;
   std::vector<std::string> telemetry_files;
+  nlohmann::json extra = nlohmann::json::object();  ///< further top-level sections (sphere_plant: "hil")
 };
 
 nlohmann::json to_json(const SimSummary& s);

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
+
+#include "latency.hpp"
 
 #include "spheres/hil/convert.hpp"
 
@@ -90,6 +93,46 @@ bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& sto
     if (now_ == 0) report(next_ms(), false);  // the first report may have preceded the plant's reader (exec_link.cpp)
     if (std::chrono::steady_clock::now() - quiet > std::chrono::seconds(30)) {
       error = "no grant from sphere_plant for 30 s (plant gone?)";
+      return false;
+    }
+  }
+}
+
+bool GroundLink::play_realtime(exec::GroundStation& station, const std::atomic<bool>& stop, std::string& error) {
+  std::int64_t epoch = 0;
+  const auto start_wait = std::chrono::steady_clock::now();
+  while (epoch == 0) {
+    hil::wire::Grant g;
+    while (grants_.pop(g))
+      if (g.epoch_ns() != 0) epoch = g.epoch_ns();
+    if (epoch != 0) break;
+    if (stop.load()) return false;
+    report(hil::kNoNextAction, false);  // ready (repeated: the first may precede the plant's reader)
+    bell_.wait_for(std::chrono::milliseconds(100));
+    if (std::chrono::steady_clock::now() - start_wait > std::chrono::seconds(30)) {
+      error = "the plant did not start the run within 30 s";
+      return false;
+    }
+  }
+  for (;;) {
+    hil::wire::Grant g;
+    bool end = false;
+    while (grants_.pop(g)) end = end || g.end_of_run();
+    if (end) {
+      report(hil::kNoNextAction, true);
+      return true;
+    }
+    if (stop.load()) return false;
+    hil::wire::RadioPacket w;
+    while (radio_rx_.pop(w)) {
+      hal::RadioPacket p;
+      if (hil::from_wire(w, p)) station.on_radio(p);
+    }
+    now_ = std::max<hal::Millis>(0, (monotonic_ns() - epoch) / 1000000LL);
+    station.tick(static_cast<double>(now_) * 1e-3);
+    bell_.wait_for(std::chrono::milliseconds(1));
+    if (grants_.reader().matched() == 0 && now_ > 1000) {
+      error = "the plant is gone";
       return false;
     }
   }

@@ -21,6 +21,9 @@ class GroundLink final : public exec::GroundLink {
   /// Plays `station`'s schedule in lockstep with the plant until the end of the run; false when
   /// stopped by `stop` or when the plant vanished (`error` says why).
   bool play(exec::GroundStation& station, const std::atomic<bool>& stop, std::string& error);
+  /// The same in real time: waits for the plant's start grant (its epoch), then sends each
+  /// command when the shared monotonic clock reaches it, until the plant ends the run.
+  bool play_realtime(exec::GroundStation& station, const std::atomic<bool>& stop, std::string& error);
   bool wait_plant_gone(std::chrono::milliseconds timeout);
 
  private:

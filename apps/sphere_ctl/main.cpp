@@ -1,5 +1,5 @@
 // sphere_ctl: the laptop control panel of Section 5.2 on the HIL wires (DESIGN.md §7).
-//   sphere_ctl --script TABLE [--domain D] [--transport shm|udp]
+//   sphere_ctl --script TABLE [--realtime] [--domain D] [--transport shm|udp]
 //       plays the table's ground script in lockstep with sphere_plant (what sphere_hil runs).
 // Exit codes: 0 the run ended, 1 the plant vanished, 2 bad input, 130/143 stopped by a signal.
 #include <cstdio>
@@ -17,10 +17,12 @@ int main(int argc, char** argv) {
   CLI::App app{"the test bed's control panel (Section 5.2) on the HIL wires", "sphere_ctl"};
   std::string script;
   double wait_peers = 20.0;
+  bool realtime = false;
   hilnode::WireOptions wires;
   app.add_option("--script", script, "play this maneuver table's ground script in lockstep with sphere_plant")
       ->required()
       ->check(CLI::ExistingFile);
+  app.add_flag("--realtime", realtime, "play the script in real time (sphere_plant --realtime)");
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
   hilnode::add_wire_options(app, wires);
   try {
@@ -41,7 +43,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::string error;
-    if (!link.play(station, stop, error)) {
+    if (!(realtime ? link.play_realtime(station, stop, error) : link.play(station, stop, error))) {
       if (stop.load()) return 128 + hilnode::stop_signal();
       fmt::print(stderr, "sphere_ctl: {}\n", error);
       return 1;

@@ -1,21 +1,25 @@
 // sphere_exec: one sphere's flight software in its own process, flying against sphere_plant over
 // DDS (DESIGN.md §7). The same Vehicle, tasks and scheduler as sphere_sim; only the hardware
 // differs (exec_link.hpp). Links no plant code (the dependency_rule CTest checks).
-//   sphere_exec TABLE --sphere N [--domain D] [--transport shm|udp] [--wait-peers S]
+//   sphere_exec TABLE --sphere N [--realtime] [--domain D] [--transport shm|udp] [--wait-peers S]
 // Exit codes: 0 the run ended (the plant said so), 1 the plant vanished or the wires failed,
 // 2 bad input (one line naming file, line and key), 130/143 stopped by SIGINT/SIGTERM.
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <thread>
 
 #include <fmt/core.h>
 
 #include "exec_link.hpp"
+#include "heartbeat.hpp"
+#include "realtime_link.hpp"
 #include "inbox.hpp"
 #include "node_options.hpp"
 #include "spheres/config/yaml_node.hpp"
 #include "spheres/executive/flight_software.hpp"
 #include "spheres/executive/lockstep_scheduler.hpp"
+#include "spheres/executive/realtime_scheduler.hpp"
 #include "spheres/executive/sci_program.hpp"
 #include "spheres/executive/vehicle.hpp"
 #include "telemetry_wire.hpp"
@@ -39,7 +43,127 @@ hil::wire::TaskFigures figures(const exec::TimingStats& t) {
   return f;
 }
 
-int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers) {
+/// Every 100 ms: the vehicle's status line for sphere_ctl and, in real time, the plant's end
+/// condition; sys.fAlive (B.2.3) from the other nodes' heartbeats.
+class StatusPublisher {
+ public:
+  StatusPublisher(hil::Participant& p, int sphere, const exec::Vehicle& v, int expected, std::uint8_t peers)
+      : out_(p, sphere), vehicle_(v), expected_(expected) {
+    for (int k = 1; k <= hal::kMaxSpheres; ++k)
+      if (k != sphere && (peers & (1U << k))) peers_[static_cast<std::size_t>(k)] = std::make_unique<hil::Reader<hil::Stream::heartbeat>>(p, k);
+    thread_ = std::thread([this] { loop(); });
+  }
+  ~StatusPublisher() {
+    running_.store(false);
+    thread_.join();
+  }
+  bool done() const {
+    const exec::VehicleStatus s = vehicle_.status();
+    return s.tests_completed >= expected_ && s.phase != exec::Phase::Test && s.phase != exec::Phase::NullingVelocity;
+  }
+  std::uint8_t alive_mask() const { return alive_.load(); }
+
+ private:
+  void loop() {
+    hil::wire::Status st;
+    while (running_.load()) {
+      std::uint8_t alive = 0;
+      for (int k = 1; k <= hal::kMaxSpheres; ++k)
+        if (peers_[static_cast<std::size_t>(k)] && peers_[static_cast<std::size_t>(k)]->alive_writers() > 0)
+          alive = static_cast<std::uint8_t>(alive | (1U << k));
+      alive_.store(alive);
+      const exec::VehicleStatus s = vehicle_.status();
+      st.phase(static_cast<std::uint8_t>(vehicle_.powered() ? s.phase : exec::Phase::Off));
+      st.test(static_cast<std::uint8_t>(s.test));
+      st.maneuver(static_cast<std::uint8_t>(s.maneuver));
+      st.position_error(s.position_error);
+      st.propellant_fraction(-1.0);
+      st.battery_fraction(-1.0);
+      st.tests_completed(s.tests_completed);
+      st.done(done());
+      st.alive_mask(alive);
+      out_.write(st);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+  hilnode::Outbox<hil::Stream::status> out_;
+  const exec::Vehicle& vehicle_;
+  int expected_;
+  std::array<std::unique_ptr<hil::Reader<hil::Stream::heartbeat>>, hal::kMaxSpheres + 1> peers_{};
+  std::atomic<std::uint8_t> alive_{0};
+  std::atomic<bool> running_{true};
+  std::thread thread_;
+};
+
+void fill_summary(hil::wire::Summary& s, exec::Vehicle& vehicle, int expected) {
+  const exec::VehicleReport r = vehicle.report();
+  s.tests_expected(expected);
+  s.tests_completed(r.tests_completed);
+  s.maneuvers_run(r.maneuvers_run);
+  s.volume_rule_tripped(r.left_volume);
+  s.aborted(r.aborted);
+  s.velocity_nulled(r.velocity_nulled);
+  s.telemetry_dropped(r.telemetry_dropped);
+  s.global_updates(r.global_updates);
+  s.global_rejected(r.global_rejected);
+  s.imu_dropped(r.imu_dropped);
+  s.reacquisitions(r.reacquisitions);
+  s.gyro_saturated_samples(r.gyro_saturated_samples);
+  for (int k = 0; k < exec::kTaskCount; ++k)
+    s.tasks()[static_cast<std::size_t>(k)] = figures(vehicle.timing(static_cast<exec::TaskId>(k)));
+}
+
+/// Real time: the RealtimeScheduler on the plant's epoch until the plant ends the run.
+int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participant& participant,
+                 const std::atomic<bool>& stop, std::chrono::milliseconds peers) {
+  const int expected = flight.tests_expected(sphere);
+  hilnode::RealtimeLink link(participant, sphere);
+  std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
+  exec::Vehicle vehicle(flight.setup(sphere), link, *program);
+  hilnode::TelemetryWriter telemetry(participant, sphere);
+  hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
+  vehicle.set_telemetry_sink(&telemetry);
+  hilnode::HeartbeatThread heartbeat(participant, sphere);
+  StatusPublisher status(participant, sphere, vehicle, expected, flight.plan().participants());
+  if (!link.wait_plant(peers) || !telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
+    fmt::print(stderr, "sphere_exec {}: no sphere_plant (with its recorder) within {} s\n", sphere, peers.count() / 1000);
+    return 1;
+  }
+  const std::int64_t epoch = link.wait_start(stop, peers);
+  if (epoch == 0) {
+    if (stop.load()) return 128 + hilnode::stop_signal();
+    fmt::print(stderr, "sphere_exec {}: the plant did not start the run within {} s\n", sphere, peers.count() / 1000);
+    return 1;
+  }
+  exec::Wakeup wakeup;
+  vehicle.set_pads_wakeup(&wakeup);
+  exec::RealtimeScheduler scheduler(link, nullptr, {&vehicle}, wakeup);
+  scheduler.set_epoch_ns(epoch);
+  scheduler.run(1000000000LL, [&] { return link.ended() || stop.load(); });
+  vehicle.set_pads_wakeup(nullptr);
+  if (!scheduler.report().notice.empty()) fmt::print(stderr, "sphere_exec {}: note: {}\n", sphere, scheduler.report().notice);
+  if (stop.load()) {
+    fmt::print(stderr, "sphere_exec {}: stopped by signal {}; valves closed\n", sphere, hilnode::stop_signal());
+    link.set_valves(hal::ValveCommand{link.now_ms(), 0});
+    return 128 + hilnode::stop_signal();
+  }
+  vehicle.flush();
+  hil::wire::Summary s;
+  s.onboard_ms(link.now_ms());
+  fill_summary(s, vehicle, expected);
+  s.samples_rejected(link.samples_rejected());
+  const hilnode::LatencyHistogram& lat = link.event_latency();
+  s.event_latency_samples(lat.count());
+  s.event_latency_p50_us(lat.percentile_us(50));
+  s.event_latency_p99_us(lat.percentile_us(99));
+  s.event_latency_max_us(lat.max_us());
+  summary.write(s);
+  link.final_report(status.done(), telemetry.seq());
+  link.wait_plant_gone(std::chrono::seconds(10));
+  return 0;
+}
+
+int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers, bool realtime) {
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
   const config::Node root = config::Node::load_file(table);
   exec::FlightSoftware flight(root);
@@ -48,6 +172,8 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   const int expected = flight.tests_expected(sphere);
 
   hil::Participant participant(wires.participant("sphere_exec s" + std::to_string(sphere)));
+  const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
+  if (realtime) return run_realtime(flight, sphere, participant, stop, peers);
   hilnode::ExecLink link(participant, sphere);
   std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
   exec::Vehicle vehicle(flight.setup(sphere), link, *program);
@@ -57,8 +183,8 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   exec::LockstepScheduler scheduler(link, {&vehicle});
   link.attach(vehicle, scheduler);
   link.set_stop_flag(&stop);
+  hilnode::HeartbeatThread heartbeat(participant, sphere);
 
-  const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
   if (!link.wait_plant(peers)) {
     fmt::print(stderr, "sphere_exec {}: no sphere_plant on domain {} within {} s\n", sphere, wires.domain, wait_peers);
     return 1;
@@ -79,25 +205,11 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   }
   vehicle.flush();
 
-  const exec::VehicleReport r = vehicle.report();
   hil::wire::Summary s;
   s.onboard_ms(link.now_ms());
-  s.tests_expected(expected);
-  s.tests_completed(r.tests_completed);
-  s.maneuvers_run(r.maneuvers_run);
-  s.volume_rule_tripped(r.left_volume);
-  s.aborted(r.aborted);
-  s.velocity_nulled(r.velocity_nulled);
-  s.telemetry_dropped(r.telemetry_dropped);
-  s.global_updates(r.global_updates);
-  s.global_rejected(r.global_rejected);
-  s.imu_dropped(r.imu_dropped);
-  s.reacquisitions(r.reacquisitions);
-  s.gyro_saturated_samples(r.gyro_saturated_samples);
+  fill_summary(s, vehicle, expected);
   s.promise_violations(link.counters().revisions);
   s.samples_rejected(link.samples_rejected());
-  for (int k = 0; k < exec::kTaskCount; ++k)
-    s.tasks()[static_cast<std::size_t>(k)] = figures(vehicle.timing(static_cast<exec::TaskId>(k)));
   summary.write(s);
   link.final_report(done(), telemetry.seq());
   if (!link.wait_plant_gone(std::chrono::seconds(10)))
@@ -112,12 +224,14 @@ int main(int argc, char** argv) {
   std::string table;
   int sphere = 1;
   double wait_peers = 20.0;
+  bool realtime = false;
   hilnode::WireOptions wires;
   app.add_option("TABLE", table, "maneuver table (YAML)")->required()->check(CLI::ExistingFile);
   app.add_option("--sphere", sphere, "which sphere of the table this process flies (1-3)")
       ->required()
       ->check(CLI::Range(1, 3));
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
+  app.add_flag("--realtime", realtime, "real-time scheduler on the plant's clock (the plant runs --realtime too)");
   hilnode::add_wire_options(app, wires);
   try {
     app.parse(argc, argv);
@@ -126,7 +240,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   try {
-    return run(table, sphere, wires, wait_peers);
+    return run(table, sphere, wires, wait_peers, realtime);
   } catch (const config::ConfigError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

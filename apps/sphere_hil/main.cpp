@@ -2,7 +2,7 @@
 // sphere_plant, one sphere_exec per sphere of the table and the scripted ground (sphere_ctl
 // --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
 // sphere_sim run (the plant writes the CSVs and summary.json).
-//   sphere_hil run TABLE [--out DIR] [--seed N] [--domain D] [--transport shm|udp] [--quiet]
+//   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime] [--domain D] [--transport shm|udp] [--quiet]
 // Every child is stopped by its PID on exit, error, SIGINT or SIGTERM (children.hpp).
 #include <unistd.h>
 
@@ -30,6 +30,7 @@ struct RunOptions {
   std::string table, out_dir;
   std::optional<long long> seed;
   bool quiet = false;
+  bool realtime = false;
   hilnode::WireOptions wires;
 };
 
@@ -77,10 +78,14 @@ int run(RunOptions o) {
   std::vector<std::string> plant_args = with_wires({plant, o.table, "--out", o.out_dir});
   if (o.seed) plant_args.insert(plant_args.end(), {"--seed", std::to_string(*o.seed)});
   if (!o.quiet && isatty(STDERR_FILENO)) plant_args.push_back("--progress");
-  children.start("sphere_plant", plant_args);
+  auto mode = [&](std::vector<std::string> a) {
+    if (o.realtime) a.push_back("--realtime");
+    return a;
+  };
+  children.start("sphere_plant", mode(plant_args));
   for (int id : ids)
-    children.start("sphere_exec " + std::to_string(id), with_wires({exec, o.table, "--sphere", std::to_string(id)}));
-  children.start("sphere_ctl", with_wires({ctl, "--script", o.table}));
+    children.start("sphere_exec " + std::to_string(id), mode(with_wires({exec, o.table, "--sphere", std::to_string(id)})));
+  children.start("sphere_ctl", mode(with_wires({ctl, "--script", o.table})));
   if (!o.quiet)
     for (const auto& c : children.all()) fmt::print(stderr, "sphere_hil: started {} (pid {})\n", c.name, c.pid);
 
@@ -138,6 +143,7 @@ int main(int argc, char** argv) {
   cmd->add_option("--out", o.out_dir, "folder for telemetry CSVs and summary.json (default: out/<table name>)");
   auto* seed_opt = cmd->add_option("--seed", seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
   cmd->add_flag("--quiet", o.quiet, "no progress");
+  cmd->add_flag("--realtime", o.realtime, "the plant ticks at 1 kHz by the wall clock, the executives in real time");
   hilnode::add_wire_options(*cmd, o.wires);
   try {
     app.parse(argc, argv);

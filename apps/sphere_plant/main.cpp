@@ -3,7 +3,7 @@
 // ground (sphere_ctl --script) over DDS (DESIGN.md §7). It owns simulated time (plant_node.hpp),
 // joins the truth into the spheres' telemetry and writes the same CSVs and summary.json as
 // sphere_sim run.
-//   sphere_plant TABLE [--out DIR] [--seed N] [--domain D] [--transport shm|udp] [--progress]
+//   sphere_plant TABLE [--out DIR] [--seed N] [--realtime] [--domain D] [--transport shm|udp] [--progress]
 // Exit codes: as sphere_sim run (0 success, 1 a test did not finish or a sphere was lost, or a
 // node vanished; 2 bad input), 130/143 when stopped by SIGINT/SIGTERM.
 #include <cstdio>
@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--node-timeout", opt.node_timeout_s, "seconds without a report before a node counts as gone")
       ->check(CLI::Range(0.1, 3600.0));
   app.add_flag("--progress", opt.progress, "live progress on stderr");
+  app.add_flag("--realtime", opt.realtime, "tick at 1 kHz by the wall clock (the executives run --realtime too)");
   hilnode::add_wire_options(app, wires);
   try {
     app.parse(argc, argv);
@@ -40,7 +41,8 @@ int main(int argc, char** argv) {
   opt.stop = &hilnode::install_stop_signals();
   try {
     hil::Participant participant(wires.participant("sphere_plant"));
-    const sim::SimSummary s = hilnode::run_plant_lockstep(participant, opt);
+    opt.transport = wires.transport;
+    const sim::SimSummary s = hilnode::run_plant(participant, opt);
     for (const std::string& f : s.failures) fmt::print(stderr, "sphere_plant: {}\n", f);
     fmt::print(stderr, "sphere_plant: {:.1f} s flown in {:.2f} s wall ({:.0f}x real time)\n", s.sim_seconds,
                s.wall_seconds, s.speedup);

@@ -1,6 +1,11 @@
 #include "plant_node.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+#include <time.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <deque>
@@ -10,7 +15,9 @@
 #include <stdexcept>
 
 #include "inbox.hpp"
+#include "latency.hpp"
 #include "spheres/config/yaml_node.hpp"
+#include "spheres/executive/tasks.hpp"
 #include "spheres/hil/convert.hpp"
 #include "spheres/plant/plant.hpp"
 #include "telemetry_wire.hpp"
@@ -23,6 +30,26 @@ constexpr Millis kNever = std::numeric_limits<Millis>::max();
 constexpr double kPi = 3.14159265358979323846;
 
 [[noreturn]] void protocol_error(const std::string& what) { throw std::runtime_error("lockstep: " + what); }
+
+void sleep_until_ns(std::int64_t t) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(t / 1000000000LL);
+  ts.tv_nsec = static_cast<long>(t % 1000000000LL);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+// The plant stands for the hardware: above every flight task (tasks.hpp), where permitted. Its DDS
+// entities (and their threads) were made before, at normal priority (MACHINE.md).
+bool set_plant_priority() {
+  sched_param sp{};
+  sp.sched_priority = exec::kPlantFifoPriority;
+  return pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
+}
+void restore_normal_priority() {
+  sched_param sp{};
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+}
 
 /// What the plant knows of one node's progress (from its latest complete report).
 struct NodeSync {
@@ -162,7 +189,9 @@ struct SphereNode final : hal::HardwareListener {
         radio_tx(p, id, bell),
         report(p, id, bell),
         telemetry(p, id, bell),
-        summary(p, id, bell) {}
+        summary(p, id, bell),
+        status_in(p, id, bell),
+        heartbeat(p, id) {}
 
   int id;
   plant::Plant& plant;
@@ -178,7 +207,13 @@ struct SphereNode final : hal::HardwareListener {
   Inbox<hil::Stream::report, 64> report;
   Inbox<hil::Stream::telemetry, 2048> telemetry;
   Inbox<hil::Stream::summary, 4> summary;
+  Inbox<hil::Stream::status, 16> status_in;
+  hil::Reader<hil::Stream::heartbeat> heartbeat;  // polled: liveliness only
 
+  bool live = false;          // real time: commands act when they arrive, events carry wall_ns
+  LatencyHistogram valve_latency;
+  bool status_done = false;   // real time: the end condition comes with the status
+  bool seen_alive = false, dead = false;
   NodeSync sync;
   hil::wire::Report pending{};
   bool have_pending = false;
@@ -201,20 +236,24 @@ struct SphereNode final : hal::HardwareListener {
   hil::Stamp stamp() const { return hil::Stamp{static_cast<std::uint8_t>(id), 0, plant.tick()}; }
   void on_imu(const hal::ImuSample& s) override {
     hil::to_wire(s, stamp(), w_imu);
+    w_imu.wall_ns(live ? monotonic_ns() : 0);
     imu.write(w_imu);
     sync.sensor_events.push_back(plant.tick());
   }
   void on_ir(const hal::IrEvent& e) override {
     hil::to_wire(e, stamp(), w_ir);
+    w_ir.wall_ns(live ? monotonic_ns() : 0);
     ir.write(w_ir);
   }
   void on_tof(const hal::TofFrame& f) override {
     hil::to_wire(f, stamp(), w_tof);
+    w_tof.wall_ns(live ? monotonic_ns() : 0);
     tof.write(w_tof);
     sync.sensor_events.push_back(plant.tick());
   }
   void on_radio(const hal::RadioPacket& p) override {
     if (!hil::to_wire(p, stamp(), w_radio)) return;
+    w_radio.wall_ns(live ? monotonic_ns() : 0);
     radio_rx.write(w_radio);
     sync.radio_events.push_back(plant.tick());
   }
@@ -225,9 +264,17 @@ struct SphereNode final : hal::HardwareListener {
            ir_flash.reader().matched() && radio_tx.reader().matched() && report.reader().matched() &&
            telemetry.reader().matched() && summary.reader().matched();
   }
-  void send_grant(Millis until, bool end) {
+  /// The executive's heartbeat (MANUAL_BY_TOPIC, 300 ms lease): false once it was alive and is not.
+  bool alive() {
+    const bool now = heartbeat.alive_writers() > 0;
+    seen_alive = seen_alive || now;
+    return now || !seen_alive;
+  }
+  void send_grant(Millis until, bool end, std::int64_t epoch_ns = 0) {
     hil::wire::Grant g;
     g.grant_until_ms(until);
+    g.epoch_ns(epoch_ns);
+    g.wall_ns(live ? monotonic_ns() : 0);
     g.imu_seq(imu.seq());
     g.ir_seq(ir.seq());
     g.tof_seq(tof.seq());
@@ -266,6 +313,15 @@ struct SphereNode final : hal::HardwareListener {
                           ir_flash.last_seq() >= pending.ir_flash_seq() && radio_tx.last_seq() >= pending.radio_seq();
     hil::wire::ValveCommand v;
     while (valves.pop(v)) {
+      if (live) {  // real time: the plant applies it at its tick (or the next, if that has passed)
+        hal::ValveCommand c;
+        if (v.cancel() || !hil::from_wire(v, c)) {
+          ++rejected;
+          continue;
+        }
+        if (!dead) plant.hardware(id).set_valves(c);
+        continue;
+      }
       if (v.at_ms() < next_apply)
         protocol_error("sphere " + std::to_string(id) + " sent a valve command for ms " + std::to_string(v.at_ms()) +
                        ", already flown (at " + std::to_string(next_apply) + ")");
@@ -281,6 +337,10 @@ struct SphereNode final : hal::HardwareListener {
     }
     hil::wire::IrFlashRequest f;
     while (ir_flash.pop(f)) {
+      if (live) {
+        if (!dead) plant.hardware(id).request_ir_flash();
+        continue;
+      }
       if (f.stamp_ms() < next_apply) protocol_error("sphere " + std::to_string(id) + " asked for an IR flash too late");
       flash_queue.push_back(f.stamp_ms());
     }
@@ -289,6 +349,10 @@ struct SphereNode final : hal::HardwareListener {
       hal::RadioPacket p;
       if (!hil::from_wire(r, p) || p.from != id) {
         ++rejected;
+        continue;
+      }
+      if (live) {
+        if (!dead) plant.hardware(id).radio_send(p);
         continue;
       }
       if (r.stamp_ms() < next_apply)
@@ -318,6 +382,8 @@ struct SphereNode final : hal::HardwareListener {
     }
     hil::wire::Summary s;
     while (summary.pop(s)) final_summary = s;
+    hil::wire::Status st;
+    while (status_in.pop(st)) status_done = st.done();
   }
 
   /// The commands of ms `now`, onto the plant's hardware (queued there for the next step).
@@ -349,6 +415,7 @@ struct GroundNode final : hal::HardwareListener {
   Inbox<hil::Stream::radio_tx, 256> radio_tx;
   Inbox<hil::Stream::report, 64> report;
   NodeSync sync;
+  bool live = false;
   hil::wire::Report pending{};
   bool have_pending = false;
   std::deque<std::pair<Millis, hal::RadioPacket>> radio_queue;
@@ -365,9 +432,10 @@ struct GroundNode final : hal::HardwareListener {
     return radio_rx.writer().matched() && grant.writer().matched() && radio_tx.reader().matched() &&
            report.reader().matched();
   }
-  void send_grant(Millis until, bool end) {
+  void send_grant(Millis until, bool end, std::int64_t epoch_ns = 0) {
     hil::wire::Grant g;
     g.grant_until_ms(until);
+    g.epoch_ns(epoch_ns);
     g.radio_seq(radio_rx.seq());
     g.end_of_run(end);
     grant.write(g);
@@ -385,6 +453,10 @@ struct GroundNode final : hal::HardwareListener {
       hal::RadioPacket p;
       if (!hil::from_wire(r, p) || p.from != 0) {
         ++rejected;
+        continue;
+      }
+      if (live) {
+        plant.ground_send(p);
         continue;
       }
       if (r.stamp_ms() < next_apply) protocol_error("the ground sent a radio packet too late");
@@ -430,7 +502,7 @@ sim::TaskTiming timing_of(const char* name, const hil::wire::TaskFigures& f) {
 
 }  // namespace
 
-sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNodeOptions& opt) {
+sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions& opt) {
   const config::Node root = config::Node::load_file(opt.table);
   plant::PlantScenario scenario = plant::parse_plant_scenario(root);
   if (opt.seed) scenario.seed = *opt.seed;
@@ -482,7 +554,6 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
   const auto wall0 = std::chrono::steady_clock::now();
   auto last_progress = wall0;
   auto last_answer = wall0;
-  std::uint64_t stops = 0;
 
   // Wait for the first report of every node (their ms-0 report says next_ms = 1 at least).
   std::vector<bool> got_first(spheres.size() + 1, false);
@@ -502,9 +573,90 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
     bell.wait_for(std::chrono::milliseconds(20));
   }
 
-  bool ended = false;
+  // After each step: the truth for the telemetry join, and the judge's wall test (true shell
+  // within 1 mm of a wall), as sphere_sim does every millisecond.
+  auto after_step = [&](Millis now) {
+    for (std::size_t i = 0; i < spheres.size(); ++i) {
+      const State t = to_state(plant.truth(spheres[i]->id));
+      spheres[i]->truth_ring.record(now, t.to_array());
+      if (!scenario.testbed.inside(t.position, 0.5 * scenario.spheres[i].vehicle.shell_diameter + 1e-3))
+        spheres[i]->touched_wall = true;
+    }
+  };
+  std::uint64_t stops = 0;
+  auto progress = [&](Millis now, const char* mode) {
+    if (!opt.progress) return;
+    const auto w = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(w - last_progress).count() < 0.5) return;
+    last_progress = w;
+    const double wall = std::chrono::duration<double>(w - wall0).count();
+    std::fprintf(stderr, "\rt = %lld s, %ldx (%s, %llu stops)   ", static_cast<long long>(now / 1000),
+                 static_cast<long>(static_cast<double>(now) / 1000.0 / std::max(wall, 1e-9)), mode,
+                 static_cast<unsigned long long>(stops));
+    std::fflush(stderr);
+  };
+  // The in-process lockstep's end conditions at ms `now`, with every sphere's done flag as of now.
+  auto end_reached = [&](Millis now, bool all_done) {
+    if (stopping() || now >= limit_ms) return true;
+    if (done_at < 0 && all_done) done_at = now;
+    return done_at >= 0 && now >= done_at + 1000;
+  };
   Millis P = plant.tick();
-  while (!ended) {
+  bool fifo_granted = false;
+  std::string lost;  // a node that died mid-run (its heartbeat lease expired)
+
+  if (opt.realtime) {
+    // Real time: tick k at epoch + k ms + 0.5 ms (the nodes' tasks run on the whole ms), catching
+    // up after a stall; commands act as they arrive; a sphere whose heartbeat lapses gets its
+    // valves closed (the watchdog of a real propulsion board) until it is back.
+    for (auto& s : spheres) {
+      s->live = true;
+      s->valves.set_latency(&s->valve_latency);  // timed on arrival, not when the tick takes it
+    }
+    ground.live = true;
+    const std::int64_t epoch = monotonic_ns() + 300000000LL;  // everyone ready to start on it
+    for (auto& s : spheres) s->send_grant(0, false, epoch);
+    ground.send_grant(0, false, epoch);
+    fifo_granted = set_plant_priority();
+    constexpr std::int64_t kPhaseNs = 500000;
+    std::int64_t next_ns = epoch + kPhaseNs;
+    for (;;) {
+      sleep_until_ns(next_ns);
+      next_ns += 1000000LL;
+      bool end = false;
+      while (!end && (P * 1000000LL) + kPhaseNs <= monotonic_ns() - epoch) {
+        bool all_done = true;
+        for (auto& s : spheres) {
+          s->drain(P);
+          if (s->sync.reached == 0 && s->report.last_seq() > 0 && s->dead && s->alive()) {
+            // A restarted executive said it is ready: give it the epoch (it rejoins powered off).
+            s->dead = false;
+            s->send_grant(0, false, epoch);
+            std::fprintf(stderr, "sphere_plant: sphere %d is back at t = %.3f s\n", s->id, plant.time());
+          }
+          if (!s->dead && !s->alive()) {
+            s->dead = true;
+            plant.hardware(s->id).set_valves(hal::ValveCommand{P, 0});
+            std::fprintf(stderr, "sphere_plant: sphere %d's heartbeat lapsed at t = %.3f s: valves closed\n", s->id,
+                         plant.time());
+            if (lost.empty()) lost = "sphere " + std::to_string(s->id) + "'s executive vanished at t = " +
+                                     std::to_string(plant.time()) + " s";
+          }
+          all_done = all_done && s->status_done;
+        }
+        ground.drain(P);
+        end = end_reached(P, all_done);
+        if (end) break;
+        plant.step();
+        P = plant.tick();
+        after_step(P);
+      }
+      progress(P, "hil real time");
+      if (end) break;
+    }
+    restore_normal_priority();
+  } else {
+  for (;;) {
     for (auto& s : spheres) s->drain(P);
     ground.drain(P);
     // Who cannot be stepped past yet?
@@ -523,6 +675,14 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
     }
     if (blocked) {
       ++stops;
+      // A blocking node whose heartbeat lapsed will never report: end the run now, not after the timeout.
+      for (auto& s : spheres)
+        if (s->sync.reached < P && s->sync.known_until() <= P && !s->alive()) {
+          lost = "sphere " + std::to_string(s->id) + "'s executive vanished (heartbeat lost) at t = " +
+                 std::to_string(P) + " ms";
+          std::fprintf(stderr, "sphere_plant: %s: the lockstep cannot go on\n", lost.c_str());
+        }
+      if (!lost.empty()) break;
       if (!bell.wait_for(std::chrono::milliseconds(100))) {
         const double quiet = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_answer).count();
         if (stopping()) break;
@@ -541,37 +701,16 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
     }
     last_answer = std::chrono::steady_clock::now();
     // Everyone is known up to P: the in-process lockstep's end conditions, then step.
-    bool end = stopping() || P >= limit_ms;
-    if (!end) {
-      bool all_done = true;
-      for (auto& s : spheres) all_done = all_done && s->sync.done;
-      if (done_at < 0 && all_done) done_at = P;
-      end = done_at >= 0 && P >= done_at + 1000;
-    }
-    if (end) break;
+    bool all_done = true;
+    for (auto& s : spheres) all_done = all_done && s->sync.done;
+    if (end_reached(P, all_done)) break;
     ground.apply(P);
     for (auto& s : spheres) s->apply(P);
     plant.step();
     P = plant.tick();
-    for (auto& s : spheres) {
-      const State t = to_state(plant.truth(s->id));
-      s->truth_ring.record(P, t.to_array());
-      const plant::SphereSetup* setup = nullptr;
-      for (const auto& ss : scenario.spheres)
-        if (ss.id == s->id) setup = &ss;
-      if (!scenario.testbed.inside(t.position, 0.5 * setup->vehicle.shell_diameter + 1e-3)) s->touched_wall = true;
-    }
-    if (opt.progress) {
-      const auto w = std::chrono::steady_clock::now();
-      if (std::chrono::duration<double>(w - last_progress).count() >= 0.5) {
-        last_progress = w;
-        const double wall = std::chrono::duration<double>(w - wall0).count();
-        std::fprintf(stderr, "\rt = %lld s, %ldx (hil lockstep, %llu stops)   ", static_cast<long long>(P / 1000),
-                     static_cast<long>(static_cast<double>(P) / 1000.0 / std::max(wall, 1e-9)),
-                     static_cast<unsigned long long>(stops));
-        std::fflush(stderr);
-      }
-    }
+    after_step(P);
+    progress(P, "hil lockstep");
+  }
   }
   const auto wall1 = std::chrono::steady_clock::now();
   if (opt.progress) std::fprintf(stderr, "\n");
@@ -588,11 +727,12 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
     ground.drain(P + 1);
     bool all = ground.sync.last;
     for (auto& s : spheres)
-      all = all && s->sync.last && s->final_summary && s->telemetry.last_seq() >= s->sync.telemetry_seq &&
-            s->telemetry.empty();
+      all = all && (s->dead || (s->sync.last && s->final_summary && s->telemetry.last_seq() >= s->sync.telemetry_seq &&
+                                s->telemetry.empty()));
     if (all) break;
     const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - end_wait).count();
-    if (stopping() && waited > 2.0) break;  // stopped: the nodes were told too, and may be gone
+    // Stopped, or a node is gone: the others were told and may be gone too; keep what came.
+    if ((stopping() || !lost.empty()) && waited > 2.0) break;
     if (waited > opt.node_timeout_s)
       throw std::runtime_error("the nodes did not finish within " + std::to_string(static_cast<int>(opt.node_timeout_s)) +
                                " s of the end of the run");
@@ -602,7 +742,9 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
 
   sim::SimSummary out;
   out.seed = scenario.seed;
-  out.scheduler = "hil-lockstep";
+  out.scheduler = opt.realtime ? "hil-realtime" : "hil-lockstep";
+  if (opt.realtime && !fifo_granted)
+    out.realtime_notice = "SCHED_FIFO not permitted for the plant: it ticked at normal priority";
   out.sim_seconds = plant.time();
   out.wall_seconds = std::chrono::duration<double>(wall1 - wall0).count();
   out.speedup = out.sim_seconds / std::max(out.wall_seconds, 1e-9);
@@ -637,7 +779,29 @@ sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNod
       std::fprintf(stderr, "sphere_plant: sphere %d revised %llu foreseen valve commands after wake events\n", sp->id,
                    static_cast<unsigned long long>(f.promise_violations()));
   }
+  // The wires' figures (summary.json "hil"): lockstep stops; in real time the latencies.
+  nlohmann::json hil = {{"transport", opt.transport}, {"stops", stops}};
+  for (auto& sp : spheres) {
+    nlohmann::json h = {{"id", sp->id}, {"samples_rejected_by_plant", sp->rejected}};
+    if (sp->final_summary) {
+      const hil::wire::Summary& f = *sp->final_summary;
+      h["samples_rejected_by_exec"] = f.samples_rejected();
+      h["valve_revisions"] = f.promise_violations();
+      if (opt.realtime)
+        h["event_latency_us"] = {{"samples", f.event_latency_samples()}, {"p50", f.event_latency_p50_us()},
+                                 {"p99", f.event_latency_p99_us()}, {"max", f.event_latency_max_us()}};
+    }
+    if (opt.realtime)
+      h["valve_latency_us"] = {{"samples", sp->valve_latency.count()}, {"p50", sp->valve_latency.percentile_us(50)},
+                               {"p99", sp->valve_latency.percentile_us(99)}, {"max", sp->valve_latency.max_us()}};
+    hil["spheres"].push_back(h);
+  }
+  out.extra["hil"] = hil;
   sim::judge(out);
+  if (!lost.empty()) {
+    out.failures.push_back(lost);
+    out.exit_code = 1;
+  }
   if (stopping()) {
     out.completed = false;
     out.failures.push_back("stopped by a signal");

@@ -34,11 +34,14 @@ struct PlantNodeOptions {
   double wait_peers_s = 20.0;     ///< for every node at start
   double node_timeout_s = 30.0;   ///< a node that does not report for this long fails the run
   bool progress = false;
+  bool realtime = false;          ///< tick at 1 kHz by the wall clock instead of granting windows
+  std::string transport = "shm";  ///< for summary.json
   const std::atomic<bool>* stop = nullptr;
 };
 
-/// Runs the whole lockstep session; returns the summary (also written to out_dir). Throws
-/// config::ConfigError on a bad table, std::runtime_error when a node vanishes or breaks the protocol.
-sim::SimSummary run_plant_lockstep(hil::Participant& participant, const PlantNodeOptions& options);
+/// Runs the whole session (lockstep, or real time with `realtime`); returns the summary (also
+/// written to out_dir). Throws config::ConfigError on a bad table, std::runtime_error when a node
+/// breaks the protocol or does not answer; a node that vanishes mid-run ends it with exit_code 1.
+sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions& options);
 
 }  // namespace spheres::hilnode

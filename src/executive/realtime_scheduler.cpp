@@ -81,7 +81,7 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
     const std::int32_t zero = 0;
     report_.dma_latency_held = write(dma_fd, &zero, sizeof(zero)) == static_cast<ssize_t>(sizeof(zero));
   }
-  epoch_ns_ = mono_ns();
+  epoch_ns_ = fixed_epoch_ns_ != 0 ? fixed_epoch_ns_ : mono_ns();
   running_.store(true);
   fifo_failed_.store(false);
   std::vector<std::thread> threads;

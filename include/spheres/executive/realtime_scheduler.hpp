@@ -55,6 +55,11 @@ class RealtimeScheduler {
   const RealtimeReport& report() const { return report_; }
   /// Test hook: called at the start of every job of a task (e.g. to inject a stall).
   void set_job_hook(std::function<void(TaskId, int sphere)> hook) { hook_ = std::move(hook); }
+  /// The CLOCK_MONOTONIC instant of the hardware's tick 0, when the hardware keeps time elsewhere
+  /// (the HIL plant on this host): the tasks' deadlines count from it, so the propulsion tick of
+  /// millisecond k runs at epoch + k ms, half a millisecond before the plant steps [k, k + 1].
+  /// 0 (default): the start of run().
+  void set_epoch_ns(std::int64_t epoch_ns) { fixed_epoch_ns_ = epoch_ns; }
 
  private:
   void plant_loop();
@@ -70,7 +75,8 @@ class RealtimeScheduler {
   std::vector<VehicleTasks*> vehicles_;
   Wakeup& pads_wakeup_;
   std::atomic<bool> running_{false};
-  std::int64_t epoch_ns_ = 0;  // CLOCK_MONOTONIC at start: the tasks' deadlines count from it
+  std::int64_t epoch_ns_ = 0;
+  std::int64_t fixed_epoch_ns_ = 0;  // CLOCK_MONOTONIC at start: the tasks' deadlines count from it
   std::function<void(TaskId, int)> hook_;
   RealtimeReport report_;
   std::atomic<bool> fifo_failed_{false};
