@@ -18,6 +18,7 @@ PACKAGES=(
   catch2 libyaml-cpp-dev libmuparser-dev
   libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
   python3 python3-matplotlib
+  iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
 )
 
 install_deps() {

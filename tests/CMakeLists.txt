@@ -40,7 +40,10 @@ spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json)
 spheres_test_folder(test_hil_process hil_process)
 if(TARGET test_hil_process)
   target_compile_definitions(test_hil_process PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>"
-                             SPHERE_HIL_EXE="$<TARGET_FILE:sphere_hil>")
+                             SPHERE_HIL_EXE="$<TARGET_FILE:sphere_hil>"
+                             SPHERE_PLANT_EXE="$<TARGET_FILE:sphere_plant>"
+                             SPHERE_EXEC_EXE="$<TARGET_FILE:sphere_exec>"
+                             SPHERE_CTL_EXE="$<TARGET_FILE:sphere_ctl>")
   add_dependencies(test_hil_process sphere_sim sphere_hil sphere_plant sphere_exec sphere_ctl)
 endif()
 if(TARGET test_apps)

@@ -1,6 +1,7 @@
 #include "node_options.hpp"
 
 #include <csignal>
+#include <stdexcept>
 
 namespace spheres::hilnode {
 namespace {
@@ -25,14 +26,42 @@ hil::ParticipantOptions WireOptions::participant(const std::string& name) const 
   p.domain_id = domain;
   p.transport = transport == "udp" ? hil::Transport::udp : hil::Transport::shm;
   p.name = name;
+  p.interface_address = interface_address;
+  p.peers = peers;
   return p;
+}
+
+std::vector<std::string> WireOptions::args() const {
+  std::vector<std::string> a = {"--domain", std::to_string(domain), "--transport", transport};
+  if (!interface_address.empty()) a.insert(a.end(), {"--interface", interface_address});
+  for (const std::string& p : peers) a.insert(a.end(), {"--peer", p});
+  return a;
 }
 
 void add_wire_options(CLI::App& app, WireOptions& o) {
   app.add_option("--domain", o.domain, "DDS domain id (0-232): sessions on one machine differ here")
       ->check(CLI::Range(0, 232));
-  app.add_option("--transport", o.transport, "shm (shared memory, one host) or udp (UDPv4 on 127.0.0.1)")
+  app.add_option("--transport", o.transport,
+                 "shm (shared memory, one host) or udp (UDPv4 on 127.0.0.1, or on --interface)")
       ->check(CLI::IsMember({"shm", "udp"}));
+  app.add_option("--interface", o.interface_address,
+                 "several hosts (needs --transport udp): this host's IPv4 address to carry the wires instead of "
+                 "127.0.0.1; unicast only, no multicast");
+  app.add_option("--peer", o.peers,
+                 "several hosts (needs --interface): another host's IPv4 address; repeat for each host")
+      ->allow_extra_args(false);  // one address per --peer: a positional after it stays positional
+  // After parsing: the checks of the participant itself, as a command-line error (exit code 2).
+  app.parse_complete_callback([&o] {
+    if (!o.interface_address.empty() && o.transport != "udp")
+      throw CLI::ValidationError("--interface", "needs --transport udp (shared memory cannot leave this host)");
+    if (!o.peers.empty() && o.interface_address.empty())
+      throw CLI::ValidationError("--peer", "needs --interface (this host's address on the network to the peers)");
+    try {
+      hil::make_participant_qos(o.participant("check"));
+    } catch (const std::invalid_argument& e) {
+      throw CLI::ValidationError(o.interface_address.empty() ? "--peer" : "--interface/--peer", e.what());
+    }
+  });
 }
 
 const std::atomic<bool>& install_stop_signals() {

@@ -1,9 +1,12 @@
 // What every HIL process (sphere_plant, sphere_exec, sphere_ctl, sphere_hil) shares on its command
-// line: the DDS domain and transport (--domain, --transport shm|udp), and the SIGINT/SIGTERM flag.
+// line: the DDS domain and transport (--domain, --transport shm|udp), for several hosts the
+// interface and the other hosts (--interface ADDR, --peer ADDR..., udp only), and the
+// SIGINT/SIGTERM flag.
 #pragma once
 
 #include <atomic>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -14,10 +17,18 @@ namespace spheres::hilnode {
 struct WireOptions {
   int domain = 0;
   std::string transport = "shm";
+  std::string interface_address;   ///< --interface: this host's IPv4 address for the wires ("" = 127.0.0.1)
+  std::vector<std::string> peers;  ///< --peer, repeatable: the other hosts' IPv4 addresses
   hil::ParticipantOptions participant(const std::string& name) const;
+  /// The same options as command-line arguments, for a process that starts others:
+  /// --domain D --transport T [--interface A] [--peer P]...
+  std::vector<std::string> args() const;
 };
 
-/// Adds --domain and --transport to `app`.
+/// Adds --domain, --transport, --interface and --peer to `app`. Once `app` is parsed, the options
+/// are checked as the participant will check them (hil::make_participant_qos): --interface or
+/// --peer without --transport udp, --peer without --interface, or an address that is not a unicast
+/// IPv4 address a.b.c.d is a CLI::ValidationError naming the option and the value.
 void add_wire_options(CLI::App& app, WireOptions& o);
 
 /// Installs SIGINT/SIGTERM handlers that only set the returned flag (async-signal-safe) and

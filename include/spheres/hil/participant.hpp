@@ -1,13 +1,18 @@
 // Fast DDS 2.9 entities for the HIL wires (DESIGN.md §7): a participant that keeps all traffic on
 // this host, and typed writers and readers of the streams of convert.hpp.
 //
-// Host only: builtin transports off; transport shm = the shared-memory transport alone (its
-// discovery port is a shared-memory segment, not a network address), transport udp = UDPv4
-// bound to 127.0.0.1 with metatraffic and user traffic on 127.0.0.1 unicast, initial peers the
-// participant ports of 127.0.0.1, no multicast locator, multicast TTL 0, and data sharing off
-// (udp is what separate hosts would use: nothing goes through shared memory). A Participant
-// refuses to start when ROS_DISCOVERY_SERVER or FASTDDS_ENVIRONMENT_FILE is set, since either
-// would turn Fast DDS's discovery into a client of some other server.
+// Host only by default: builtin transports off; transport shm = the shared-memory transport
+// alone (its discovery port is a shared-memory segment, not a network address), transport udp =
+// UDPv4 bound to 127.0.0.1 with metatraffic and user traffic on 127.0.0.1 unicast, initial peers
+// the participant ports of 127.0.0.1, no multicast locator, multicast TTL 0, and data sharing off
+// (udp is what separate hosts use: nothing goes through shared memory). A Participant refuses to
+// start when ROS_DISCOVERY_SERVER or FASTDDS_ENVIRONMENT_FILE is set, since either would turn
+// Fast DDS's discovery into a client of some other server.
+//
+// Multi-host (udp only, on request): ParticipantOptions::interface_address replaces 127.0.0.1 as
+// the one whitelisted interface and the unicast locators, and ParticipantOptions::peers names the
+// other hosts; initial peers are then the participant ports of each peer and of this host's own
+// address. Still unicast only, no multicast locator, TTL 0.
 //
 // Threads: Fast DDS's threads inherit the scheduling policy of the thread that creates the
 // participant, a reader (data sharing starts a thread per reader) or a writer; SCHED_FIFO DDS
@@ -67,10 +72,20 @@ struct ParticipantOptions {
   /// executives, the panel, the recorder, with room to spare; each participant of a domain on
   /// this host takes the next free id).
   std::uint32_t max_local_participants = 16;
+  /// Multi-host use, udp only. The IPv4 address (a.b.c.d) of this host's interface that carries
+  /// the wires instead of 127.0.0.1: the transport's only whitelisted interface and the address of
+  /// its unicast metatraffic and user locators. Empty: 127.0.0.1 (nothing leaves this host).
+  std::string interface_address;
+  /// Multi-host use, needs interface_address: IPv4 addresses of the other hosts. Initial peers are
+  /// participant ids 0..max_local_participants-1 of each peer and of interface_address itself.
+  std::vector<std::string> peers;
 };
 
 /// The participant QoS for `options` (pure; exposed so that tests can inspect every locator).
-/// Throws std::invalid_argument for a domain id outside 0..kMaxDomainId.
+/// Throws std::invalid_argument for a domain id outside 0..kMaxDomainId, and, naming the bad value,
+/// for an interface address or peers with Transport::shm, peers without an interface address, or
+/// an address that is not a unicast IPv4 address a.b.c.d (malformed, 0.0.0.0, multicast,
+/// 240.0.0.0 and above).
 dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& options);
 /// The writer and reader QoS of a topic of `qos` on `transport` (data sharing off for udp).
 dds::DataWriterQos make_writer_qos(const TopicQos& qos, Transport transport);
@@ -82,6 +97,8 @@ std::vector<Locator> qos_locators(const dds::DomainParticipantQos& qos);
 /// A shared-memory locator, or UDPv4 127.0.0.1 (any port). Everything else (another address,
 /// any multicast, UDPv6, TCP) is not host-local.
 bool is_host_local(const Locator& locator);
+/// The dotted IPv4 address of a UDPv4/TCPv4 locator ("10.213.7.1"); "" for other kinds.
+std::string locator_ipv4(const Locator& locator);
 bool is_multicast(const Locator& locator);  ///< an IPv4/IPv6 multicast address
 std::string locator_string(const Locator& locator);
 
@@ -89,10 +106,13 @@ std::string locator_string(const Locator& locator);
 /// set it before creating participants. Tests turn it off to exercise the transports.
 void set_intraprocess_delivery(bool on);
 
-/// A participant on one domain, configured for this host only (see the file comment).
+/// A participant on one domain, configured for this host only unless given an interface and peers
+/// (see the file comment).
 class Participant {
  public:
-  /// Throws std::runtime_error when Fast DDS refuses (and std::invalid_argument for bad options).
+  /// Throws std::runtime_error when Fast DDS refuses, or when options.interface_address is not
+  /// an address of an interface of this host that is up and running (Fast DDS 2.9 would then
+  /// quietly bind to none); std::invalid_argument for bad options.
   explicit Participant(const ParticipantOptions& options);
   ~Participant();
   Participant(const Participant&) = delete;

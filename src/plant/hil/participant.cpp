@@ -1,9 +1,15 @@
 // Fast DDS 2.9 participant, writers and readers of the HIL wires (include/spheres/hil/participant.hpp).
 #include "spheres/hil/participant.hpp"
 
+#include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <net/if.h>
+#include <netinet/in.h>
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
+#include <array>
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
@@ -82,12 +88,50 @@ Duration_t millis(std::int32_t ms) {
   return Duration_t(ms / 1000, static_cast<std::uint32_t>(ms % 1000) * 1000000U);
 }
 
-Locator loopback_udp() {
+using Ipv4 = std::array<std::uint8_t, 4>;
+
+Locator udp_locator(const Ipv4& a) {
   Locator l;
   l.kind = LOCATOR_KIND_UDPv4;
-  IPLocator::setIPv4(l, 127, 0, 0, 1);
+  IPLocator::setIPv4(l, a[0], a[1], a[2], a[3]);
   l.port = 0;  // Fast DDS fills in the well-known port of the domain and participant
   return l;
+}
+
+// Strict dotted quad: four decimal parts 0..255 of 1-3 digits, no sign, no leading zero (inet_aton
+// would read "010" as octal and "10.1" as 10.0.0.1), nothing around it.
+bool parse_dotted_quad(const std::string& text, Ipv4& out) {
+  std::size_t i = 0;
+  for (int part = 0; part < 4; ++part) {
+    if (part > 0) {
+      if (i >= text.size() || text[i] != '.') return false;
+      ++i;
+    }
+    const std::size_t begin = i;
+    int value = 0;
+    while (i < text.size() && text[i] >= '0' && text[i] <= '9' && i - begin < 3) value = value * 10 + (text[i++] - '0');
+    const std::size_t digits = i - begin;
+    if (digits == 0 || value > 255 || (digits > 1 && text[begin] == '0')) return false;
+    out[static_cast<std::size_t>(part)] = static_cast<std::uint8_t>(value);
+  }
+  return i == text.size();
+}
+
+// A unicast IPv4 address one host can have and another can send to, or std::invalid_argument
+// naming `what` and the value.
+Ipv4 unicast_ipv4(const std::string& text, const char* what) {
+  Ipv4 a{};
+  if (!parse_dotted_quad(text, a))
+    throw std::invalid_argument(std::string("spheres::hil: ") + what + " \"" + text +
+                                "\" is not an IPv4 address a.b.c.d");
+  if (a == Ipv4{0, 0, 0, 0})
+    throw std::invalid_argument(std::string("spheres::hil: ") + what + " \"" + text +
+                                "\" is the unspecified address (every interface); name one interface's address");
+  if (a[0] >= 224)
+    throw std::invalid_argument(std::string("spheres::hil: ") + what + " \"" + text +
+                                (a[0] < 240 ? "\" is a multicast address; the wires are unicast only"
+                                            : "\" is a reserved or broadcast address, not a host's"));
+  return a;
 }
 
 template <class List>
@@ -123,6 +167,34 @@ void register_types(dds::DomainParticipant* p) {
   }
 }
 
+// Fast DDS 2.9's UDPv4 transport keeps only whitelisted addresses of interfaces that are up and
+// running when the participant is created; when none is left it logs an error (on stdout) and
+// binds to 192.0.2.0, so the participant would start and never hear anyone. Refuse that instead:
+// `address` must belong to an interface of this host that is up and running (a link just set up
+// may take a moment to be running: its carrier comes asynchronously).
+void require_running_interface(const std::string& address) {
+  in_addr want{};
+  if (inet_pton(AF_INET, address.c_str(), &want) != 1) return;  // make_participant_qos refused it already
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return;  // cannot tell: let Fast DDS try
+  bool found = false, running = false;
+  std::string name;
+  for (const ifaddrs* i = list; i; i = i->ifa_next) {
+    if (!i->ifa_addr || i->ifa_addr->sa_family != AF_INET) continue;
+    if (reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr.s_addr != want.s_addr) continue;
+    found = true;
+    name = i->ifa_name ? i->ifa_name : "";
+    running = running || ((i->ifa_flags & IFF_UP) && (i->ifa_flags & IFF_RUNNING));
+  }
+  freeifaddrs(list);
+  if (!found)
+    throw std::runtime_error("spheres::hil: interface address " + address +
+                             " is not an address of this host (see `ip -4 addr`)");
+  if (!running)
+    throw std::runtime_error("spheres::hil: interface " + name + " (" + address +
+                             ") is not up and running (no carrier?); Fast DDS would use none");
+}
+
 }  // namespace
 
 // ---- names and locators -------------------------------------------------------------------------
@@ -152,6 +224,12 @@ bool is_host_local(const Locator& l) {
   if (l.kind != LOCATOR_KIND_UDPv4) return false;
   const auto* a = IPLocator::getIPv4(l);
   return a[0] == 127 && a[1] == 0 && a[2] == 0 && a[3] == 1;
+}
+
+std::string locator_ipv4(const Locator& l) {
+  if (l.kind != LOCATOR_KIND_UDPv4 && l.kind != LOCATOR_KIND_TCPv4) return "";
+  const auto* a = IPLocator::getIPv4(l);
+  return std::to_string(a[0]) + "." + std::to_string(a[1]) + "." + std::to_string(a[2]) + "." + std::to_string(a[3]);
 }
 
 std::string locator_string(const Locator& l) {
@@ -191,6 +269,23 @@ dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& o) {
                                 std::to_string(kMaxDomainId));
   if (o.max_local_participants < 1 || o.max_local_participants > 100)
     throw std::invalid_argument("spheres::hil: max_local_participants must be 1..100");
+  if (o.transport != Transport::udp && !o.interface_address.empty())
+    throw std::invalid_argument("spheres::hil: interface address \"" + o.interface_address + "\" given with transport " +
+                                transport_name(o.transport) + "; an interface needs transport udp");
+  if (o.transport != Transport::udp && !o.peers.empty())
+    throw std::invalid_argument("spheres::hil: peer \"" + o.peers.front() + "\" given with transport " +
+                                transport_name(o.transport) + "; peers need transport udp");
+  if (o.interface_address.empty() && !o.peers.empty())
+    throw std::invalid_argument("spheres::hil: peer \"" + o.peers.front() +
+                                "\" given without an interface address (the wires would stay on 127.0.0.1)");
+  // Every address is checked before anything is built: a bad one is refused whatever its place.
+  const Ipv4 self = o.interface_address.empty() ? Ipv4{127, 0, 0, 1}
+                                                : unicast_ipv4(o.interface_address, "interface address");
+  std::vector<Ipv4> peers;
+  for (const std::string& text : o.peers) {
+    const Ipv4 a = unicast_ipv4(text, "peer");
+    if (a != self && std::find(peers.begin(), peers.end(), a) == peers.end()) peers.push_back(a);
+  }
 
   dds::DomainParticipantQos q;  // Fast DDS's defaults, not an XML profile's
   q.name(o.name);
@@ -214,17 +309,21 @@ dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& o) {
     shm->maxInitialPeersRange = o.max_local_participants;
     transport.user_transports.push_back(shm);
   } else {
+    // One interface: 127.0.0.1, or the interface address asked for (never "every interface").
     auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
-    udp->interfaceWhiteList = {"127.0.0.1"};
-    udp->TTL = 0;  // were a multicast ever sent, it would not leave the host
+    const Locator here = udp_locator(self);
+    udp->interfaceWhiteList = {locator_ipv4(here)};
+    udp->TTL = 0;  // multicast hops only; were a multicast ever sent, it would not leave the host
     udp->maxInitialPeersRange = o.max_local_participants;
     transport.user_transports.push_back(udp);
-    // Unicast only, on loopback: with a unicast metatraffic locator given and no multicast one,
-    // Fast DDS adds no default (multicast) discovery locator. Port 0: Fast DDS picks the domain's
-    // well-known ports; initial peers expand to participant ids 0..max_local_participants-1.
-    builtin.metatrafficUnicastLocatorList.push_back(loopback_udp());
-    builtin.initialPeersList.push_back(loopback_udp());
-    q.wire_protocol().default_unicast_locator_list.push_back(loopback_udp());
+    // Unicast only, on that interface: with a unicast metatraffic locator given and no multicast
+    // one, Fast DDS adds no default (multicast) discovery locator. Port 0: Fast DDS picks the
+    // domain's well-known ports; initial peers expand to participant ids
+    // 0..max_local_participants-1 of this host's address and of each peer's.
+    builtin.metatrafficUnicastLocatorList.push_back(here);
+    builtin.initialPeersList.push_back(here);
+    for (const Ipv4& a : peers) builtin.initialPeersList.push_back(udp_locator(a));
+    q.wire_protocol().default_unicast_locator_list.push_back(here);
   }
   return q;
 }
@@ -337,6 +436,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
                                " is set; it would make Fast DDS a discovery client of another host. Unset it.");
   }
   qos_ = make_participant_qos(options_);
+  if (!options_.interface_address.empty()) require_running_interface(options_.interface_address);
   listener_ = std::make_unique<Listener>();
   std::string failure;
   at_normal_priority([&] {
@@ -354,8 +454,9 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   });
   if (!failure.empty()) {
     release();  // a throwing constructor runs no destructor: free what exists
-    throw std::runtime_error("spheres::hil: " + failure + " (domain " + std::to_string(options_.domain_id) + ", " +
-                             transport_name(options_.transport) + ")");
+    std::string where = "domain " + std::to_string(options_.domain_id) + ", " + transport_name(options_.transport);
+    if (!options_.interface_address.empty()) where += ", interface " + options_.interface_address;
+    throw std::runtime_error("spheres::hil: " + failure + " (" + where + ")");
   }
 }
 
