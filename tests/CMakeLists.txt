@@ -37,7 +37,7 @@ spheres_test_folder(test_executive executive spheres_executive spheres_plant sph
 spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json)
 # The HIL processes (sphere_hil, sphere_plant, sphere_exec, sphere_ctl) against sphere_sim. Serial:
 # the tests count processes and /dev/shm files, and time-share two cores with four processes.
-spheres_test_folder(test_hil_process hil_process)
+spheres_test_folder(test_hil_process hil_process spheres_hil_node nlohmann_json::nlohmann_json)
 if(TARGET test_hil_process)
   target_compile_definitions(test_hil_process PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>"
                              SPHERE_HIL_EXE="$<TARGET_FILE:sphere_hil>"

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "inbox.hpp"
+#include "latency.hpp"
 
 namespace spheres::hilnode {
 
@@ -40,6 +41,35 @@ class HeartbeatThread {
   const std::atomic<std::int64_t>* onboard_;
   std::atomic<bool> running_{true};
   std::thread thread_;  // last: starts once the writer exists
+};
+
+/// Another node's heartbeat. Alive while its newest heartbeat is younger than the lease (300 ms,
+/// three periods), judged from the arrival times of the samples themselves: Fast DDS 2.9.1's
+/// liveliness status, even MANUAL_BY_TOPIC, took 0.3-1.1 s to report a killed writer here with
+/// several readers on the topic, the samples' age never more than the lease plus one period.
+/// gone() is true once it was alive and is not.
+class PeerWatch {
+ public:
+  PeerWatch(hil::Participant& participant, int node)
+      : reader_(participant, node, [this](const hil::wire::Heartbeat&) {
+          last_ns_.store(monotonic_ns(), std::memory_order_release);
+        }) {}
+  bool alive() const {
+    const std::int64_t last = last_ns_.load(std::memory_order_acquire);
+    return last != 0 && monotonic_ns() - last <= static_cast<std::int64_t>(hil::kHeartbeatLeaseMs) * 1000000LL;
+  }
+  bool gone() {
+    const bool a = alive();
+    seen_ = seen_ || a;
+    return seen_ && !a;
+  }
+  /// Forget the past: a node that rejoins is watched afresh.
+  void reset() { seen_ = false; }
+
+ private:
+  std::atomic<std::int64_t> last_ns_{0};
+  bool seen_ = false;
+  hil::Reader<hil::Stream::heartbeat> reader_;  // last: delivers as soon as it exists
 };
 
 }  // namespace spheres::hilnode

@@ -3,9 +3,12 @@
 // pops in order. Nothing is allocated per sample (the ring is sized at construction).
 //
 // Checks (issue 10 item 8: a rogue or broken publisher is counted and dropped, never trusted): the
-// sample must name this inbox's node and carry the next seq of its writer (1, 2, ...); a repeat or
-// an older seq is dropped and counted as rejected; a gap (samples the wire lost) is counted and
-// the sample kept, so the lockstep can stop with a clear error rather than wait for it forever.
+// sample must name this inbox's node, carry the next seq of its writer (1, 2, ...; the first one
+// taken may be up to kFirstSeqWindow, after samples sent before this reader was there) and be one the
+// hardware could produce (hil::from_wire); anything else is dropped and counted as rejected (a
+// jump also as a gap). A sample the wire really lost therefore stalls the lockstep, which the
+// plant reports after its node timeout. (A rogue that guesses the next seq is only kept out by
+// DDS Security's access control: issue 13.)
 #pragma once
 
 #include <atomic>
@@ -15,6 +18,7 @@
 
 #include "doorbell.hpp"
 #include "latency.hpp"
+#include "spheres/hil/convert.hpp"
 #include "spheres/hil/participant.hpp"
 #include "spheres/util/spsc_ring.hpp"
 
@@ -38,18 +42,32 @@ class Inbox {
   std::uint64_t overflows() const { return overflows_.load(std::memory_order_relaxed); }
   hil::Reader<S>& reader() { return reader_; }
   const hil::Reader<S>& reader() const { return reader_; }
+  /// A writer that starts again at seq 1 (a restarted node rejoining) is accepted as a new
+  /// incarnation instead of being rejected as a repeat (counted in restarts()).
+  void allow_restart(bool on) { allow_restart_.store(on); }
+  std::uint64_t restarts() const { return restarts_.load(std::memory_order_relaxed); }
   /// Real time: time every accepted sample carrying wall_ns from its writer to here (set before
   /// samples flow).
   void set_latency(LatencyHistogram* h) { latency_.store(h); }
 
  private:
   void on_sample(const Type& s) {
-    const std::uint32_t last = last_seq_.load(std::memory_order_relaxed);
-    if (s.sphere() != node_ || s.seq() <= last) {
+    std::uint32_t last = last_seq_.load(std::memory_order_relaxed);
+    if (s.sphere() == node_ && s.seq() == 1 && last >= 1 && allow_restart_.load(std::memory_order_relaxed)) {
+      restarts_.fetch_add(1, std::memory_order_relaxed);
+      last = 0;
+    }
+    // Only the writer's next sample is taken: a repeat, an older one or a jump (a rogue writer
+    // with a large seq would otherwise shut out the real one) is dropped and counted; so is a
+    // sample no hardware could produce (from_wire refuses it) - before it consumes a seq.
+    // The first sample taken may come after a few this reader missed (a data-sharing reader
+    // starts at its writer's newest sample: a node's first report can be lost, and it repeats it).
+    const bool next = last == 0 ? s.seq() >= 1 && s.seq() <= kFirstSeqWindow : s.seq() == last + 1;
+    if (s.sphere() != node_ || !next || !plausible(s)) {
+      if (s.sphere() == node_ && s.seq() > last + 1) gaps_.fetch_add(1, std::memory_order_relaxed);
       rejected_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    if (s.seq() != last + 1) gaps_.fetch_add(1, std::memory_order_relaxed);
     if (!ring_.push(s)) {
       overflows_.fetch_add(1, std::memory_order_relaxed);
       return;
@@ -62,12 +80,35 @@ class Inbox {
     bell_.ring();
   }
 
+  static constexpr std::uint32_t kFirstSeqWindow = 1024;
+  static bool plausible(const Type& s) {
+    if constexpr (std::is_same_v<Type, hil::wire::ImuSample>) {
+      hal::ImuSample h;
+      return hil::from_wire(s, h);
+    } else if constexpr (std::is_same_v<Type, hil::wire::IrEvent>) {
+      hal::IrEvent h;
+      return hil::from_wire(s, h);
+    } else if constexpr (std::is_same_v<Type, hil::wire::TofFrame>) {
+      static thread_local hal::TofFrame h;  // 1.6 kB, per DDS thread, made once
+      return hil::from_wire(s, h);
+    } else if constexpr (std::is_same_v<Type, hil::wire::ValveCommand>) {
+      hal::ValveCommand h;
+      return s.cancel() || hil::from_wire(s, h);
+    } else if constexpr (std::is_same_v<Type, hil::wire::RadioPacket>) {
+      hal::RadioPacket h;
+      return hil::from_wire(s, h);
+    } else {
+      return s.seq() > 0;
+    }
+  }
   static constexpr bool kHasWallNs =
       std::is_same_v<Type, hil::wire::ValveCommand> || std::is_same_v<Type, hil::wire::RadioPacket> ||
       std::is_same_v<Type, hil::wire::ImuSample> || std::is_same_v<Type, hil::wire::TofFrame>;
   const int node_;
   Doorbell& bell_;
   std::atomic<LatencyHistogram*> latency_{nullptr};
+  std::atomic<bool> allow_restart_{false};
+  std::atomic<std::uint64_t> restarts_{0};
   util::SpscRing<Type, N> ring_;
   std::atomic<std::uint32_t> last_seq_{0};
   std::atomic<std::uint64_t> rejected_{0}, gaps_{0}, overflows_{0};

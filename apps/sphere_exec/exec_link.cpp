@@ -1,6 +1,7 @@
 #include "exec_link.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <stdexcept>
 
 #include "spheres/hil/convert.hpp"
@@ -17,7 +18,8 @@ ExecLink::ExecLink(hil::Participant& participant, int sphere)
       valves_(participant, sphere),
       ir_flash_(participant, sphere),
       radio_tx_(participant, sphere),
-      report_(participant, sphere) {}
+      report_(participant, sphere),
+      plant_(participant, hil::kPlant) {}
 
 void ExecLink::attach(const exec::Vehicle& vehicle, const exec::LockstepScheduler& scheduler) {
   vehicle_ = &vehicle;
@@ -30,11 +32,19 @@ bool ExecLink::wait_plant(std::chrono::milliseconds timeout) {
     return std::max(std::chrono::milliseconds(1), std::chrono::duration_cast<std::chrono::milliseconds>(
                                                       until - std::chrono::steady_clock::now()));
   };
-  return grants_.reader().wait_matched(1, left()) && imu_.reader().wait_matched(1, left()) &&
+  const bool ok = grants_.reader().wait_matched(1, left()) && imu_.reader().wait_matched(1, left()) &&
          ir_.reader().wait_matched(1, left()) && tof_.reader().wait_matched(1, left()) &&
          radio_rx_.reader().wait_matched(1, left()) && valves_.writer().wait_matched(1, left()) &&
          ir_flash_.writer().wait_matched(1, left()) && radio_tx_.writer().wait_matched(1, left()) &&
          report_.writer().wait_matched(1, left());
+  if (!ok)
+    std::fprintf(stderr,
+                 "sphere_exec %d: matched endpoints: grant %d imu %d ir %d tof %d radio_rx %d valves %d ir_flash %d "
+                 "radio_tx %d report %d\n",
+                 sphere_, grants_.reader().matched(), imu_.reader().matched(), ir_.reader().matched(),
+                 tof_.reader().matched(), radio_rx_.reader().matched(), valves_.writer().matched(),
+                 ir_flash_.writer().matched(), radio_tx_.writer().matched(), report_.writer().matched());
+  return ok;
 }
 
 std::uint64_t ExecLink::samples_rejected() const {
@@ -144,8 +154,6 @@ bool ExecLink::window_end(bool done_flag) {
       pending_grant_ = g;
       have_pending_grant_ = true;
     }
-    if (grants_.gaps() || imu_.gaps() || ir_.gaps() || tof_.gaps() || radio_rx_.gaps())
-      throw std::runtime_error("sphere " + std::to_string(sphere_) + ": the wires lost samples from the plant");
     if (have_pending_grant_ && pending_grant_.grant_until_ms() >= now_) {
       const hil::wire::Grant& p = pending_grant_;
       const bool complete = imu_.last_seq() >= p.imu_seq() && ir_.last_seq() >= p.ir_seq() &&
@@ -162,6 +170,9 @@ bool ExecLink::window_end(bool done_flag) {
       }
     }
     if (stop_flag_ && stop_flag_->load()) return true;
+    if (plant_.gone())
+      throw std::runtime_error("sphere " + std::to_string(sphere_) +
+                               ": sphere_plant vanished (its heartbeat lapsed) at t = " + std::to_string(now_) + " ms");
     if (!bell_.wait_for(slice)) {
       // Until the first grant, the report may have gone out before the plant's reader knew this
       // writer (a data-sharing reader starts at the writer's newest sample): say it again.

@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <string>
 
+#include "heartbeat.hpp"
 #include "inbox.hpp"
 #include "spheres/executive/lockstep_scheduler.hpp"
 #include "spheres/executive/vehicle.hpp"
@@ -95,6 +96,7 @@ class ExecLink final : public hal::Hardware, public hal::SteppedHardware {
   Outbox<hil::Stream::ir_flash> ir_flash_;
   Outbox<hil::Stream::radio_tx> radio_tx_;
   Outbox<hil::Stream::report> report_;
+  PeerWatch plant_;
 
   const exec::Vehicle* vehicle_ = nullptr;
   const exec::LockstepScheduler* scheduler_ = nullptr;

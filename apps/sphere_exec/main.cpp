@@ -43,14 +43,14 @@ hil::wire::TaskFigures figures(const exec::TimingStats& t) {
   return f;
 }
 
-/// Every 100 ms: the vehicle's status line for sphere_ctl and, in real time, the plant's end
+/// Every 50 ms: the vehicle's status line for sphere_ctl and, in real time, the plant's end
 /// condition; sys.fAlive (B.2.3) from the other nodes' heartbeats.
 class StatusPublisher {
  public:
   StatusPublisher(hil::Participant& p, int sphere, const exec::Vehicle& v, int expected, std::uint8_t peers)
       : out_(p, sphere), vehicle_(v), expected_(expected) {
     for (int k = 1; k <= hal::kMaxSpheres; ++k)
-      if (k != sphere && (peers & (1U << k))) peers_[static_cast<std::size_t>(k)] = std::make_unique<hil::Reader<hil::Stream::heartbeat>>(p, k);
+      if (k != sphere && (peers & (1U << k))) peers_[static_cast<std::size_t>(k)] = std::make_unique<hilnode::PeerWatch>(p, k);
     thread_ = std::thread([this] { loop(); });
   }
   ~StatusPublisher() {
@@ -69,7 +69,7 @@ class StatusPublisher {
     while (running_.load()) {
       std::uint8_t alive = 0;
       for (int k = 1; k <= hal::kMaxSpheres; ++k)
-        if (peers_[static_cast<std::size_t>(k)] && peers_[static_cast<std::size_t>(k)]->alive_writers() > 0)
+        if (peers_[static_cast<std::size_t>(k)] && peers_[static_cast<std::size_t>(k)]->alive())
           alive = static_cast<std::uint8_t>(alive | (1U << k));
       alive_.store(alive);
       const exec::VehicleStatus s = vehicle_.status();
@@ -83,13 +83,13 @@ class StatusPublisher {
       st.done(done());
       st.alive_mask(alive);
       out_.write(st);
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));  // sys.fAlive within the lease + 50 ms
     }
   }
   hilnode::Outbox<hil::Stream::status> out_;
   const exec::Vehicle& vehicle_;
   int expected_;
-  std::array<std::unique_ptr<hil::Reader<hil::Stream::heartbeat>>, hal::kMaxSpheres + 1> peers_{};
+  std::array<std::unique_ptr<hilnode::PeerWatch>, hal::kMaxSpheres + 1> peers_{};
   std::atomic<std::uint8_t> alive_{0};
   std::atomic<bool> running_{true};
   std::thread thread_;
@@ -125,7 +125,8 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   vehicle.set_telemetry_sink(&telemetry);
   hilnode::HeartbeatThread heartbeat(participant, sphere);
   StatusPublisher status(participant, sphere, vehicle, expected, flight.plan().participants());
-  if (!link.wait_plant(peers) || !telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
+  const bool ok_link = link.wait_plant(peers);
+  if (!ok_link || !telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
     fmt::print(stderr, "sphere_exec {}: no sphere_plant (with its recorder) within {} s\n", sphere, peers.count() / 1000);
     return 1;
   }
@@ -139,8 +140,18 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   vehicle.set_pads_wakeup(&wakeup);
   exec::RealtimeScheduler scheduler(link, nullptr, {&vehicle}, wakeup);
   scheduler.set_epoch_ns(epoch);
-  scheduler.run(1000000000LL, [&] { return link.ended() || stop.load(); });
+  bool plant_lost = false;
+  scheduler.run(1000000000LL, [&] {
+    plant_lost = plant_lost || link.plant_gone();
+    return link.ended() || stop.load() || plant_lost;
+  });
   vehicle.set_pads_wakeup(nullptr);
+  if (plant_lost) {
+    link.set_valves(hal::ValveCommand{link.now_ms(), 0});  // the propulsion stage's last word: all closed
+    fmt::print(stderr, "sphere_exec {}: sphere_plant vanished (heartbeat lapsed) at t = {:.3f} s: valves closed, exiting\n",
+               sphere, static_cast<double>(link.now_ms()) * 1e-3);
+    return 1;
+  }
   if (!scheduler.report().notice.empty()) fmt::print(stderr, "sphere_exec {}: note: {}\n", sphere, scheduler.report().notice);
   if (stop.load()) {
     fmt::print(stderr, "sphere_exec {}: stopped by signal {}; valves closed\n", sphere, hilnode::stop_signal());
@@ -191,7 +202,8 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   }
   // The plant records the telemetry: wait for its reader too, so the first rows are not lost.
   if (!telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
-    fmt::print(stderr, "sphere_exec {}: the plant's recorder did not appear within {} s\n", sphere, wait_peers);
+    fmt::print(stderr, "sphere_exec {}: the plant's recorder did not appear within {} s (telemetry {}, summary {})\n",
+               sphere, wait_peers, telemetry.writer().matched(), summary.writer().matched());
     return 1;
   }
   auto done = [&] {

@@ -12,6 +12,7 @@ RealtimeLink::RealtimeLink(hil::Participant& p, int sphere)
       ir_flash_(p, sphere),
       radio_tx_(p, sphere),
       report_(p, sphere),
+      plant_(p, hil::kPlant),
       grants_(p, sphere,
               [this](const hil::wire::Grant& g) {
                 if (g.sphere() != sphere_) {

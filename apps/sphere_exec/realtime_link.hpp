@@ -15,6 +15,7 @@
 
 #include "latency.hpp"
 #include "doorbell.hpp"
+#include "heartbeat.hpp"
 #include "inbox.hpp"
 #include "spheres/hal/hardware.hpp"
 #include "spheres/hal/stepped_hardware.hpp"
@@ -36,6 +37,8 @@ class RealtimeLink final : public hal::Hardware, public hal::Clock {
   bool wait_plant_gone(std::chrono::milliseconds timeout);
   const LatencyHistogram& event_latency() const { return latency_; }
   std::uint64_t samples_rejected() const { return rejected_.load(); }
+  /// The plant's heartbeat lapsed (it was alive, and is not): it is gone.
+  bool plant_gone() { return plant_.gone(); }
 
   // --- hal::Hardware / hal::Clock -------------------------------------------------------------
   hal::Micros now_us() const override;
@@ -68,6 +71,7 @@ class RealtimeLink final : public hal::Hardware, public hal::Clock {
   Outbox<hil::Stream::ir_flash> ir_flash_;
   Outbox<hil::Stream::radio_tx> radio_tx_;
   Outbox<hil::Stream::report> report_;
+  PeerWatch plant_;
   // Readers last: they deliver as soon as they exist, and are deleted first.
   hil::Reader<hil::Stream::grant> grants_;
   hil::Reader<hil::Stream::imu> imu_in_;

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "children.hpp"
+#include "shm_cleanup.hpp"
 #include "node_options.hpp"
 #include "simulation.hpp"
 #include "spheres/config/yaml_node.hpp"
@@ -65,8 +66,7 @@ int run(RunOptions o) {
   const std::string plant = hilnode::find_program("sphere_plant");
   const std::string exec = hilnode::find_program("sphere_exec");
   const std::string ctl = hilnode::find_program("sphere_ctl");
-  const std::vector<std::string> wire_args = {"--domain", std::to_string(o.wires.domain), "--transport",
-                                              o.wires.transport};
+  const std::vector<std::string> wire_args = o.wires.args();  // domain, transport, interface, peers
   auto with_wires = [&](std::vector<std::string> a) {
     a.insert(a.end(), wire_args.begin(), wire_args.end());
     return a;
@@ -74,6 +74,10 @@ int run(RunOptions o) {
   std::error_code ec;
   std::filesystem::remove(o.out_dir + "/summary.json", ec);  // a summary left by an earlier run must not pass for this one
 
+  // What a run killed hard left in /dev/shm goes first (shm_cleanup.hpp).
+  const hilnode::ShmCleanup cleaned = hilnode::clean_stale_shm();
+  if (!o.quiet && !cleaned.removed.empty())
+    fmt::print(stderr, "sphere_hil: removed {} stale Fast DDS files from /dev/shm\n", cleaned.removed.size());
   hilnode::Children children;
   std::vector<std::string> plant_args = with_wires({plant, o.table, "--out", o.out_dir});
   if (o.seed) plant_args.insert(plant_args.end(), {"--seed", std::to_string(*o.seed)});

@@ -13,6 +13,7 @@
 
 #include "node_options.hpp"
 #include "plant_node.hpp"
+#include "shm_cleanup.hpp"
 #include "spheres/config/yaml_node.hpp"
 
 int main(int argc, char** argv) {
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   hilnode::PlantNodeOptions opt;
   std::uint64_t seed = 0;
   hilnode::WireOptions wires;
+  bool clean_shm = false;
   app.add_option("TABLE", opt.table, "maneuver table (YAML)")->required()->check(CLI::ExistingFile);
   app.add_option("--out", opt.out_dir, "directory for the telemetry CSVs and summary.json");
   auto* seed_opt = app.add_option("--seed", seed, "overrides simulation.seed");
@@ -29,6 +31,7 @@ int main(int argc, char** argv) {
   app.add_option("--node-timeout", opt.node_timeout_s, "seconds without a report before a node counts as gone")
       ->check(CLI::Range(0.1, 3600.0));
   app.add_flag("--progress", opt.progress, "live progress on stderr");
+  app.add_flag("--clean-shm", clean_shm, "first remove what a session killed hard left in /dev/shm (start the plant before the others)");
   app.add_flag("--realtime", opt.realtime, "tick at 1 kHz by the wall clock (the executives run --realtime too)");
   hilnode::add_wire_options(app, wires);
   try {
@@ -40,6 +43,11 @@ int main(int argc, char** argv) {
   if (*seed_opt) opt.seed = seed;
   opt.stop = &hilnode::install_stop_signals();
   try {
+    if (clean_shm) {  // what a run killed hard left (shm_cleanup.hpp); sphere_hil does it before it starts anyone
+      const hilnode::ShmCleanup cleaned = hilnode::clean_stale_shm();
+      if (!cleaned.removed.empty())
+        fmt::print(stderr, "sphere_plant: removed {} stale Fast DDS files from /dev/shm\n", cleaned.removed.size());
+    }
     hil::Participant participant(wires.participant("sphere_plant"));
     opt.transport = wires.transport;
     const sim::SimSummary s = hilnode::run_plant(participant, opt);

@@ -14,6 +14,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "heartbeat.hpp"
 #include "inbox.hpp"
 #include "latency.hpp"
 #include "spheres/config/yaml_node.hpp"
@@ -208,12 +209,13 @@ struct SphereNode final : hal::HardwareListener {
   Inbox<hil::Stream::telemetry, 2048> telemetry;
   Inbox<hil::Stream::summary, 4> summary;
   Inbox<hil::Stream::status, 16> status_in;
-  hil::Reader<hil::Stream::heartbeat> heartbeat;  // polled: liveliness only
+  PeerWatch heartbeat;  // the executive's heartbeat: is it still there?
 
   bool live = false;          // real time: commands act when they arrive, events carry wall_ns
   LatencyHistogram valve_latency;
   bool status_done = false;   // real time: the end condition comes with the status
-  bool seen_alive = false, dead = false;
+  bool dead = false;
+  bool ready_seen = false;    // real time: a ready report (a node starting, or rejoining) came
   NodeSync sync;
   hil::wire::Report pending{};
   bool have_pending = false;
@@ -265,11 +267,7 @@ struct SphereNode final : hal::HardwareListener {
            telemetry.reader().matched() && summary.reader().matched();
   }
   /// The executive's heartbeat (MANUAL_BY_TOPIC, 300 ms lease): false once it was alive and is not.
-  bool alive() {
-    const bool now = heartbeat.alive_writers() > 0;
-    seen_alive = seen_alive || now;
-    return now || !seen_alive;
-  }
+  bool alive() { return !heartbeat.gone(); }
   void send_grant(Millis until, bool end, std::int64_t epoch_ns = 0) {
     hil::wire::Grant g;
     g.grant_until_ms(until);
@@ -308,7 +306,9 @@ struct SphereNode final : hal::HardwareListener {
     while (report.pop(rep)) {
       pending = rep;
       have_pending = true;
+      if (live && rep.reached_ms() == 0 && !rep.last()) ready_seen = true;
     }
+    if (live) have_pending = have_pending && pending.last();  // real time: only the last report counts
     const bool complete = have_pending && valves.last_seq() >= pending.valve_seq() &&
                           ir_flash.last_seq() >= pending.ir_flash_seq() && radio_tx.last_seq() >= pending.radio_seq();
     hil::wire::ValveCommand v;
@@ -569,7 +569,15 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     all = all && got_first.back() && !ground.have_pending;
     if (all) break;
     if (stopping()) throw std::runtime_error("stopped before the run started");
-    if (waited_s() > opt.wait_peers_s) throw std::runtime_error("a node joined but never reported");
+    if (waited_s() > opt.wait_peers_s) {
+      std::string who;
+      for (std::size_t i = 0; i < spheres.size(); ++i)
+        if (!got_first[i] || spheres[i]->have_pending)
+          who += " sphere " + std::to_string(spheres[i]->id) + (got_first[i] ? " (report incomplete)" : "");
+      if (!got_first.back() || ground.have_pending) who += " ground";
+      throw std::runtime_error("these nodes joined but did not report within " +
+                               std::to_string(static_cast<int>(opt.wait_peers_s)) + " s:" + who);
+    }
     bell.wait_for(std::chrono::milliseconds(20));
   }
 
@@ -602,6 +610,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     return done_at >= 0 && now >= done_at + 1000;
   };
   Millis P = plant.tick();
+  HeartbeatThread plant_heartbeat(participant, hil::kPlant);  // the nodes see the plant vanish
   bool fifo_granted = false;
   std::string lost;  // a node that died mid-run (its heartbeat lease expired)
 
@@ -612,6 +621,15 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     for (auto& s : spheres) {
       s->live = true;
       s->valves.set_latency(&s->valve_latency);  // timed on arrival, not when the tick takes it
+      // A restarted executive's writers count from 1 again: a new incarnation, not repeats.
+      s->valves.allow_restart(true);
+      s->ir_flash.allow_restart(true);
+      s->radio_tx.allow_restart(true);
+      s->report.allow_restart(true);
+      s->telemetry.allow_restart(true);
+      s->summary.allow_restart(true);
+      s->status_in.allow_restart(true);
+      s->ready_seen = false;
     }
     ground.live = true;
     const std::int64_t epoch = monotonic_ns() + 300000000LL;  // everyone ready to start on it
@@ -628,11 +646,15 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
         bool all_done = true;
         for (auto& s : spheres) {
           s->drain(P);
-          if (s->sync.reached == 0 && s->report.last_seq() > 0 && s->dead && s->alive()) {
-            // A restarted executive said it is ready: give it the epoch (it rejoins powered off).
-            s->dead = false;
+          if (s->ready_seen) {
+            // A (re)started executive says it is ready: give it the epoch; it rejoins powered off.
+            s->ready_seen = false;
             s->send_grant(0, false, epoch);
-            std::fprintf(stderr, "sphere_plant: sphere %d is back at t = %.3f s\n", s->id, plant.time());
+            if (s->dead) {
+              s->dead = false;
+              s->heartbeat.reset();
+              std::fprintf(stderr, "sphere_plant: sphere %d is back at t = %.3f s\n", s->id, plant.time());
+            }
           }
           if (!s->dead && !s->alive()) {
             s->dead = true;
@@ -782,7 +804,10 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
   // The wires' figures (summary.json "hil"): lockstep stops; in real time the latencies.
   nlohmann::json hil = {{"transport", opt.transport}, {"stops", stops}};
   for (auto& sp : spheres) {
-    nlohmann::json h = {{"id", sp->id}, {"samples_rejected_by_plant", sp->rejected}};
+    const std::uint64_t by_plant = sp->rejected + sp->valves.rejected() + sp->ir_flash.rejected() +
+                                   sp->radio_tx.rejected() + sp->report.rejected() + sp->telemetry.rejected() +
+                                   sp->summary.rejected() + sp->status_in.rejected();
+    nlohmann::json h = {{"id", sp->id}, {"samples_rejected_by_plant", by_plant}};
     if (sp->final_summary) {
       const hil::wire::Summary& f = *sp->final_summary;
       h["samples_rejected_by_exec"] = f.samples_rejected();

@@ -340,6 +340,9 @@ TEST_CASE("topic names: one per stream and node, the ground has only its radio a
       ++count;
     }
   CHECK(count == 3 * kStreamCount + 5);
+  CHECK(topic_name(Stream::heartbeat, kPlant) == "spheres/plant/heartbeat");
+  CHECK_FALSE(stream_exists(Stream::imu, kPlant));
+  CHECK_THROWS_AS(topic_name(Stream::grant, kPlant), std::invalid_argument);
   CHECK(names.size() == static_cast<std::size_t>(count));
 }
 

@@ -17,8 +17,10 @@
 
 namespace spheres::hil {
 
-/// A node on the wires: 0 the ground (the laptop's radio), 1..kMaxSpheres a sphere.
+/// A node on the wires: 0 the ground (the laptop's radio), 1..kMaxSpheres a sphere; the plant has
+/// one topic of its own, its heartbeat (node kPlant), so the nodes see it vanish.
 constexpr int kGround = 0;
+constexpr int kPlant = 15;
 constexpr bool valid_node(int node) { return node >= 0 && node <= hal::kMaxSpheres; }
 constexpr bool valid_sphere(int node) { return node >= 1 && node <= hal::kMaxSpheres; }
 
@@ -97,9 +99,10 @@ template <Stream S> using StreamType_t = typename StreamType<S>::type;
 const char* stream_name(Stream s);       ///< "imu", "radio_rx", ... (the topic's last part)
 const char* stream_type_name(Stream s);  ///< the registered DDS type name, "spheres::hil::wire::ImuSample"
 /// Whether node `node` has this stream: the ground has radio_rx, radio_tx, grant, report and
-/// heartbeat; a sphere has all of them.
+/// heartbeat; a sphere has all of them; the plant (kPlant) its heartbeat.
 bool stream_exists(Stream s, int node);
-/// "spheres/s<N>/<stream>" for a sphere, "spheres/ground/<stream>" for the ground. Throws
+/// "spheres/s<N>/<stream>" for a sphere, "spheres/ground/<stream>" for the ground,
+/// "spheres/plant/heartbeat" for the plant. Throws
 /// std::invalid_argument when stream_exists(s, node) is false (a setup error, never a run-time one).
 std::string topic_name(Stream s, int node);
 

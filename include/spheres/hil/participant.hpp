@@ -64,6 +64,9 @@ bool parse_transport(std::string_view text, Transport& out);  ///< false for any
 /// Fast DDS maps domain d to UDP ports 7400 + 250 d + ...: 0..232 fit in 16 bits.
 constexpr int kMaxDomainId = 232;
 
+/// Health check of an existing shared-memory port before it is reused [ms] (participant.cpp).
+constexpr std::uint32_t kShmHealthCheckMs = 100;
+
 struct ParticipantOptions {
   int domain_id = 0;
   Transport transport = Transport::shm;
@@ -156,6 +159,7 @@ class Participant {
   std::mutex topics_mutex_;
   std::map<std::string, dds::Topic*> topics_;
   std::atomic<int> endpoints_{0};  ///< live Writer/Reader objects (must be 0 at destruction)
+  int id_lock_fd_ = -1;            ///< shm: the flock on this participant's id (participant.cpp)
 };
 
 /// Untyped part of a writer (participant.cpp).

@@ -208,6 +208,7 @@ const char* stream_type_name(Stream s) {
 
 bool stream_exists(Stream s, int node) {
   if (valid_sphere(node)) return true;
+  if (node == kPlant) return s == Stream::heartbeat;
   if (node != kGround) return false;
   switch (s) {
     case Stream::radio_rx:
@@ -222,8 +223,9 @@ bool stream_exists(Stream s, int node) {
 std::string topic_name(Stream s, int node) {
   if (!stream_exists(s, node))
     throw std::invalid_argument(std::string("no HIL topic ") + stream_name(s) + " for node " + std::to_string(node));
-  const std::string prefix =
-      node == kGround ? std::string("spheres/ground/") : "spheres/s" + std::to_string(node) + "/";
+  const std::string prefix = node == kGround  ? std::string("spheres/ground/")
+                             : node == kPlant ? std::string("spheres/plant/")
+                                              : "spheres/s" + std::to_string(node) + "/";
   return prefix + stream_name(s);
 }
 

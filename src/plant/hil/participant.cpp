@@ -6,6 +6,9 @@
 #include <net/if.h>
 #include <netinet/in.h>
 #include <pthread.h>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
 #include <sched.h>
 
 #include <algorithm>
@@ -307,6 +310,10 @@ dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& o) {
     // per participant), all segments in /dev/shm of this host.
     auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
     shm->maxInitialPeersRange = o.max_local_participants;
+    // A port left by a process killed hard is found dead by a health check before it is taken
+    // over; its 1 s default made a restarted executive take 2.4 s to start (two ports), longer
+    // than the 1 s a rejoin may take (issue 10 item 6). Live ports answer within microseconds.
+    shm->healthy_check_timeout_ms(kShmHealthCheckMs);
     transport.user_transports.push_back(shm);
   } else {
     // One interface: 127.0.0.1, or the interface address asked for (never "every interface").
@@ -437,6 +444,32 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   }
   qos_ = make_participant_qos(options_);
   if (!options_.interface_address.empty()) require_running_interface(options_.interface_address);
+  if (options_.transport == Transport::shm) {
+    // Shared memory: take the first participant id whose unicast ports (RTPS port mapping:
+    // 7400 + 250 domain + 10 + 2 id, and + 1) have no segment in /dev/shm. Fast DDS's own choice
+    // takes over the port of a process killed hard, and the peers that still map that dead
+    // segment do not hear the newcomer for about a second; a fresh port lets a restarted node
+    // rejoin at once (issue 10 item 6). Discovery over SHM does not depend on the id.
+    // Processes starting at the same instant must not pick the same id: each holds an flock on
+    // /tmp/spheres_hil_d<domain>_id<id>.lock while its participant lives (the kernel drops it when
+    // the process dies, however it dies).
+    for (std::uint32_t id = 0; id < options_.max_local_participants; ++id) {
+      const int meta = 7400 + 250 * options_.domain_id + 10 + 2 * static_cast<int>(id);
+      const auto taken = [](int port) {
+        return access(("/dev/shm/fastrtps_port" + std::to_string(port)).c_str(), F_OK) == 0;
+      };
+      const std::string lock = "/tmp/spheres_hil_d" + std::to_string(options_.domain_id) + "_id" + std::to_string(id) + ".lock";
+      const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+      if (fd < 0) continue;
+      if (flock(fd, LOCK_EX | LOCK_NB) != 0 || taken(meta) || taken(meta + 1)) {
+        close(fd);
+        continue;
+      }
+      id_lock_fd_ = fd;
+      qos_.wire_protocol().participant_id = static_cast<std::int32_t>(id);
+      break;
+    }
+  }
   listener_ = std::make_unique<Listener>();
   std::string failure;
   at_normal_priority([&] {
@@ -454,13 +487,17 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   });
   if (!failure.empty()) {
     release();  // a throwing constructor runs no destructor: free what exists
+    if (id_lock_fd_ >= 0) close(id_lock_fd_);
     std::string where = "domain " + std::to_string(options_.domain_id) + ", " + transport_name(options_.transport);
     if (!options_.interface_address.empty()) where += ", interface " + options_.interface_address;
     throw std::runtime_error("spheres::hil: " + failure + " (" + where + ")");
   }
 }
 
-Participant::~Participant() { release(); }
+Participant::~Participant() {
+  release();
+  if (id_lock_fd_ >= 0) close(id_lock_fd_);  // after the participant (and its ports) are gone
+}
 
 void Participant::release() {
   if (!participant_) return;

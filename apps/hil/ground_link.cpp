@@ -14,7 +14,8 @@ GroundLink::GroundLink(hil::Participant& participant)
     : grants_(participant, hil::kGround, bell_),
       radio_rx_(participant, hil::kGround, bell_),
       radio_tx_(participant, hil::kGround),
-      report_(participant, hil::kGround) {}
+      report_(participant, hil::kGround),
+      plant_(participant, hil::kPlant) {}
 
 bool GroundLink::send(const hal::RadioPacket& packet) {
   hal::RadioPacket p = packet;
@@ -89,6 +90,10 @@ bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& sto
       continue;
     }
     if (stop.load()) return false;
+    if (plant_.gone()) {
+      error = "sphere_plant vanished (its heartbeat lapsed)";
+      return false;
+    }
     if (bell_.wait_for(std::chrono::milliseconds(100))) continue;
     if (now_ == 0) report(next_ms(), false);  // the first report may have preceded the plant's reader (exec_link.cpp)
     if (std::chrono::steady_clock::now() - quiet > std::chrono::seconds(30)) {
@@ -131,8 +136,8 @@ bool GroundLink::play_realtime(exec::GroundStation& station, const std::atomic<b
     now_ = std::max<hal::Millis>(0, (monotonic_ns() - epoch) / 1000000LL);
     station.tick(static_cast<double>(now_) * 1e-3);
     bell_.wait_for(std::chrono::milliseconds(1));
-    if (grants_.reader().matched() == 0 && now_ > 1000) {
-      error = "the plant is gone";
+    if (plant_.gone()) {
+      error = "sphere_plant vanished (its heartbeat lapsed)";
       return false;
     }
   }

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 
+#include "heartbeat.hpp"
 #include "inbox.hpp"
 #include "spheres/executive/ground_station.hpp"
 
@@ -33,6 +34,7 @@ class GroundLink final : public exec::GroundLink {
   Inbox<hil::Stream::radio_rx, 256> radio_rx_;
   Outbox<hil::Stream::radio_tx> radio_tx_;
   Outbox<hil::Stream::report> report_;
+  PeerWatch plant_;
   hal::Millis now_ = 0;
   hil::wire::RadioPacket sample_{};
 };

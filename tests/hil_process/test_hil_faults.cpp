@@ -1,0 +1,181 @@
+// Liveliness and faults of the HIL processes (issue 10 item 6), each process started and stopped
+// by its PID: kill -9 of one sphere_exec in lockstep ends the run with a clear message and exit 1
+// (never a hang); in real time the other sphere's sys.fAlive and the plant's valve watchdog see it
+// within 500 ms and a restarted executive rejoins powered off and takes a power on; kill -9 of the
+// plant makes every executive close its valves, say so and exit non-zero; what a killed process
+// left in /dev/shm is cleaned at the next start. Bounds on the timings measured here are the
+// issue's acceptance figures (lease 300 ms + one 100 ms status period), not speed claims.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "../hil/hil_fixtures.hpp"
+#include "process.hpp"
+#include "shm_cleanup.hpp"
+#include "spheres/hil/participant.hpp"
+
+namespace fs = std::filesystem;
+using namespace spheres;
+using namespace spheres::test;
+
+namespace {
+
+const std::string kData = SPHERES_TEST_DATA_DIR;
+const std::string kConfig = SPHERES_SOURCE_CONFIG_DIR;
+const std::string kPlant = SPHERE_PLANT_EXE, kExec = SPHERE_EXEC_EXE, kCtl = SPHERE_CTL_EXE;
+using Clock = std::chrono::steady_clock;
+
+std::string scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("spheres_hil_faults_" + std::to_string(getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+/// Polls `f` every 5 ms for up to `timeout`; the time it took, or -1 s.
+template <class F>
+double seconds_until(F f, std::chrono::milliseconds timeout) {
+  const auto t0 = Clock::now();
+  while (Clock::now() - t0 < timeout) {
+    if (f()) return std::chrono::duration<double>(Clock::now() - t0).count();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return -1.0;
+}
+
+bool contains(const std::string& file, const std::string& text) { return read_file(file).find(text) != std::string::npos; }
+
+struct Session {
+  std::string dir;
+  std::vector<Proc*> all;
+  Proc plant, exec1, exec2, ctl;
+  ~Session() {  // whatever a failed check left running: by PID only
+    for (Proc* p : all) kill_and_reap(*p);
+  }
+  void start(const std::string& table, int domain, bool realtime, int spheres) {
+    hilnode::clean_stale_shm("/dev/shm", 0.0);  // as sphere_hil (or sphere_plant --clean-shm) does first
+    const std::string d = std::to_string(domain);
+    std::vector<std::string> rt;
+    if (realtime) rt.push_back("--realtime");
+    auto with = [&](std::vector<std::string> a) {
+      a.insert(a.end(), rt.begin(), rt.end());
+      return a;
+    };
+    plant = spawn(with({kPlant, table, "--out", dir + "/out", "--domain", d}), dir + "/plant.out", dir + "/plant.err");
+    exec1 = spawn(with({kExec, table, "--sphere", "1", "--domain", d}), dir + "/e1.out", dir + "/e1.err");
+    if (spheres > 1) exec2 = spawn(with({kExec, table, "--sphere", "2", "--domain", d}), dir + "/e2.out", dir + "/e2.err");
+    ctl = spawn(with({kCtl, "--script", table, "--domain", d}), dir + "/ctl.out", dir + "/ctl.err");
+    all = {&plant, &exec1, &exec2, &ctl};
+  }
+};
+
+}  // namespace
+
+TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear message and exit 1", "[hil][process][faults]") {
+  const auto before = fastdds_shm_files();
+  Session s;
+  s.dir = scratch("lockstep_kill");
+  s.start(kConfig + "/tests/example2_formation.yaml", 110, false, 2);
+  // Under way: the plant is past its first seconds of flight (its progress is in the CSVs).
+  REQUIRE(seconds_until([&] { return fs::exists(s.dir + "/out/sphere1_test1_1.csv"); }, std::chrono::seconds(30)) >= 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(s.exec1.pid, SIGKILL);
+  REQUIRE(wait_for(s.exec1, std::chrono::seconds(5)));
+  const auto t0 = Clock::now();
+  REQUIRE(wait_for(s.plant, std::chrono::seconds(15)));
+  const double plant_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  INFO(read_file(s.dir + "/plant.err"));
+  CHECK(s.plant.status == 1);
+  CHECK(plant_s < 5.0);
+  CHECK(contains(s.dir + "/plant.err", "sphere 1's executive vanished"));
+  CHECK(contains(s.dir + "/out/summary.json", "\"exit_code\": 1"));
+  // The others end on their own once the plant is gone (the end of the run, or its heartbeat).
+  CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
+  CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
+  // The killed executive left its segments; the next start cleans them (shm_cleanup.hpp).
+  CHECK(fastdds_shm_files() != before);
+  hilnode::clean_stale_shm("/dev/shm", 0.0);
+  CHECK(fastdds_shm_files() == before);
+}
+
+TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valves closed, and it rejoins",
+          "[hil][process][faults]") {
+  Session s;
+  s.dir = scratch("realtime_kill");
+  const std::string table = kData + "/hil_rejoin.yaml";
+  s.start(table, 111, true, 2);
+  // The test watches sphere 2's status (sys.fAlive) and sphere 1's, as sphere_ctl would.
+  hil::ParticipantOptions po;
+  po.domain_id = 111;
+  po.name = "test_watch";
+  hil::Participant watch(po);
+  hil::Reader<hil::Stream::status> status2(watch, 2), status1(watch, 1);
+  std::uint8_t alive2 = 0;
+  int phase1 = -1;
+  auto poll = [&] {
+    hil::wire::Status st;
+    while (status2.take_one(st)) alive2 = st.alive_mask();
+    while (status1.take_one(st)) phase1 = st.phase();
+  };
+  // Sphere 2 hears sphere 1's heartbeat once both fly.
+  REQUIRE(seconds_until([&] { poll(); return (alive2 & 0x2) != 0; }, std::chrono::seconds(20)) >= 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // in the test (begins at 1.5 s)
+  kill(s.exec1.pid, SIGKILL);
+  // Both clocks run from the kill: sphere 2's sys.fAlive, and the plant's valve watchdog.
+  const auto killed = Clock::now();
+  double dead_s = -1, valves_s = -1;
+  while (Clock::now() - killed < std::chrono::seconds(5) && (dead_s < 0 || valves_s < 0)) {
+    poll();
+    const double t = std::chrono::duration<double>(Clock::now() - killed).count();
+    if (dead_s < 0 && (alive2 & 0x2) == 0) dead_s = t;
+    if (valves_s < 0 && contains(s.dir + "/plant.err", "sphere 1's heartbeat lapsed")) valves_s = t;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  INFO("sphere 2 saw sphere 1 dead after " << dead_s << " s; the plant closed its valves after " << valves_s << " s");
+  INFO(read_file(s.dir + "/plant.err"));
+  CHECK(dead_s >= 0);
+  CHECK(dead_s <= 0.5);
+  CHECK(valves_s >= 0);
+  CHECK(valves_s <= 0.5);
+  REQUIRE(wait_for(s.exec1, std::chrono::seconds(5)));
+  // Restarted: back within a second (the plant gives it the epoch), powered off until the
+  // ground's power on at 6 s, which it takes.
+  s.exec1 = spawn({kExec, table, "--sphere", "1", "--domain", "111", "--realtime"}, s.dir + "/e1b.out", s.dir + "/e1b.err");
+  const double back_s =
+      seconds_until([&] { return contains(s.dir + "/plant.err", "sphere 1 is back"); }, std::chrono::seconds(10));
+  INFO("rejoined after " << back_s << " s");
+  CHECK(back_s >= 0);
+  CHECK(back_s <= 1.0);
+  CHECK(seconds_until([&] { poll(); return (alive2 & 0x2) != 0; }, std::chrono::seconds(2)) >= 0);
+  CHECK(seconds_until([&] { poll(); return phase1 == 0; }, std::chrono::seconds(2)) >= 0);  // powered off
+  CHECK(seconds_until([&] { poll(); return phase1 > 0; }, std::chrono::seconds(8)) >= 0);   // power on at 6 s
+  // The run ends at its duration limit; sphere 1 lost its test: exit 1, every process ends.
+  REQUIRE(wait_for(s.plant, std::chrono::seconds(20)));
+  CHECK(s.plant.status == 1);
+  CHECK(wait_for(s.exec1, std::chrono::seconds(15)));
+  CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
+  CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
+}
+
+TEST_CASE("real time: kill -9 of sphere_plant makes every executive close its valves, say so and exit 1",
+          "[hil][process][faults]") {
+  Session s;
+  s.dir = scratch("plant_kill");
+  s.start(kData + "/hil_rejoin.yaml", 112, true, 2);
+  REQUIRE(seconds_until([&] { return fs::exists(s.dir + "/out/sphere1_test1_1.csv"); }, std::chrono::seconds(30)) >= 0);
+  kill(s.plant.pid, SIGKILL);
+  REQUIRE(wait_for(s.plant, std::chrono::seconds(5)));
+  const auto t0 = Clock::now();
+  REQUIRE(wait_for(s.exec1, std::chrono::seconds(10)));
+  REQUIRE(wait_for(s.exec2, std::chrono::seconds(10)));
+  const double exit_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  INFO(read_file(s.dir + "/e1.err") + read_file(s.dir + "/e2.err"));
+  CHECK(s.exec1.status == 1);
+  CHECK(s.exec2.status == 1);
+  CHECK(exit_s < 2.0);
+  CHECK(contains(s.dir + "/e1.err", "valves closed"));
+  CHECK(contains(s.dir + "/e2.err", "valves closed"));
+  CHECK(wait_for(s.ctl, std::chrono::seconds(10)));
+  CHECK(s.ctl.status == 1);
+  hilnode::clean_stale_shm("/dev/shm", 0.0);
+}
