@@ -20,7 +20,7 @@ GroundLink::GroundLink(hil::Participant& participant)
 bool GroundLink::send(const hal::RadioPacket& packet) {
   hal::RadioPacket p = packet;
   p.from = 0;
-  if (!hil::to_wire(p, hil::Stamp{0, 0, now_}, sample_)) return false;
+  if (!hil::to_wire(p, hil::Stamp{0, 0, now_.load()}, sample_)) return false;
   return radio_tx_.write(sample_);
 }
 
@@ -40,9 +40,9 @@ bool GroundLink::wait_plant_gone(std::chrono::milliseconds timeout) {
 
 void GroundLink::report(hal::Millis next, bool last) {
   hil::wire::Report r;
-  r.reached_ms(now_);
+  r.reached_ms(now_.load());
   r.next_ms(next);
-  r.wake_until_ms(now_);
+  r.wake_until_ms(now_.load());
   r.radio_seq(radio_tx_.seq());
   r.done(true);
   r.last(last);
@@ -54,7 +54,7 @@ bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& sto
   auto next_ms = [&]() -> hal::Millis {
     const double at = station.next_due();
     if (!std::isfinite(at)) return hil::kNoNextAction;
-    hal::Millis t = std::max<hal::Millis>(now_ + 1, static_cast<hal::Millis>(std::floor(at * 1000.0)) - 2);
+    hal::Millis t = std::max<hal::Millis>(now_.load() + 1, static_cast<hal::Millis>(std::floor(at * 1000.0)) - 2);
     while (!(at <= static_cast<double>(t) * 1e-3 + 1e-9)) ++t;
     return t;
   };
@@ -68,19 +68,19 @@ bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& sto
       pending = g;
       have = true;
     }
-    if (have && pending.grant_until_ms() >= now_ && radio_rx_.last_seq() >= pending.radio_seq()) {
+    if (have && pending.grant_until_ms() >= now_.load() && radio_rx_.last_seq() >= pending.radio_seq()) {
       have = false;
       quiet = std::chrono::steady_clock::now();
-      while (now_ < pending.grant_until_ms()) {
+      while (now_.load() < pending.grant_until_ms()) {
         ++now_;
         hil::wire::RadioPacket w;
         while (const auto* front = radio_rx_.peek()) {
-          if (front->stamp_ms() > now_) break;
+          if (front->stamp_ms() > now_.load()) break;
           radio_rx_.pop(w);
           hal::RadioPacket p;
           if (hil::from_wire(w, p)) station.on_radio(p);
         }
-        station.tick(static_cast<double>(now_) * 1e-3);
+        station.tick(static_cast<double>(now_.load()) * 1e-3);
       }
       if (pending.end_of_run()) {
         report(hil::kNoNextAction, true);
@@ -95,7 +95,7 @@ bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& sto
       return false;
     }
     if (bell_.wait_for(std::chrono::milliseconds(100))) continue;
-    if (now_ == 0) report(next_ms(), false);  // the first report may have preceded the plant's reader (exec_link.cpp)
+    if (now_.load() == 0) report(next_ms(), false);  // the first report may have preceded the plant's reader (exec_link.cpp)
     if (std::chrono::steady_clock::now() - quiet > std::chrono::seconds(30)) {
       error = "no grant from sphere_plant for 30 s (plant gone?)";
       return false;
@@ -107,6 +107,7 @@ bool GroundLink::play_realtime(exec::GroundStation& station, const std::atomic<b
   std::int64_t epoch = 0;
   const auto start_wait = std::chrono::steady_clock::now();
   while (epoch == 0) {
+    if (leaving_.load()) return true;
     hil::wire::Grant g;
     while (grants_.pop(g))
       if (g.epoch_ns() != 0) epoch = g.epoch_ns();
@@ -123,7 +124,7 @@ bool GroundLink::play_realtime(exec::GroundStation& station, const std::atomic<b
     hil::wire::Grant g;
     bool end = false;
     while (grants_.pop(g)) end = end || g.end_of_run();
-    if (end) {
+    if (end || leaving_.load()) {
       report(hil::kNoNextAction, true);
       return true;
     }
@@ -133,8 +134,8 @@ bool GroundLink::play_realtime(exec::GroundStation& station, const std::atomic<b
       hal::RadioPacket p;
       if (hil::from_wire(w, p)) station.on_radio(p);
     }
-    now_ = std::max<hal::Millis>(0, (monotonic_ns() - epoch) / 1000000LL);
-    station.tick(static_cast<double>(now_) * 1e-3);
+    now_.store(std::max<hal::Millis>(0, (monotonic_ns() - epoch) / 1000000LL));
+    station.tick(static_cast<double>(now_.load()) * 1e-3);
     bell_.wait_for(std::chrono::milliseconds(1));
     if (plant_.gone()) {
       error = "sphere_plant vanished (its heartbeat lapsed)";

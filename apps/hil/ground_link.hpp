@@ -26,6 +26,10 @@ class GroundLink final : public exec::GroundLink {
   /// command when the shared monotonic clock reaches it, until the plant ends the run.
   bool play_realtime(exec::GroundStation& station, const std::atomic<bool>& stop, std::string& error);
   bool wait_plant_gone(std::chrono::milliseconds timeout);
+  /// The session's time as this node last saw it [ms] (any thread).
+  hal::Millis now_ms() const { return now_.load(); }
+  /// Ends play_realtime() from another thread (a panel that quits): it sends its last report.
+  void leave() { leaving_.store(true); }
 
  private:
   void report(hal::Millis next, bool last);
@@ -35,7 +39,8 @@ class GroundLink final : public exec::GroundLink {
   Outbox<hil::Stream::radio_tx> radio_tx_;
   Outbox<hil::Stream::report> report_;
   PeerWatch plant_;
-  hal::Millis now_ = 0;
+  std::atomic<hal::Millis> now_{0};
+  std::atomic<bool> leaving_{false};
   hil::wire::RadioPacket sample_{};
 };
 

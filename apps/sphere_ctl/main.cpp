@@ -1,13 +1,20 @@
 // sphere_ctl: the laptop control panel of Section 5.2 on the HIL wires (DESIGN.md §7).
+//   sphere_ctl [--domain D] [--transport shm|udp]
+//       the panel (panel.hpp) of a real-time session: type on, enable, begin T, abort, off [N];
+//       a live status line per sphere every second.
 //   sphere_ctl --script TABLE [--realtime] [--domain D] [--transport shm|udp]
-//       plays the table's ground script in lockstep with sphere_plant (what sphere_hil runs).
+//       plays the table's ground script in lockstep with sphere_plant (what sphere_hil runs), or
+//       in real time.
 // Exit codes: 0 the run ended, 1 the plant vanished, 2 bad input, 130/143 stopped by a signal.
 #include <cstdio>
 #include <exception>
 
 #include <fmt/core.h>
 
+#include <iostream>
+
 #include "ground_link.hpp"
+#include "panel.hpp"
 #include "node_options.hpp"
 #include "spheres/config/yaml_node.hpp"
 #include "spheres/executive/flight_software.hpp"
@@ -19,8 +26,7 @@ int main(int argc, char** argv) {
   double wait_peers = 20.0;
   bool realtime = false;
   hilnode::WireOptions wires;
-  app.add_option("--script", script, "play this maneuver table's ground script in lockstep with sphere_plant")
-      ->required()
+  app.add_option("--script", script, "play this maneuver table's ground script (else: the interactive panel)")
       ->check(CLI::ExistingFile);
   app.add_flag("--realtime", realtime, "play the script in real time (sphere_plant --realtime)");
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
@@ -33,6 +39,11 @@ int main(int argc, char** argv) {
   }
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
   try {
+    if (script.empty()) {
+      hil::Participant participant(wires.participant("sphere_ctl panel"));
+      const int rc = hilnode::run_panel(participant, std::cin, stop, wait_peers);
+      return stop.load() ? 128 + hilnode::stop_signal() : rc;
+    }
     const config::Node root = config::Node::load_file(script);
     exec::FlightSoftware flight(root);
     hil::Participant participant(wires.participant("sphere_ctl"));

@@ -517,6 +517,9 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
   }
   GroundNode ground(participant, plant, bell);
   plant.set_ground_listener(&ground);
+  // Real time: commands act when they arrive, from the first (a panel may type before the start).
+  for (auto& s : spheres) s->live = opt.realtime;
+  ground.live = opt.realtime;
 
   std::vector<std::unique_ptr<exec::CsvSink>> csv;
   if (!opt.out_dir.empty()) {
@@ -619,7 +622,6 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     // up after a stall; commands act as they arrive; a sphere whose heartbeat lapses gets its
     // valves closed (the watchdog of a real propulsion board) until it is back.
     for (auto& s : spheres) {
-      s->live = true;
       s->valves.set_latency(&s->valve_latency);  // timed on arrival, not when the tick takes it
       // A restarted executive's writers count from 1 again: a new incarnation, not repeats.
       s->valves.allow_restart(true);
@@ -631,7 +633,6 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
       s->status_in.allow_restart(true);
       s->ready_seen = false;
     }
-    ground.live = true;
     const std::int64_t epoch = monotonic_ns() + 300000000LL;  // everyone ready to start on it
     for (auto& s : spheres) s->send_grant(0, false, epoch);
     ground.send_grant(0, false, epoch);

@@ -23,8 +23,10 @@ struct Proc {
   int status = -1;  ///< exit code, or 128 + signal
 };
 
-/// Starts argv with stdout and stderr into files (appending nothing: truncated first).
-inline Proc spawn(const std::vector<std::string>& argv, const std::string& out_file, const std::string& err_file) {
+/// Starts argv with stdout and stderr into files (appending nothing: truncated first), and stdin
+/// from `in_file` when given.
+inline Proc spawn(const std::vector<std::string>& argv, const std::string& out_file, const std::string& err_file,
+                  const std::string& in_file = "") {
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
@@ -34,6 +36,10 @@ inline Proc spawn(const std::vector<std::string>& argv, const std::string& out_f
     const int e = open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (o >= 0) dup2(o, 1);
     if (e >= 0) dup2(e, 2);
+    if (!in_file.empty()) {
+      const int i = open(in_file.c_str(), O_RDONLY);
+      if (i >= 0) dup2(i, 0);
+    }
     execv(args[0], args.data());
     _exit(127);
   }

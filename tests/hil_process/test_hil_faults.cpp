@@ -8,10 +8,12 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
 
 #include "../hil/hil_fixtures.hpp"
 #include "process.hpp"
 #include "shm_cleanup.hpp"
+#include "spheres/executive/telemetry.hpp"
 #include "spheres/hil/participant.hpp"
 
 namespace fs = std::filesystem;
@@ -178,4 +180,45 @@ TEST_CASE("real time: kill -9 of sphere_plant makes every executive close its va
   CHECK(wait_for(s.ctl, std::chrono::seconds(10)));
   CHECK(s.ctl.status == 1);
   hilnode::clean_stale_shm("/dev/shm", 0.0);
+}
+
+TEST_CASE("the sphere_ctl panel powers on the sphere it names, and shows each sphere's status line",
+          "[hil][process][panel]") {
+  Session s;
+  s.dir = scratch("panel");
+  const std::string table = kData + "/hil_rejoin.yaml";
+  hilnode::clean_stale_shm("/dev/shm", 0.0);
+  s.plant = spawn({kPlant, table, "--out", s.dir + "/out", "--domain", "114", "--realtime"}, s.dir + "/plant.out",
+                  s.dir + "/plant.err");
+  s.exec1 = spawn({kExec, table, "--sphere", "1", "--domain", "114", "--realtime"}, s.dir + "/e1.out", s.dir + "/e1.err");
+  s.exec2 = spawn({kExec, table, "--sphere", "2", "--domain", "114", "--realtime"}, s.dir + "/e2.out", s.dir + "/e2.err");
+  std::ofstream(s.dir + "/commands.txt") << "on 1\nbogus\nbegin\n";
+  s.ctl = spawn({kCtl, "--domain", "114"}, s.dir + "/ctl.out", s.dir + "/ctl.err", s.dir + "/commands.txt");
+  s.all = {&s.plant, &s.exec1, &s.exec2, &s.ctl};
+  hil::ParticipantOptions po;
+  po.domain_id = 114;
+  po.name = "test_watch";
+  hil::Participant watch(po);
+  hil::Reader<hil::Stream::status> status1(watch, 1), status2(watch, 2);
+  int phase1 = -1, phase2 = -1;
+  const double on_s = seconds_until(
+      [&] {
+        hil::wire::Status st;
+        while (status1.take_one(st)) phase1 = st.phase();
+        while (status2.take_one(st)) phase2 = st.phase();
+        return phase1 > 0;
+      },
+      std::chrono::seconds(20));
+  INFO(read_file(s.dir + "/ctl.out") + read_file(s.dir + "/ctl.err") + read_file(s.dir + "/plant.err"));
+  CHECK(on_s >= 0);
+  CHECK(phase1 == static_cast<int>(exec::Phase::Idle));
+  CHECK(phase2 == static_cast<int>(exec::Phase::Off));  // only sphere 1 was named
+  REQUIRE(wait_for(s.ctl, std::chrono::seconds(10)));   // end of its input: the panel leaves
+  CHECK(s.ctl.status == 0);
+  CHECK(contains(s.dir + "/ctl.out", "sent: on 1"));
+  CHECK(contains(s.dir + "/ctl.err", "unknown command 'bogus'"));
+  CHECK(contains(s.dir + "/ctl.err", "begin needs a test number"));
+  REQUIRE(wait_for(s.plant, std::chrono::seconds(20)));  // the table's 8 s duration limit
+  CHECK(wait_for(s.exec1, std::chrono::seconds(15)));
+  CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
 }

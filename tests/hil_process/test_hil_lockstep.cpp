@@ -137,3 +137,19 @@ TEST_CASE("sphere_hil run refuses a bad table before it starts any process", "[h
   CHECK(err.find("bad.yaml") != std::string::npos);
   CHECK(started_pids(err).empty());
 }
+
+TEST_CASE("sphere_hil run --realtime flies example 1 to its end on the plant's clock", "[hil][process][realtime]") {
+  const std::string base = scratch("realtime");
+  const int rc = run({kHil, "run", kConfig + "/tests/example1_waypoints.yaml", "--out", base + "/out", "--quiet",
+                      "--realtime", "--domain", "109"},
+                     base + "/o.txt", base + "/e.txt", kRunTimeout);
+  INFO(read_file(base + "/e.txt"));
+  REQUIRE(rc == 0);
+  const std::string summary = read_file(base + "/out/summary.json");
+  CHECK(summary.find("\"scheduler\": \"hil-realtime\"") != std::string::npos);
+  CHECK(summary.find("\"completed\": true") != std::string::npos);
+  // The latency figures exist (their values are figures for the note, not assertions).
+  CHECK(summary.find("\"event_latency_us\"") != std::string::npos);
+  CHECK(summary.find("\"valve_latency_us\"") != std::string::npos);
+  CHECK(read_file(base + "/out/sphere1_test1_1.csv").size() > 1000);
+}
