@@ -595,6 +595,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     }
   };
   std::uint64_t stops = 0;
+  Millis last_stop = -1;
   auto progress = [&](Millis now, const char* mode) {
     if (!opt.progress) return;
     const auto w = std::chrono::steady_clock::now();
@@ -697,7 +698,8 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
       if (ground.sync.granted < P) ground.send_grant(P, false);
     }
     if (blocked) {
-      ++stops;
+      if (P != last_stop) ++stops;  // a distinct millisecond at which the plant had to wait
+      last_stop = P;
       // A blocking node whose heartbeat lapsed will never report: end the run now, not after the timeout.
       for (auto& s : spheres)
         if (s->sync.reached < P && s->sync.known_until() <= P && !s->alive()) {
