@@ -38,7 +38,7 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/spheres DESTINATION ${CMAKE_INST
 install(EXPORT spheresTargets NAMESPACE spheres:: DESTINATION ${SPHERES_INSTALL_CMAKEDIR})
 
 # Apps (whichever exist).
-foreach(_app sphere_sim sphere_exec sphere_plant sphere_ctl sphere_calibrate)
+foreach(_app sphere_sim sphere_exec sphere_plant sphere_ctl sphere_hil sphere_calibrate)
   if(TARGET ${_app})
     install(TARGETS ${_app} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()
