@@ -10,7 +10,6 @@
 #include <chrono>
 #include <fstream>
 #include <iterator>
-#include <regex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -91,10 +90,18 @@ inline bool pid_alive(pid_t pid) { return kill(pid, 0) == 0 || errno == EPERM; }
 
 /// "started <name> (pid N)" lines sphere_hil writes to stderr: the PIDs of its children.
 inline std::vector<pid_t> started_pids(const std::string& err) {
+  // Parsed by hand: std::regex trips GCC 12's -Wmaybe-uninitialized under the sanitizers.
   std::vector<pid_t> out;
-  const std::regex re("started [^\\n]* \\(pid ([0-9]+)\\)");
-  for (auto it = std::sregex_iterator(err.begin(), err.end(), re); it != std::sregex_iterator(); ++it)
-    out.push_back(static_cast<pid_t>(std::stol((*it)[1].str())));
+  std::size_t at = 0;
+  while ((at = err.find("started ", at)) != std::string::npos) {
+    const std::size_t eol = err.find('\n', at);
+    const std::size_t pid = err.find("(pid ", at);
+    at += 8;
+    if (pid == std::string::npos || (eol != std::string::npos && pid > eol)) continue;
+    std::size_t i = pid + 5, n = 0;
+    while (i + n < err.size() && err[i + n] >= '0' && err[i + n] <= '9') ++n;
+    if (n > 0 && i + n < err.size() && err[i + n] == ')') out.push_back(static_cast<pid_t>(std::stol(err.substr(i, n))));
+  }
   return out;
 }
 
