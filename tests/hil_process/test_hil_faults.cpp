@@ -157,6 +157,7 @@ TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valve
   CHECK(wait_for(s.exec1, std::chrono::seconds(15)));
   CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
   CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
+  hilnode::clean_stale_shm("/dev/shm", 0.0);  // what the killed executive left
 }
 
 TEST_CASE("real time: kill -9 of sphere_plant makes every executive close its valves, say so and exit 1",
