@@ -47,8 +47,9 @@ build() {  # build DIR [cmake args...]
   cmake --build "$dir" -j "$JOBS"
 }
 
-run_tests() {  # run_tests DIR
-  ctest --test-dir "$1" --output-on-failure -j "$JOBS"
+run_tests() {  # run_tests DIR [ctest args...]
+  local dir="$1"; shift
+  ctest --test-dir "$dir" --output-on-failure -j "$JOBS" "$@"
 }
 
 case "${1:-}" in
@@ -67,8 +68,10 @@ case "${1:-}" in
   asan)
     install_deps
     build build-asan -DSPHERES_SANITIZE=ON
+    # The 31 s real-time HIL flight runs in the normal suite only: under the sanitizers it shows
+    # nothing the other HIL process tests do not, and CI must stay under 20 minutes.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      run_tests build-asan
+      run_tests build-asan -E "realtime flies example 1"
     ;;
   *)
     echo "usage: cmake/spheres.sh main|test|asan|deps" >&2

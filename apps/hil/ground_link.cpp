@@ -10,12 +10,12 @@
 
 namespace spheres::hilnode {
 
-GroundLink::GroundLink(hil::Participant& participant)
+GroundLink::GroundLink(hil::Participant& participant, bool realtime)
     : grants_(participant, hil::kGround, bell_),
       radio_rx_(participant, hil::kGround, bell_),
       radio_tx_(participant, hil::kGround),
       report_(participant, hil::kGround),
-      plant_(participant, hil::kPlant) {}
+      plant_(participant, hil::kPlant, realtime ? hil::kHeartbeatLeaseMs : kLockstepLeaseMs) {}
 
 bool GroundLink::send(const hal::RadioPacket& packet) {
   hal::RadioPacket p = packet;

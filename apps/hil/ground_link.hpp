@@ -15,7 +15,8 @@ namespace spheres::hilnode {
 
 class GroundLink final : public exec::GroundLink {
  public:
-  explicit GroundLink(hil::Participant& participant);
+  /// `realtime`: watch the plant's heartbeat with the real-time lease, else the lockstep one.
+  explicit GroundLink(hil::Participant& participant, bool realtime = false);
   bool send(const hal::RadioPacket& packet) override;
 
   bool wait_plant(std::chrono::milliseconds timeout);

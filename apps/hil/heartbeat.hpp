@@ -13,6 +13,9 @@
 
 namespace spheres::hilnode {
 
+/// Lockstep: a heartbeat older than this counts as lapsed (PeerWatch).
+constexpr std::int32_t kLockstepLeaseMs = 2000;
+
 class HeartbeatThread {
  public:
   /// `onboard_ms` (may be null) is read for each heartbeat's time stamp.
@@ -50,13 +53,17 @@ class HeartbeatThread {
 /// gone() is true once it was alive and is not.
 class PeerWatch {
  public:
-  PeerWatch(hil::Participant& participant, int node)
-      : reader_(participant, node, [this](const hil::wire::Heartbeat&) {
+  /// `lease_ms`: the age at which a heartbeat counts as lapsed. Real time uses the 300 ms lease; a
+  /// lockstep session, whose processes are busy on every core by design (and slower still under
+  /// the sanitizers), kLockstepLeaseMs, so that a starved heartbeat thread is not taken for a death.
+  explicit PeerWatch(hil::Participant& participant, int node, std::int32_t lease_ms = hil::kHeartbeatLeaseMs)
+      : lease_ns_(static_cast<std::int64_t>(lease_ms) * 1000000LL),
+        reader_(participant, node, [this](const hil::wire::Heartbeat&) {
           last_ns_.store(monotonic_ns(), std::memory_order_release);
         }) {}
   bool alive() const {
     const std::int64_t last = last_ns_.load(std::memory_order_acquire);
-    return last != 0 && monotonic_ns() - last <= static_cast<std::int64_t>(hil::kHeartbeatLeaseMs) * 1000000LL;
+    return last != 0 && monotonic_ns() - last <= lease_ns_;
   }
   bool gone() {
     const bool a = alive();
@@ -67,6 +74,7 @@ class PeerWatch {
   void reset() { seen_ = false; }
 
  private:
+  std::int64_t lease_ns_;
   std::atomic<std::int64_t> last_ns_{0};
   bool seen_ = false;
   hil::Reader<hil::Stream::heartbeat> reader_;  // last: delivers as soon as it exists

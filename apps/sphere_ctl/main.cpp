@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
     const config::Node root = config::Node::load_file(script);
     exec::FlightSoftware flight(root);
     hil::Participant participant(wires.participant("sphere_ctl"));
-    hilnode::GroundLink link(participant);
+    hilnode::GroundLink link(participant, realtime);
     exec::GroundStation station(exec::ground_schedule(flight.plan()), link, flight.plan().participants());
     if (!link.wait_plant(std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0)))) {
       fmt::print(stderr, "sphere_ctl: no sphere_plant on domain {} within {} s\n", wires.domain, wait_peers);

@@ -67,7 +67,7 @@ const char* phase_of(int p) {
 }  // namespace
 
 int run_panel(hil::Participant& participant, std::istream& in, const std::atomic<bool>& stop, double wait_peers_s) {
-  GroundLink link(participant);
+  GroundLink link(participant, true);
   std::array<std::unique_ptr<hil::Reader<hil::Stream::status>>, hal::kMaxSpheres + 1> status{};
   std::array<std::unique_ptr<PeerWatch>, hal::kMaxSpheres + 1> alive{};
   for (int k = 1; k <= hal::kMaxSpheres; ++k) {

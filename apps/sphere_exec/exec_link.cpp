@@ -19,7 +19,7 @@ ExecLink::ExecLink(hil::Participant& participant, int sphere)
       ir_flash_(participant, sphere),
       radio_tx_(participant, sphere),
       report_(participant, sphere),
-      plant_(participant, hil::kPlant) {}
+      plant_(participant, hil::kPlant, kLockstepLeaseMs) {}
 
 void ExecLink::attach(const exec::Vehicle& vehicle, const exec::LockstepScheduler& scheduler) {
   vehicle_ = &vehicle;

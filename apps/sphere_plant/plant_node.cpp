@@ -176,7 +176,7 @@ struct RowJudge {
 
 /// One sphere as the plant sees it over the wires: its events out, its commands in.
 struct SphereNode final : hal::HardwareListener {
-  SphereNode(hil::Participant& p, plant::Plant& plant_, int id_, Doorbell& bell)
+  SphereNode(hil::Participant& p, plant::Plant& plant_, int id_, Doorbell& bell, bool realtime)
       : id(id_),
         plant(plant_),
         imu(p, id),
@@ -192,7 +192,7 @@ struct SphereNode final : hal::HardwareListener {
         telemetry(p, id, bell),
         summary(p, id, bell),
         status_in(p, id, bell),
-        heartbeat(p, id) {}
+        heartbeat(p, id, realtime ? hil::kHeartbeatLeaseMs : kLockstepLeaseMs) {}
 
   int id;
   plant::Plant& plant;
@@ -512,7 +512,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
   Doorbell bell;
   std::vector<std::unique_ptr<SphereNode>> spheres;
   for (const plant::SphereSetup& s : scenario.spheres) {
-    spheres.push_back(std::make_unique<SphereNode>(participant, plant, s.id, bell));
+    spheres.push_back(std::make_unique<SphereNode>(participant, plant, s.id, bell, opt.realtime));
     plant.hardware(s.id).set_listener(spheres.back().get());
   }
   GroundNode ground(participant, plant, bell);
@@ -757,7 +757,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     if (all) break;
     const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - end_wait).count();
     // Stopped, or a node is gone: the others were told and may be gone too; keep what came.
-    if ((stopping() || !lost.empty()) && waited > 2.0) break;
+    if ((stopping() || !lost.empty()) && waited > 1.0) break;
     if (waited > opt.node_timeout_s)
       throw std::runtime_error("the nodes did not finish within " + std::to_string(static_cast<int>(opt.node_timeout_s)) +
                                " s of the end of the run");

@@ -1,6 +1,6 @@
 // Liveliness and faults of the HIL processes (issue 10 item 6), each process started and stopped
 // by its PID: kill -9 of one sphere_exec in lockstep ends the run with a clear message and exit 1
-// (never a hang); in real time the other sphere's sys.fAlive and the plant's valve watchdog see it
+// (never a hang; the lockstep judges heartbeats with a 2 s lease, its processes being busy); in real time the other sphere's sys.fAlive and the plant's valve watchdog see it
 // within 500 ms and a restarted executive rejoins powered off and takes a power on; kill -9 of the
 // plant makes every executive close its valves, say so and exit non-zero; what a killed process
 // left in /dev/shm is cleaned at the next start. Bounds on the timings measured here are the
@@ -88,7 +88,7 @@ TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear mess
   const double plant_s = std::chrono::duration<double>(Clock::now() - t0).count();
   INFO(read_file(s.dir + "/plant.err"));
   CHECK(s.plant.status == 1);
-  CHECK(plant_s < 5.0);
+  CHECK(plant_s < 8.0);  // the lockstep lease (2 s, heartbeat.hpp) and 1 s for the others' last words
   CHECK(contains(s.dir + "/plant.err", "sphere 1's executive vanished"));
   CHECK(contains(s.dir + "/out/summary.json", "\"exit_code\": 1"));
   // The others end on their own once the plant is gone (the end of the run, or its heartbeat).
