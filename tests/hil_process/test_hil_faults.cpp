@@ -214,7 +214,7 @@ TEST_CASE("the sphere_ctl panel powers on the sphere it names, and shows each sp
   CHECK(on_s >= 0);
   CHECK(phase1 == static_cast<int>(exec::Phase::Idle));
   CHECK(phase2 == static_cast<int>(exec::Phase::Off));  // only sphere 1 was named
-  REQUIRE(wait_for(s.ctl, std::chrono::seconds(10)));   // end of its input: the panel leaves
+  REQUIRE(wait_for(s.ctl, std::chrono::seconds(30)));  // it keeps watching until the run (8 s) ends
   CHECK(s.ctl.status == 0);
   CHECK(contains(s.dir + "/ctl.out", "sent: on 1"));
   CHECK(contains(s.dir + "/ctl.err", "unknown command 'bogus'"));
