@@ -64,6 +64,15 @@ void add_wire_options(CLI::App& app, WireOptions& o) {
   });
 }
 
+std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return std::nullopt;
+}
+
 const std::atomic<bool>& install_stop_signals() {
   struct sigaction sa {};
   sa.sa_handler = on_stop_signal;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <atomic>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,10 @@ struct WireOptions {
 /// --peer without --transport udp, --peer without --interface, or an address that is not a unicast
 /// IPv4 address a.b.c.d is a CLI::ValidationError naming the option and the value.
 void add_wire_options(CLI::App& app, WireOptions& o);
+
+/// Parses the command line: nothing when the program should go on, else its exit code (0 after
+/// --help, 2 for a bad command line, CLI11's message printed).
+std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv);
 
 /// Installs SIGINT/SIGTERM handlers that only set the returned flag (async-signal-safe) and
 /// ignores SIGPIPE. The flag is the one process-wide object here: a signal handler has no other

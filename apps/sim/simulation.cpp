@@ -33,15 +33,6 @@ std::string fmt_m(double metres) {
   return buf;
 }
 
-State to_state(const plant::BodyState& b) {
-  State s;
-  s.position = b.position;
-  s.velocity = b.velocity;
-  s.attitude = b.attitude;
-  s.rate = b.rate;
-  return s;
-}
-
 }  // namespace
 
 struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
@@ -103,7 +94,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     const hal::Millis now = plant->tick();
     for (std::size_t i = 0; i < vehicles.size(); ++i) {
       const int id = vehicles[i]->sphere_id();
-      const State t = to_state(plant->truth(id));
+      const State t = plant->truth(id).state();
       truth->record(id, now, t.to_array());
       Stats& st = stats[i];
       const exec::VehicleStatus vs = vehicles[i]->status();

@@ -31,12 +31,7 @@ int main(int argc, char** argv) {
   app.add_flag("--realtime", realtime, "play the script in real time (sphere_plant --realtime)");
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
   hilnode::add_wire_options(app, wires);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
+  if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
   try {
     if (script.empty()) {

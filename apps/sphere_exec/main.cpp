@@ -245,12 +245,7 @@ int main(int argc, char** argv) {
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
   app.add_flag("--realtime", realtime, "real-time scheduler on the plant's clock (the plant runs --realtime too)");
   hilnode::add_wire_options(app, wires);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
+  if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   try {
     return run(table, sphere, wires, wait_peers, realtime);
   } catch (const config::ConfigError& e) {

@@ -149,12 +149,7 @@ int main(int argc, char** argv) {
   cmd->add_flag("--quiet", o.quiet, "no progress");
   cmd->add_flag("--realtime", o.realtime, "the plant ticks at 1 kHz by the wall clock, the executives in real time");
   hilnode::add_wire_options(*cmd, o.wires);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
+  if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) o.seed = seed;
   try {
     return run(o);

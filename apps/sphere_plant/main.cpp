@@ -34,12 +34,7 @@ int main(int argc, char** argv) {
   app.add_flag("--clean-shm", clean_shm, "first remove what a session killed hard left in /dev/shm (start the plant before the others)");
   app.add_flag("--realtime", opt.realtime, "tick at 1 kHz by the wall clock (the executives run --realtime too)");
   hilnode::add_wire_options(app, wires);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
+  if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) opt.seed = seed;
   opt.stop = &hilnode::install_stop_signals();
   try {

@@ -286,12 +286,7 @@ struct SphereNode final : hal::HardwareListener {
     hil::wire::Truth t;
     t.stamp_ms(plant.tick());
     t.time(plant.time());
-    State s;
-    s.position = b.position;
-    s.velocity = b.velocity;
-    s.attitude = b.attitude;
-    s.rate = b.rate;
-    t.state(s.to_array());
+    t.state(b.state().to_array());
     t.touched_wall(touched_wall);
     t.valve_open_seconds(plant.thrusters(id).total_valve_open_seconds());
     truth.write(t);
@@ -475,15 +470,6 @@ struct GroundNode final : hal::HardwareListener {
   }
 };
 
-State to_state(const plant::BodyState& b) {
-  State s;
-  s.position = b.position;
-  s.velocity = b.velocity;
-  s.attitude = b.attitude;
-  s.rate = b.rate;
-  return s;
-}
-
 sim::TaskTiming timing_of(const char* name, const hil::wire::TaskFigures& f) {
   sim::TaskTiming t;
   t.task = name;
@@ -588,7 +574,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
   // within 1 mm of a wall), as sphere_sim does every millisecond.
   auto after_step = [&](Millis now) {
     for (std::size_t i = 0; i < spheres.size(); ++i) {
-      const State t = to_state(plant.truth(spheres[i]->id));
+      const State t = plant.truth(spheres[i]->id).state();
       spheres[i]->truth_ring.record(now, t.to_array());
       if (!scenario.testbed.inside(t.position, 0.5 * scenario.spheres[i].vehicle.shell_diameter + 1e-3))
         spheres[i]->touched_wall = true;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "spheres/math/quaternion.hpp"
+#include "spheres/model/state.hpp"
 #include "spheres/model/testbed.hpp"
 #include "spheres/plant/scenario.hpp"
 
@@ -23,6 +24,15 @@ struct BodyState {
   Vec3 com_acceleration = Vec3::Zero();      ///< global, centre of mass, mean over the last step [m/s²]
   Vec3 angular_acceleration = Vec3::Zero();  ///< body, mean over the last step [rad/s²]
   Vec3 center_of_mass = Vec3::Zero();        ///< body frame, from the geometric centre, now [m]
+  /// The 13-number state [r v q w] (Table B.1) of this body.
+  State state() const {
+    State s;
+    s.position = position;
+    s.velocity = velocity;
+    s.attitude = attitude;
+    s.rate = rate;
+    return s;
+  }
 };
 
 class World {
