@@ -36,7 +36,8 @@ set(SPHERES_FLIGHT_TARGETS spheres_core spheres_gnc spheres_estimation spheres_e
 set(SPHERES_FLIGHT_DIRS src/core src/gnc src/estimation src/executive src/plant/hil apps/hil apps/sphere_exec
     include/spheres/hil
     include/spheres/config include/spheres/estimation include/spheres/executive include/spheres/gnc
-    include/spheres/hal include/spheres/math include/spheres/model include/spheres/sci include/spheres/util)
+    include/spheres/hal include/spheres/math include/spheres/model include/spheres/record include/spheres/sci
+    include/spheres/util)
 set(_links "")
 foreach(t ${SPHERES_FLIGHT_TARGETS})
   if(TARGET ${t})
