@@ -34,7 +34,7 @@ spheres_test_folder(test_estimation estimation spheres_estimation spheres_plant)
 spheres_test_folder(test_sci sci spheres_gnc)
 spheres_test_folder(test_hil hil spheres_hil_wires)
 spheres_test_folder(test_executive executive spheres_executive spheres_plant spheres_simulation)
-spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json)
+spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json spheres_core)  # core: the raw log reader
 # The HIL processes (sphere_hil, sphere_plant, sphere_exec, sphere_ctl) against sphere_sim. Serial:
 # the tests count processes and /dev/shm files, and time-share two cores with four processes.
 spheres_test_folder(test_hil_process hil_process spheres_hil_node nlohmann_json::nlohmann_json)

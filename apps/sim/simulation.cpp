@@ -44,6 +44,9 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   double duration_limit = kDefaultDurationLimit;
   double target_tolerance = kDefaultTargetTolerance;
   std::unique_ptr<plant::Plant> plant;
+  // Raw session logs (record_dir): they outlive the vehicles built on them, the plant outlives them.
+  std::vector<std::unique_ptr<exec::SessionRecorder>> recorders;
+  std::vector<std::unique_ptr<exec::TruthRecorder>> truth_logs;  // index = vehicle index
   std::vector<std::unique_ptr<exec::SciProgram>> programs;
   std::vector<std::unique_ptr<exec::Vehicle>> vehicles;
   std::vector<std::unique_ptr<exec::CsvSink>> csv;
@@ -96,6 +99,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
       const int id = vehicles[i]->sphere_id();
       const State t = plant->truth(id).state();
       truth->record(id, now, t.to_array());
+      if (!truth_logs.empty() && now % kTruthPeriodMs == 0) truth_logs[i]->record({now * 1000, t.to_array()});
       Stats& st = stats[i];
       const exec::VehicleStatus vs = vehicles[i]->status();
       if (vs.tests_completed != st.seen_tests) {  // a test just ended: how close to its target?
@@ -178,6 +182,9 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
   m.plant->set_ground_listener(m.ground.get());
 
   if (!options.out_dir.empty()) std::filesystem::create_directories(options.out_dir);
+  if (!options.record_dir.empty()) std::filesystem::create_directories(options.record_dir);
+  // Lockstep is not real time: its logs lose nothing. Real time drops (and counts) rather than block.
+  const exec::RecordPolicy policy = options.realtime ? exec::RecordPolicy::Realtime : exec::RecordPolicy::Lossless;
   m.contract_logs.resize(m.scenario.spheres.size());
   for (std::size_t i = 0; i < m.scenario.spheres.size(); ++i) {
     const plant::SphereSetup& ss = m.scenario.spheres[i];
@@ -185,7 +192,17 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
     m.programs.push_back(m.flight->make_program(ss.id));
     if (options.validate_contracts) m.programs.back()->set_contract_log(&m.contract_logs[i]);
     const exec::VehicleSetup vs = m.flight->setup(ss.id);
-    m.vehicles.push_back(std::make_unique<exec::Vehicle>(vs, m.plant->hardware(ss.id), *m.programs.back()));
+    hal::Hardware* hardware = &m.plant->hardware(ss.id);
+    if (!options.record_dir.empty()) {  // the recorder sits between the vehicle and its hardware
+      m.recorders.push_back(std::make_unique<exec::SessionRecorder>(
+          *hardware, exec::raw_log_path(options.record_dir, ss.id),
+          record::session_header(session_info(*m.flight, m.scenario, ss, options.table, "sensors", "sphere_sim")), policy));
+      hardware = m.recorders.back().get();
+      m.truth_logs.push_back(std::make_unique<exec::TruthRecorder>(
+          exec::raw_log_path(options.record_dir, ss.id, true),
+          record::session_header(session_info(*m.flight, m.scenario, ss, options.table, "truth", "sphere_sim")), policy));
+    }
+    m.vehicles.push_back(std::make_unique<exec::Vehicle>(vs, *hardware, *m.programs.back()));
     exec::TelemetrySink* sink = nullptr;
     if (options.memory_telemetry) {
       m.memory.push_back(std::make_unique<exec::MemorySink>());
@@ -327,10 +344,46 @@ SimSummary Simulation::run() {
   }
   out.target_tolerance = m.target_tolerance;
   judge(out);
+  // The raw logs: drained, trailed and closed now that no flight thread runs; a write error is
+  // reported after summary.json is written, naming the file and byte.
+  std::string log_error;
+  auto stop_log = [&](auto& recorder) {
+    try {
+      out.raw_logs.push_back(recorder->stop());
+    } catch (const std::exception& e) {
+      if (log_error.empty()) log_error = e.what();
+    }
+  };
+  for (std::size_t i = 0; i < m.recorders.size(); ++i) {
+    stop_log(m.recorders[i]);
+    stop_log(m.truth_logs[i]);
+  }
   if (!m.opt.out_dir.empty()) {
     std::ofstream(m.opt.out_dir + "/summary.json") << to_json(out).dump(2) << "\n";
   }
+  if (!log_error.empty()) throw std::runtime_error(log_error);
   return out;
+}
+
+record::SessionInfo session_info(const exec::FlightSoftware& flight, const plant::PlantScenario& scenario,
+                                 const plant::SphereSetup& s, const std::string& table, const std::string& kind,
+                                 const std::string& recorder) {
+  record::SessionInfo info;
+  info.kind = kind;
+  info.sphere = s.id;
+  info.seed = scenario.seed;
+  info.table = table;
+  // Sensors: what the flight software knows of its vehicle; truth: the plant's vehicle (the same
+  // file, read by the plant with its hardware model).
+  info.vehicle = kind == "truth" ? &s.vehicle : &flight.vehicle(s.id);
+  info.testbed = &flight.testbed();
+  if (kind == "truth") info.true_testbed = &scenario.testbed;
+  info.bias_table = flight.pads().bias_table_source;
+  info.pads_global_rate_hz = flight.pads().global_rate;
+  info.imu_rate_hz = s.hardware.imu_sample_rate;
+  info.air_temperature_c = scenario.testbed.temperature;  // the session thermometer: the air as it is
+  info.recorder = recorder;
+  return info;
 }
 
 RunLimits read_run_limits(const config::Node& root) {
@@ -414,6 +467,12 @@ nlohmann::json to_json(const SimSummary& s) {
                             {"tracking", tr}});
   }
   j["telemetry_files"] = s.telemetry_files;
+  if (!s.raw_logs.empty()) {
+    j["raw_logs"] = nlohmann::json::array();
+    for (const exec::RecorderStats& r : s.raw_logs)
+      j["raw_logs"].push_back({{"path", r.path}, {"records", r.written}, {"dropped", r.dropped}, {"waits", r.waits},
+                               {"imu", r.imu}, {"ir", r.ir}, {"tof", r.tof}, {"valves", r.valves}, {"truth", r.truth}});
+  }
   for (const auto& [k, v] : s.extra.items()) j[k] = v;
   return j;
 }

@@ -14,12 +14,18 @@
 #include <nlohmann/json.hpp>
 
 #include "spheres/estimation/pads_config.hpp"
+#include "spheres/executive/session_recorder.hpp"
 #include "spheres/executive/tasks.hpp"
 #include "spheres/executive/telemetry.hpp"
 #include "spheres/executive/vehicle.hpp"
 
 namespace spheres::plant {
 class Plant;
+struct PlantScenario;
+struct SphereSetup;
+}
+namespace spheres::exec {
+class FlightSoftware;
 }
 namespace spheres::config {
 class Node;
@@ -32,6 +38,9 @@ struct SimOptions {
   std::optional<std::uint64_t> seed;       ///< overrides simulation.seed
   bool realtime = false;                   ///< real-time scheduler instead of lockstep
   std::string out_dir;                     ///< telemetry CSVs and summary.json; empty: none
+  /// Raw session logs (src/core/RAWLOG.md): per sphere sphereN.rawlog (sensors, through an
+  /// exec::SessionRecorder) and sphereN.truth.rawlog (the plant's state every 10 ms); empty: none.
+  std::string record_dir;
   bool progress = false;                   ///< live progress on stderr
   bool memory_telemetry = false;           ///< keep every record in memory (tests)
   bool validate_contracts = false;         ///< SCI validation mode (tests)
@@ -98,6 +107,7 @@ struct SimSummary {
   double target_tolerance = 0.1;  ///< [m]
   std::vector<SphereSummary> spheres;
   std::vector<std::string> telemetry_files;
+  std::vector<exec::RecorderStats> raw_logs;  ///< with SimOptions::record_dir, in the order written
   nlohmann::json extra = nlohmann::json::object();  ///< further top-level sections (sphere_plant: "hil")
 };
 
@@ -113,6 +123,16 @@ RunLimits read_run_limits(const config::Node& root);
 /// Fills completed, failures and exit_code from the spheres' figures (and target_tolerance): the
 /// one judgement of sphere_sim and sphere_plant.
 void judge(SimSummary& s);
+
+/// The header facts of a raw log of sphere `s` (kind "sensors" or "truth"): nominal vehicle, test
+/// bed and PADS figures from the flight side, seed, IMU rate and air temperature from the plant's
+/// scenario (the truth files also name the plant's test bed).
+record::SessionInfo session_info(const exec::FlightSoftware& flight, const plant::PlantScenario& scenario,
+                                 const plant::SphereSetup& s, const std::string& table, const std::string& kind,
+                                 const std::string& recorder);
+
+/// Truth every this many ms in a truth log.
+constexpr hal::Millis kTruthPeriodMs = 10;
 
 class Simulation {
  public:

@@ -2,11 +2,17 @@
 // DDS (DESIGN.md §7). The same Vehicle, tasks and scheduler as sphere_sim; only the hardware
 // differs (exec_link.hpp). Links no plant code (the dependency_rule CTest checks).
 //   sphere_exec TABLE --sphere N [--realtime] [--domain D] [--transport shm|udp] [--wait-peers S]
+//               [--record DIR [--air-temperature C] [--seed N]]
+// With --record the vehicle flies on an exec::SessionRecorder around the DDS hardware: the raw
+// session log DIR/sphereN.rawlog (src/core/RAWLOG.md) gets every IMU sample, IR event, ToF frame
+// and valve command with onboard time stamps.
 // Exit codes: 0 the run ended (the plant said so), 1 the plant vanished or the wires failed,
 // 2 bad input (one line naming file, line and key), 130/143 stopped by SIGINT/SIGTERM.
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <optional>
 #include <thread>
 
 #include <fmt/core.h>
@@ -21,6 +27,7 @@
 #include "spheres/executive/lockstep_scheduler.hpp"
 #include "spheres/executive/realtime_scheduler.hpp"
 #include "spheres/executive/sci_program.hpp"
+#include "spheres/executive/session_recorder.hpp"
 #include "spheres/executive/vehicle.hpp"
 #include "telemetry_wire.hpp"
 
@@ -113,13 +120,54 @@ void fill_summary(hil::wire::Summary& s, exec::Vehicle& vehicle, int expected) {
     s.tasks()[static_cast<std::size_t>(k)] = figures(vehicle.timing(static_cast<exec::TaskId>(k)));
 }
 
+/// --record and what the raw log's header says that this process cannot know itself.
+struct RecordOptions {
+  std::string dir;                          ///< empty: no raw log
+  std::optional<double> air_temperature_c;  ///< the session thermometer
+  std::optional<std::uint64_t> seed;        ///< the plant's seed (sphere_hil passes it)
+};
+
+/// The raw session recorder around `hardware`, or none without --record.
+std::unique_ptr<exec::SessionRecorder> make_recorder(const exec::FlightSoftware& flight, int sphere,
+                                                     const std::string& table, const RecordOptions& rec,
+                                                     hal::Hardware& hardware, exec::RecordPolicy policy) {
+  if (rec.dir.empty()) return nullptr;
+  std::filesystem::create_directories(rec.dir);
+  record::SessionInfo info;
+  info.kind = "sensors";
+  info.sphere = sphere;
+  info.seed = rec.seed;
+  info.table = table;
+  info.vehicle = &flight.vehicle(sphere);
+  info.testbed = &flight.testbed();
+  info.bias_table = flight.pads().bias_table_source;
+  info.pads_global_rate_hz = flight.pads().global_rate;
+  info.air_temperature_c = rec.air_temperature_c;
+  // No imu_rate_hz: the flight computer knows its IMU's limit, not the rate the unit really samples at.
+  info.recorder = "sphere_exec";
+  return std::make_unique<exec::SessionRecorder>(hardware, exec::raw_log_path(rec.dir, sphere),
+                                                 record::session_header(info), policy);
+}
+
+/// After the flight: drains and closes the raw log (a write error throws, naming file and byte).
+void finish_recorder(exec::SessionRecorder* recorder, int sphere) {
+  if (!recorder) return;
+  const exec::RecorderStats r = recorder->stop();
+  fmt::print(stderr, "sphere_exec {}: raw log {}: {} records ({} IMU, {} IR, {} ToF, {} valve), {} dropped\n", sphere,
+             r.path, r.written, r.imu, r.ir, r.tof, r.valves, r.dropped);
+}
+
 /// Real time: the RealtimeScheduler on the plant's epoch until the plant ends the run.
 int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participant& participant,
-                 const std::atomic<bool>& stop, std::chrono::milliseconds peers) {
+                 const std::atomic<bool>& stop, std::chrono::milliseconds peers, const std::string& table,
+                 const RecordOptions& rec) {
   const int expected = flight.tests_expected(sphere);
   hilnode::RealtimeLink link(participant, sphere);
   std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
-  exec::Vehicle vehicle(flight.setup(sphere), link, *program);
+  // Real time: a full ring drops (counted in the log's End record) rather than stall a flight task.
+  const std::unique_ptr<exec::SessionRecorder> recorder =
+      make_recorder(flight, sphere, table, rec, link, exec::RecordPolicy::Realtime);
+  exec::Vehicle vehicle(flight.setup(sphere), recorder ? static_cast<hal::Hardware&>(*recorder) : link, *program);
   hilnode::TelemetryWriter telemetry(participant, sphere);
   hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
   vehicle.set_telemetry_sink(&telemetry);
@@ -170,13 +218,18 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   s.event_latency_max_us(lat.max_us());
   summary.write(s);
   link.final_report(status.done(), telemetry.seq());
+  finish_recorder(recorder.get(), sphere);
   link.wait_plant_gone(std::chrono::seconds(10));
   return 0;
 }
 
-int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers, bool realtime) {
+int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers, bool realtime,
+        RecordOptions rec) {
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
   const config::Node root = config::Node::load_file(table);
+  if (!rec.seed)  // the table's seed, unless told the plant's (sphere_hil passes --seed)
+    if (const auto sim = root.find("simulation"))
+      if (const auto seed = sim->find("seed")) rec.seed = static_cast<std::uint64_t>(seed->as_int(0, 2147483647));
   exec::FlightSoftware flight(root);
   if (!flight.plan().sphere(sphere))
     root.at("spheres").fail("sphere " + std::to_string(sphere) + " has no tests in this table");
@@ -184,10 +237,13 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
 
   hil::Participant participant(wires.participant("sphere_exec s" + std::to_string(sphere)));
   const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
-  if (realtime) return run_realtime(flight, sphere, participant, stop, peers);
+  if (realtime) return run_realtime(flight, sphere, participant, stop, peers, table, rec);
   hilnode::ExecLink link(participant, sphere);
   std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
-  exec::Vehicle vehicle(flight.setup(sphere), link, *program);
+  // Lockstep: the log loses nothing (a producer waits for the writer; lockstep is not real time).
+  const std::unique_ptr<exec::SessionRecorder> recorder =
+      make_recorder(flight, sphere, table, rec, link, exec::RecordPolicy::Lossless);
+  exec::Vehicle vehicle(flight.setup(sphere), recorder ? static_cast<hal::Hardware&>(*recorder) : link, *program);
   hilnode::TelemetryWriter telemetry(participant, sphere);
   hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
   vehicle.set_telemetry_sink(&telemetry);
@@ -224,6 +280,7 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   s.samples_rejected(link.samples_rejected());
   summary.write(s);
   link.final_report(done(), telemetry.seq());
+  finish_recorder(recorder.get(), sphere);
   if (!link.wait_plant_gone(std::chrono::seconds(10)))
     fmt::print(stderr, "sphere_exec {}: the plant did not finish within 10 s of the last report\n", sphere);
   return 0;
@@ -244,10 +301,21 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 3));
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
   app.add_flag("--realtime", realtime, "real-time scheduler on the plant's clock (the plant runs --realtime too)");
+  RecordOptions rec;
+  double air_temperature = 0.0;
+  long long seed = 0;
+  app.add_option("--record", rec.dir, "folder for the raw session log sphereN.rawlog (src/core/RAWLOG.md)");
+  auto* air_opt = app.add_option("--air-temperature", air_temperature,
+                                 "the session thermometer [deg C], for the raw log's header")
+                      ->check(CLI::Range(-50.0, 80.0));
+  auto* seed_opt = app.add_option("--seed", seed, "the plant's seed, for the raw log's header")
+                       ->check(CLI::Range(0LL, 2147483647LL));
   hilnode::add_wire_options(app, wires);
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
+  if (*air_opt) rec.air_temperature_c = air_temperature;
+  if (*seed_opt) rec.seed = static_cast<std::uint64_t>(seed);
   try {
-    return run(table, sphere, wires, wait_peers, realtime);
+    return run(table, sphere, wires, wait_peers, realtime, rec);
   } catch (const config::ConfigError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

@@ -2,7 +2,9 @@
 // sphere_plant, one sphere_exec per sphere of the table and the scripted ground (sphere_ctl
 // --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
 // sphere_sim run (the plant writes the CSVs and summary.json).
-//   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime] [--domain D] [--transport shm|udp] [--quiet]
+//   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime] [--record DIR] [--domain D] [--transport shm|udp] [--quiet]
+// --record DIR: raw session logs (src/core/RAWLOG.md): every sphere_exec writes DIR/sphereN.rawlog
+// (told the plant's seed and air temperature for the header), sphere_plant DIR/sphereN.truth.rawlog.
 // Every child is stopped by its PID on exit, error, SIGINT or SIGTERM (children.hpp).
 #include <unistd.h>
 
@@ -29,6 +31,7 @@ using namespace spheres;
 
 struct RunOptions {
   std::string table, out_dir;
+  std::string record_dir;
   std::optional<long long> seed;
   bool quiet = false;
   bool realtime = false;
@@ -62,6 +65,12 @@ int run(RunOptions o) {
   sim::Simulation validated(check);
   std::vector<int> ids;
   for (const auto& s : validated.plant().scenario().spheres) ids.push_back(s.id);
+  // The raw logs' header facts the executives cannot know: the plant's seed and the air temperature.
+  std::vector<std::string> exec_record;
+  if (!o.record_dir.empty())
+    exec_record = {"--record", o.record_dir, "--seed",
+                   std::to_string(o.seed ? static_cast<std::uint64_t>(*o.seed) : validated.plant().scenario().seed),
+                   "--air-temperature", fmt::format("{}", validated.plant().scenario().testbed.temperature)};
 
   const std::string plant = hilnode::find_program("sphere_plant");
   const std::string exec = hilnode::find_program("sphere_exec");
@@ -81,14 +90,18 @@ int run(RunOptions o) {
   hilnode::Children children;
   std::vector<std::string> plant_args = with_wires({plant, o.table, "--out", o.out_dir});
   if (o.seed) plant_args.insert(plant_args.end(), {"--seed", std::to_string(*o.seed)});
+  if (!o.record_dir.empty()) plant_args.insert(plant_args.end(), {"--record", o.record_dir});
   if (!o.quiet && isatty(STDERR_FILENO)) plant_args.push_back("--progress");
   auto mode = [&](std::vector<std::string> a) {
     if (o.realtime) a.push_back("--realtime");
     return a;
   };
   children.start("sphere_plant", mode(plant_args));
-  for (int id : ids)
-    children.start("sphere_exec " + std::to_string(id), mode(with_wires({exec, o.table, "--sphere", std::to_string(id)})));
+  for (int id : ids) {
+    std::vector<std::string> a = with_wires({exec, o.table, "--sphere", std::to_string(id)});
+    a.insert(a.end(), exec_record.begin(), exec_record.end());
+    children.start("sphere_exec " + std::to_string(id), mode(a));
+  }
   children.start("sphere_ctl", mode(with_wires({ctl, "--script", o.table})));
   if (!o.quiet)
     for (const auto& c : children.all()) fmt::print(stderr, "sphere_hil: started {} (pid {})\n", c.name, c.pid);
@@ -128,6 +141,8 @@ int run(RunOptions o) {
   const nlohmann::json j = nlohmann::json::parse(in);
   print_summary(j);
   fmt::print("telemetry and summary.json in {}/\n", o.out_dir);
+  if (!o.record_dir.empty())
+    fmt::print("raw logs in {}/ (sphereN.rawlog, sphereN.truth.rawlog; python3 apps/read_rawlog.py FILE)\n", o.record_dir);
   const hilnode::Child* p = children.find("sphere_plant");
   if (!failure.empty()) fmt::print(stderr, "sphere_hil: {}\n", failure);
   if (p && p->status != 0) return p->status;
@@ -148,6 +163,8 @@ int main(int argc, char** argv) {
   auto* seed_opt = cmd->add_option("--seed", seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
   cmd->add_flag("--quiet", o.quiet, "no progress");
   cmd->add_flag("--realtime", o.realtime, "the plant ticks at 1 kHz by the wall clock, the executives in real time");
+  cmd->add_option("--record", o.record_dir,
+                  "folder for raw session logs: sphereN.rawlog from each sphere_exec, sphereN.truth.rawlog from the plant");
   hilnode::add_wire_options(*cmd, o.wires);
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) o.seed = seed;

@@ -3,7 +3,9 @@
 // ground (sphere_ctl --script) over DDS (DESIGN.md §7). It owns simulated time (plant_node.hpp),
 // joins the truth into the spheres' telemetry and writes the same CSVs and summary.json as
 // sphere_sim run.
-//   sphere_plant TABLE [--out DIR] [--seed N] [--realtime] [--domain D] [--transport shm|udp] [--progress]
+//   sphere_plant TABLE [--out DIR] [--seed N] [--realtime] [--record DIR] [--domain D] [--transport shm|udp] [--progress]
+// --record DIR writes each sphere's truth (the plant's state every 10 ms) to DIR/sphereN.truth.rawlog;
+// the sensor logs are the executives' (sphere_exec --record).
 // Exit codes: as sphere_sim run (0 success, 1 a test did not finish or a sphere was lost, or a
 // node vanished; 2 bad input), 130/143 when stopped by SIGINT/SIGTERM.
 #include <cstdio>
@@ -26,6 +28,7 @@ int main(int argc, char** argv) {
   bool clean_shm = false;
   app.add_option("TABLE", opt.table, "maneuver table (YAML)")->required()->check(CLI::ExistingFile);
   app.add_option("--out", opt.out_dir, "directory for the telemetry CSVs and summary.json");
+  app.add_option("--record", opt.record_dir, "directory for the raw truth logs sphereN.truth.rawlog (src/core/RAWLOG.md)");
   auto* seed_opt = app.add_option("--seed", seed, "overrides simulation.seed");
   app.add_option("--wait-peers", opt.wait_peers_s, "seconds to wait for every node at start")->check(CLI::Range(0.1, 3600.0));
   app.add_option("--node-timeout", opt.node_timeout_s, "seconds without a report before a node counts as gone")
@@ -49,6 +52,8 @@ int main(int argc, char** argv) {
     for (const std::string& f : s.failures) fmt::print(stderr, "sphere_plant: {}\n", f);
     fmt::print(stderr, "sphere_plant: {:.1f} s flown in {:.2f} s wall ({:.0f}x real time)\n", s.sim_seconds,
                s.wall_seconds, s.speedup);
+    for (const auto& r : s.raw_logs)
+      fmt::print(stderr, "sphere_plant: raw log {}: {} truth records, {} dropped\n", r.path, r.written, r.dropped);
     if (hilnode::stop_signal() != 0) return 128 + hilnode::stop_signal();
     return s.exit_code;
   } catch (const config::ConfigError& e) {

@@ -18,6 +18,8 @@
 #include "inbox.hpp"
 #include "latency.hpp"
 #include "spheres/config/yaml_node.hpp"
+#include "spheres/executive/flight_software.hpp"
+#include "spheres/executive/session_recorder.hpp"
 #include "spheres/executive/tasks.hpp"
 #include "spheres/hil/convert.hpp"
 #include "spheres/plant/plant.hpp"
@@ -495,6 +497,19 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
   const sim::RunLimits limits = sim::read_run_limits(root);
   plant::Plant plant(scenario);
 
+  // Truth logs (record_dir): the plant's state every 10 ms per sphere. Their headers name the
+  // nominal side as the flight software reads it (FlightSoftware: vehicle, test bed, PADS).
+  std::vector<std::unique_ptr<exec::TruthRecorder>> truth_logs;  // index = sphere index
+  if (!opt.record_dir.empty()) {
+    const exec::FlightSoftware flight(root);
+    std::filesystem::create_directories(opt.record_dir);
+    const auto policy = opt.realtime ? exec::RecordPolicy::Realtime : exec::RecordPolicy::Lossless;
+    for (const plant::SphereSetup& s : scenario.spheres)
+      truth_logs.push_back(std::make_unique<exec::TruthRecorder>(
+          exec::raw_log_path(opt.record_dir, s.id, true),
+          record::session_header(sim::session_info(flight, scenario, s, opt.table, "truth", "sphere_plant")), policy));
+  }
+
   Doorbell bell;
   std::vector<std::unique_ptr<SphereNode>> spheres;
   for (const plant::SphereSetup& s : scenario.spheres) {
@@ -576,6 +591,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     for (std::size_t i = 0; i < spheres.size(); ++i) {
       const State t = plant.truth(spheres[i]->id).state();
       spheres[i]->truth_ring.record(now, t.to_array());
+      if (!truth_logs.empty() && now % sim::kTruthPeriodMs == 0) truth_logs[i]->record({now * 1000, t.to_array()});
       if (!scenario.testbed.inside(t.position, 0.5 * scenario.spheres[i].vehicle.shell_diameter + 1e-3))
         spheres[i]->touched_wall = true;
     }
@@ -811,6 +827,14 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     hil["spheres"].push_back(h);
   }
   out.extra["hil"] = hil;
+  std::string log_error;  // reported after summary.json is written
+  for (auto& t : truth_logs) {
+    try {
+      out.raw_logs.push_back(t->stop());
+    } catch (const std::exception& e) {
+      if (log_error.empty()) log_error = e.what();
+    }
+  }
   sim::judge(out);
   if (!lost.empty()) {
     out.failures.push_back(lost);
@@ -822,6 +846,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     out.exit_code = 1;
   }
   if (!opt.out_dir.empty()) std::ofstream(opt.out_dir + "/summary.json") << sim::to_json(out).dump(2) << "\n";
+  if (!log_error.empty()) throw std::runtime_error(log_error);
   return out;
 }
 

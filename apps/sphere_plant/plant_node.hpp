@@ -31,6 +31,7 @@ struct PlantNodeOptions {
   std::string table;
   std::optional<std::uint64_t> seed;
   std::string out_dir;            ///< CSVs and summary.json; empty: record nothing
+  std::string record_dir;         ///< raw truth logs sphereN.truth.rawlog (src/core/RAWLOG.md); empty: none
   double wait_peers_s = 20.0;     ///< for every node at start
   double node_timeout_s = 30.0;   ///< a node that does not report for this long fails the run
   bool progress = false;

@@ -1,7 +1,7 @@
 // sphere_sim: command-line front end of the spheres simulation.
 //   sphere_sim inspect vehicle <flight|prototype|PATH> [--thrust N] [--com X Y Z] [--json]
 //   sphere_sim bench plant [--spheres N] [--seconds S] [--json]
-//   sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--quiet]
+//   sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--record DIR] [--quiet]
 // Exit codes: 0 success, 1 a run did not finish, 2 bad input (with a one-line message naming
 // file, line and key).
 #include <cstdio>

@@ -1,5 +1,6 @@
-// `sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--quiet]`: flies a maneuver table with
-// the plant in lockstep (default) or real time; writes telemetry CSVs and summary.json to DIR.
+// `sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--record DIR] [--quiet]`: flies a
+// maneuver table with the plant in lockstep (default) or real time; writes telemetry CSVs and
+// summary.json to DIR; with --record, raw session logs (src/core/RAWLOG.md) per sphere.
 // Exit 0 when every test completed and every sphere is judged fine by the truth; 1 when a test
 // did not finish within the duration limit or a sphere was lost (estimator diverged, left the
 // volume, ended farther than simulation.target_tolerance from its target: each reason printed);
@@ -45,6 +46,17 @@ void print_summary(const sim::SimSummary& s) {
   for (const std::string& f : s.failures) fmt::print(stderr, "failed: {}\n", f);
 }
 
+void print_raw_logs(const sim::SimSummary& s) {
+  for (const exec::RecorderStats& r : s.raw_logs) {
+    if (r.truth > 0 || r.written == 0)
+      fmt::print("raw log {}: {} truth records, {} dropped\n", r.path, r.truth, r.dropped);
+    else
+      fmt::print("raw log {}: {} records ({} IMU, {} IR, {} ToF, {} valve), {} dropped\n", r.path, r.written, r.imu,
+                 r.ir, r.tof, r.valves, r.dropped);
+  }
+  if (!s.raw_logs.empty()) fmt::print("read them with: python3 apps/read_rawlog.py FILE\n");
+}
+
 }  // namespace
 
 void add_run_command(CLI::App& app, Action& action) {
@@ -56,6 +68,8 @@ void add_run_command(CLI::App& app, Action& action) {
   cmd->add_option("--out", opt->out_dir, "folder for telemetry CSVs and summary.json (default: out/<table name>)");
   auto* seed_opt = cmd->add_option("--seed", *seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
   cmd->add_flag("--realtime", opt->realtime, "real-time scheduler (threads, SCHED_FIFO) instead of lockstep");
+  cmd->add_option("--record", opt->record_dir,
+                  "folder for raw session logs: sphereN.rawlog (IMU, IR, ToF, valve commands) and sphereN.truth.rawlog");
   cmd->add_flag("--quiet", *quiet, "no live progress");
   cmd->callback([&action, opt, seed, quiet, seed_opt] {
     action = [opt, seed, quiet, seed_opt]() -> int {
@@ -82,6 +96,7 @@ void add_run_command(CLI::App& app, Action& action) {
       finished.store(true);
       watcher.join();
       print_summary(s);
+      print_raw_logs(s);
       fmt::print("telemetry and summary.json in {}/ (plots: /usr/bin/python3 apps/plot_telemetry.py {})\n", opt->out_dir,
                  opt->out_dir);
       if (g_stop_signal) return 1;
