@@ -28,6 +28,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
+find_package(Ceres 2.1 REQUIRED)   # offline calibration only (src/estimation/calibration)
 
 # Where the shipped configuration (vehicles, testbeds, maneuver tables) lives in the source tree;
 # installed binaries look next to themselves first (see src/core/config_paths.cpp).
@@ -38,6 +39,7 @@ set(SPHERES_SOURCE_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 add_subdirectory(src/core)
 add_subdirectory(src/gnc)
 add_subdirectory(src/estimation)
+add_subdirectory(src/estimation/calibration)
 add_subdirectory(src/plant)
 add_subdirectory(src/plant/hil)
 add_subdirectory(src/executive)

@@ -65,4 +65,8 @@ if(SPHERES_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} "-DLINKS=spheres_executive=spheres_core,spheres_plant" "-DDIRS=src/core"
                    -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_flight_deps.cmake)
   set_tests_properties(dependency_rule_catches_plant_link PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME dependency_rule_catches_calibration_link
+           COMMAND ${CMAKE_COMMAND} "-DLINKS=sphere_exec=spheres_core,spheres_calibration" "-DDIRS=src/core"
+                   -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_flight_deps.cmake)
+  set_tests_properties(dependency_rule_catches_calibration_link PROPERTIES WILL_FAIL TRUE)
 endif()

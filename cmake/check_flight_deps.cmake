@@ -1,5 +1,5 @@
 # cmake -DLINKS="target=dep,dep;target=…" -DDIRS="dir,dir" -DROOT=path -P check_flight_deps.cmake
-# Fails (FATAL_ERROR) when a flight target links spheres_plant or a file under a flight directory
+# Fails (FATAL_ERROR) when a flight target links spheres_plant (or the offline calibration) or a file under a flight directory
 # includes a spheres/plant/ header. See SpheresDependencyRule.cmake.
 cmake_minimum_required(VERSION 3.25)
 set(errors "")
@@ -12,6 +12,10 @@ foreach(entry ${LINKS})
     string(REPLACE "," ";" deps "${deps}")
     if("spheres_plant" IN_LIST deps OR "spheres::plant" IN_LIST deps)
       list(APPEND errors "${target} links the plant library (flight code must not)")
+    endif()
+    # Offline code (the Ceres calibration, DESIGN.md §8) allocates freely: never in flight code.
+    if("spheres_calibration" IN_LIST deps OR "Ceres::ceres" IN_LIST deps OR "ceres" IN_LIST deps)
+      list(APPEND errors "${target} links the offline calibration (Ceres; flight code must not)")
     endif()
   endif()
 endforeach()

@@ -102,3 +102,5 @@ add_test(NAME test_names_have_no_semicolon_catches_one
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/support/check_test_names.py
                  ${CMAKE_CURRENT_SOURCE_DIR}/data/test_names)
 set_tests_properties(test_names_have_no_semicolon_catches_one PROPERTIES WILL_FAIL TRUE)
+# Offline beacon calibration (issue 11): the Ceres smoother, its inputs and outputs, sphere_calibrate.
+spheres_test_folder(test_calibration calibration spheres_calibration spheres_simulation spheres_plant Ceres::ceres)

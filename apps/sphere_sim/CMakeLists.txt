@@ -2,5 +2,5 @@
 # Each subcommand is one file (see command.hpp); globbed so adding one needs no edit here.
 file(GLOB SPHERE_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(sphere_sim ${SPHERE_SIM_SOURCES})
-target_link_libraries(sphere_sim PRIVATE spheres_simulation spheres_plant spheres_gnc spheres_core CLI11::CLI11 fmt::fmt
+target_link_libraries(sphere_sim PRIVATE spheres_simulation spheres_calibration spheres_plant spheres_gnc spheres_core CLI11::CLI11 fmt::fmt
                       nlohmann_json::nlohmann_json spheres_build_flags)

@@ -9,6 +9,7 @@ void add_bench_command(CLI::App& app, Action& action) {
   bench->require_subcommand(1);
   add_bench_plant_command(*bench, action);
   add_bench_pads_command(*bench, action);
+  add_bench_calibration_command(*bench, action);
 }
 
 }  // namespace spheres::app

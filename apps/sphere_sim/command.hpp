@@ -17,6 +17,7 @@ void add_inspect_command(CLI::App& app, Action& action);      // inspect_vehicle
 void add_bench_command(CLI::App& app, Action& action);        // bench.cpp: bench plant, bench pads, ...
 void add_bench_plant_command(CLI::App& bench, Action& action);  // bench_plant.cpp
 void add_bench_pads_command(CLI::App& bench, Action& action);   // bench_pads.cpp
+void add_bench_calibration_command(CLI::App& bench, Action& action);  // bench_calibration.cpp
 void add_validate_command(CLI::App& app, Action& action);     // validate.cpp: check a maneuver table, print the plan
 void add_run_command(CLI::App& app, Action& action);          // run.cpp
 

@@ -31,6 +31,7 @@ Transmitters Transmitters::from_testbed(const Testbed& testbed) {
     tx.position[j] = testbed.beacons[j].position;
     tx.pointing[j] = testbed.beacons[j].pointing;
     tx.ping_delay[j] = testbed.beacons[j].ping_delay;
+    tx.timing_offset[j] = testbed.beacons[j].timing_offset;
     tx.known[j] = true;
   }
   for (std::size_t k = 0; k < static_cast<std::size_t>(hal::kMaxSpheres); ++k)
@@ -39,6 +40,12 @@ Transmitters Transmitters::from_testbed(const Testbed& testbed) {
 }
 
 StepCount tof_to_ranges(const hal::TofFrame& frame, double c, RangeSet& out, int first_tx, int last_tx) {
+  const Transmitters no_offsets;  // a few hundred bytes on the stack; nothing allocated
+  return tof_to_ranges(frame, c, no_offsets, out, first_tx, last_tx);
+}
+
+StepCount tof_to_ranges(const hal::TofFrame& frame, double c, const Transmitters& tx, RangeSet& out, int first_tx,
+                        int last_tx) {
   StepCount n;
   out.flash_t_us = frame.flash_t_us;
   out.speed_of_sound = c;
@@ -48,7 +55,7 @@ StepCount tof_to_ranges(const hal::TofFrame& frame, double c, RangeSet& out, int
       for (int r = 0; r < kRx; ++r) {
         if (!frame.is_valid(t, f, r)) continue;
         if (t < first_tx || t > last_tx) continue;
-        const double tof = frame.tof[t][f][r];
+        const double tof = frame.tof[t][f][r] - tx.timing_offset[static_cast<std::size_t>(t)];
         if (!std::isfinite(tof) || tof < 0.0 || !std::isfinite(c)) {
           ++n.rejected;
           continue;
@@ -88,7 +95,7 @@ hal::Micros reception_time_us(const RangeSet& ranges, const Transmitters& tx, in
         sum += ranges.range[t][f][r];
         ++n;
       }
-  double seconds = tx.ping_delay[static_cast<std::size_t>(t)];
+  double seconds = tx.ping_delay[static_cast<std::size_t>(t)] + tx.timing_offset[static_cast<std::size_t>(t)];
   if (n > 0 && ranges.speed_of_sound > 0.0) seconds += sum / n / ranges.speed_of_sound;
   if (!std::isfinite(seconds)) seconds = 0.0;
   return ranges.flash_t_us + static_cast<hal::Micros>(std::llround(seconds * 1e6));

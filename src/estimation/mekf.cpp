@@ -346,7 +346,7 @@ UpdateReport Mekf::update(const hal::TofFrame& frame) {
     reset_attitude(frame, rep);
   }
   // Steps 1–2 for every transmitter; the rest of the logic is replaced by the χ² gates.
-  const StepCount s1 = tof_to_ranges(frame, speed_of_sound_, ranges_, 0, kTx - 1);
+  const StepCount s1 = tof_to_ranges(frame, speed_of_sound_, tx_, ranges_, 0, kTx - 1);
   const StepCount s2 = range_gate(ranges_, config_.logic.range_min, config_.logic.range_max);
   rep.ranges_rejected += s1.rejected + s2.rejected;
   int beacons_heard = 0, wall_ranges = 0;

@@ -14,7 +14,7 @@ const MemorylessSolver::Result& MemorylessSolver::run(const hal::TofFrame& frame
   Result& res = result_;
   const LogicConfig& c = config_;
   // 1. times of flight → ranges (the wall beacons; the reference ranged nothing else).
-  const StepCount s1 = tof_to_ranges(frame, speed_of_sound_, ranges_, 0, hal::kBeacons - 1);
+  const StepCount s1 = tof_to_ranges(frame, speed_of_sound_, tx_, ranges_, 0, hal::kBeacons - 1);
   res.received = s1.kept + s1.rejected;
   auto finish = [&]() -> const Result& {
     res.rejected = res.received - ranges_.count();

@@ -181,7 +181,7 @@ void Plant::ping(int tx) {
   int source_id = 0;  // sphere whose transmitter this is (0: wall beacon)
   if (tx < hal::kBeacons) {
     const Beacon& b = scenario_.testbed.beacons[static_cast<std::size_t>(tx)];
-    t = {b.position, b.pointing};
+    t = {b.position, b.pointing, b.timing_offset};
   } else {
     source_id = tx - hal::kBeacons + 1;
     const SphereSim& src = sphere(source_id);

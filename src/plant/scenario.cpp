@@ -79,7 +79,28 @@ PlantScenario parse_plant_scenario(const Node& root) {
   load_plant_vehicle(config::resolve_reference(root.at("vehicle"), "vehicles"), default_unit);
 
   if (auto sim = root.find("simulation")) {
-    sim->expect_keys({"seed", "duration_limit", "gravity", "target_tolerance"});
+    sim->expect_keys({"seed", "duration_limit", "gravity", "target_tolerance", "true_testbed"});
+    // The layout as it really is (DESIGN.md §8): the plant flies this one while the flight
+    // software keeps the table's `testbed:` (the nominal layout, as taped). Same room: the volume,
+    // the gravity and the lab table must agree; beacons, their latencies, the air and the
+    // ultrasound and radio models may differ.
+    if (auto tt = sim->find("true_testbed")) {
+      PlantScenario truth;
+      load_plant_testbed(config::resolve_reference(*tt, "testbeds"), truth);
+      const Testbed& nominal = sc.testbed;
+      if (truth.testbed.gravity != nominal.gravity)
+        tt->fail("the true testbed's gravity differs from testbed '" + nominal.name + "'");
+      if ((truth.testbed.volume_min - nominal.volume_min).cwiseAbs().maxCoeff() > 1e-9 ||
+          (truth.testbed.volume_max - nominal.volume_max).cwiseAbs().maxCoeff() > 1e-9)
+        tt->fail("the true testbed's volume differs from testbed '" + nominal.name + "' (the same room is expected)");
+      if (nominal.gravity == GravityMode::Lab && truth.testbed.table.center_height != nominal.table.center_height)
+        tt->fail("the true testbed's table height differs from testbed '" + nominal.name + "'");
+      sc.nominal_testbed_source = nominal.source;  // before `nominal` (a reference) is overwritten
+      sc.testbed = truth.testbed;
+      sc.ultrasound = truth.ultrasound;
+      sc.sts = truth.sts;
+      sc.stl = truth.stl;
+    }
     if (auto seed = sim->find("seed")) sc.seed = static_cast<std::uint64_t>(seed->as_int(0, 2147483647));
     if (auto g = sim->find("gravity")) {
       const bool lab = g->as_enum({"zero", "lab"}) == "lab";

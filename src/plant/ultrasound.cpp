@@ -60,12 +60,14 @@ void Ultrasound::measure(int tx_index, const Transmitter& tx, const VehicleModel
   // Where the sphere is when the pulse reaches it: flight time from the centre → pose, twice.
   // One pose per sphere is enough: the receivers' flight times differ by < 0.1 ms, in which the
   // sphere moves micrometres.
+  // A late pulse (timing offset) leaves after the slot: the sphere moves on meanwhile.
   double flight = (tx.position - s.position).norm() / c_;
   Mat3 b2g;
   Vec3 center;
   for (int it = 0; it < 2; ++it) {
-    b2g = theta(propagate(s.attitude, s.rate, flight)).transpose();
-    center = s.position + s.velocity * flight;
+    const double dt = tx.timing_offset + flight;
+    b2g = theta(propagate(s.attitude, s.rate, dt)).transpose();
+    center = s.position + s.velocity * dt;
     flight = (tx.position - center).norm() / c_;
   }
   const Occluder own{center, 0.95 * face_distance};
@@ -87,7 +89,8 @@ void Ultrasound::measure(int tx_index, const Transmitter& tx, const VehicleModel
         ++echoes_;
       }
       ++receptions_;
-      frame.tof[t][fi][ri] = path / c_;
+      // Measured from the slot: a beacon whose pulse leaves late adds its latency to every time.
+      frame.tof[t][fi][ri] = path / c_ + tx.timing_offset;
       frame.valid[t][fi] = static_cast<std::uint8_t>(frame.valid[t][fi] | (1U << ri));
     }
   }

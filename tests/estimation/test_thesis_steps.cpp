@@ -7,6 +7,8 @@
 #include <Eigen/Dense>
 #include <catch2/catch.hpp>
 
+#include "spheres/config/paths.hpp"
+
 #include "../support/random.hpp"
 #include "pads_harness.hpp"
 #include "spheres/estimation/memoryless.hpp"
@@ -114,6 +116,33 @@ TEST_CASE("step 1: times of flight × the speed of sound from the temperature, b
   // Reception time: ping (flash + slot) + mean time of flight.
   const Transmitters tx = Transmitters::from_testbed(tb);
   REQUIRE(reception_time_us(r, tx, 3) == 123456 + std::llround((tb.beacons[3].ping_delay + 0.006) * 1e6));
+}
+
+TEST_CASE("step 1 with a calibrated layout: each beacon's timing offset comes off its times of flight",
+          "[estimation][thesis][step1]") {
+  // iss_misplaced.yaml: beacon pulses leave 12–58 µs after their slots; a time of flight measured
+  // from the slot holds that latency, so range = (tof − offset) c and the reception is that late.
+  const Testbed tb = load_testbed(config::resolve("testbeds", "iss_misplaced"));
+  const double c = tb.speed_of_sound();
+  REQUIRE(c == Approx(331.3 * std::sqrt(1.0 + 23.5 / 273.15)));
+  const Transmitters tx = Transmitters::from_testbed(tb);
+  hal::TofFrame f;
+  f.flash_t_us = 1000000;
+  for (int j = 0; j < hal::kBeacons; ++j) {
+    f.tof[j][1][2] = 1.5 / c + tb.beacons[static_cast<std::size_t>(j)].timing_offset;
+    f.valid[j][1] = 1U << 2;
+  }
+  RangeSet r;
+  REQUIRE(tof_to_ranges(f, c, tx, r, 0, hal::kBeacons - 1).kept == hal::kBeacons);
+  for (int j = 0; j < hal::kBeacons; ++j) {
+    REQUIRE(r.range[j][1][2] == Approx(1.5).margin(1e-12));
+    const double arrive = tb.beacons[static_cast<std::size_t>(j)].ping_delay + tb.beacons[static_cast<std::size_t>(j)].timing_offset + 1.5 / c;
+    REQUIRE(reception_time_us(r, tx, j) == 1000000 + std::llround(arrive * 1e6));
+  }
+  // Without the offsets (the nominal file) the same frame reads long by offset × c: 4–20 mm.
+  RangeSet n;
+  tof_to_ranges(f, c, n, 0, hal::kBeacons - 1);
+  REQUIRE(n.range[2][1][2] - 1.5 == Approx(tb.beacons[2].timing_offset * c).margin(1e-12));
 }
 
 TEST_CASE("step 2: the range gate keeps 20–290 cm", "[estimation][thesis][step2]") {

@@ -47,6 +47,7 @@ struct Transmitters {
   std::array<Vec3, kTx> position;    ///< t_j, global [m]
   std::array<Vec3, kTx> pointing;    ///< τ_j, unit, global
   std::array<double, kTx> ping_delay{};  ///< [s] after the IR flash (Fig. 3-2)
+  std::array<double, kTx> timing_offset{};  ///< [s] the pulse leaves this late after its slot (calibrated)
   std::array<bool, kTx> known{};
 
   Transmitters();
@@ -59,12 +60,16 @@ struct Transmitters {
 /// infinite or negative is discarded (counted as rejected) rather than turned into a range.
 StepCount tof_to_ranges(const hal::TofFrame& frame, double speed_of_sound, RangeSet& out, int first_tx = 0,
                         int last_tx = kTx - 1);
+/// The same, first taking each transmitter's timing offset off its times of flight (a calibrated
+/// layout's Beacon::timing_offset): range = (tof − offset) · c.
+StepCount tof_to_ranges(const hal::TofFrame& frame, double speed_of_sound, const Transmitters& tx, RangeSet& out,
+                        int first_tx = 0, int last_tx = kTx - 1);
 
 /// Step 2: keep ranges between `min` and `max` (20–290 cm) against echoes and multipath.
 StepCount range_gate(RangeSet& ranges, double min, double max);
 
-/// When the ultrasound of transmitter `tx` reached the sphere: ping (flash + slot delay) plus the
-/// mean time of flight of its kept ranges. Falls back to the ping time when none is kept.
+/// When the ultrasound of transmitter `tx` reached the sphere: ping (flash + slot delay + timing
+/// offset) plus the mean time of flight of its kept ranges. Falls back to the ping time when none is kept.
 hal::Micros reception_time_us(const RangeSet& ranges, const Transmitters& tx, int t);
 
 /// Receiver h of a face, body frame: σ_hi of Eq. 3.59.

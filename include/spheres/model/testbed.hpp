@@ -24,6 +24,13 @@ struct Beacon {
   Vec3 position = Vec3::Zero();        ///< t_j, global [m] (Eq. 3.21)
   Vec3 pointing = Vec3::UnitX();       ///< τ_j, unit transmitter normal, global (Eq. 3.25)
   double ping_delay = 0.0;             ///< [s] wait after the IR flash before its ping (Fig. 3-2)
+  /// [s] how much later than its slot the pulse really leaves (electronics latency; issue 11): a
+  /// time of flight measured from the slot includes it, so PADS subtracts it before step 1's
+  /// multiplication by the speed of sound. 0 for a layout nobody calibrated.
+  double timing_offset = 0.0;
+  /// 1σ² uncertainty of `position` [m²] from a calibration (sphere_calibrate writes it); all zero
+  /// when the layout is taken as exact.
+  Mat3 covariance = Mat3::Zero();
 };
 
 /// 1-g laboratory: spheres on air carriages glide on a glass table (planar x, y, yaw).
@@ -42,14 +49,20 @@ struct Testbed {
   Vec3 volume_min = Vec3::Zero();      ///< test volume corners, global [m]
   Vec3 volume_max = Vec3::Zero();
   double temperature = 20.0;           ///< [°C] air temperature (speed of sound)
+  /// [m/s] a measured speed of sound (a calibration's `speed_of_sound:`); 0: from the temperature.
+  double measured_speed_of_sound = 0.0;
   std::vector<Beacon> beacons;
   std::array<double, 3> sphere_ping_delays{};  ///< [s] ping slots of the spheres' own transmitters
   LabTable table;                      ///< used when gravity == Lab
 
-  /// c = 331.3 √(1 + T/273.15) m/s, dry air.
+  /// The measured speed of sound when the file gives one, else c = 331.3 √(1 + T/273.15) m/s
+  /// (dry air).
   double speed_of_sound() const;
   bool inside(const Vec3& p, double margin = 0.0) const;
 };
+
+/// c = 331.3 √(1 + T/273.15) m/s, dry air at T °C.
+double speed_of_sound_at(double temperature_c);
 
 /// Reads a testbed document. `ultrasound` and `radio` are known keys that are not read here (the
 /// plant's); they may be absent. `extra_keys` are further top-level keys a caller parses itself;

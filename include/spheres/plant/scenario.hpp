@@ -46,7 +46,11 @@ struct SphereSetup {
 
 struct PlantScenario {
   std::uint64_t seed = 1;
+  /// The test bed as it is: the table's `testbed:`, or `simulation.true_testbed` when given.
   Testbed testbed;
+  /// With simulation.true_testbed: the file the flight software uses instead (the table's
+  /// `testbed:`); empty when the plant flies the nominal layout itself.
+  std::string nominal_testbed_source;
   UltrasoundModel ultrasound;   ///< the test bed's ranging errors (testbed file, ultrasound)
   RadioChannelConfig sts, stl;  ///< testbed file, radio
   std::vector<SphereSetup> spheres;
@@ -57,7 +61,7 @@ struct PlantScenario {
 extern const std::vector<std::string> kTableTopLevelKeys;
 extern const std::vector<std::string> kTableSphereKeys;
 
-/// Reads testbed + radio, vehicle, simulation.seed/gravity and the spheres' true initial states
+/// Reads testbed + radio (or simulation.true_testbed), vehicle, simulation.seed/gravity and the spheres' true initial states
 /// and faults. Rejects beacons outside the volume, spheres starting in a wall or in each other,
 /// unknown fault types, and so on, naming the key.
 PlantScenario parse_plant_scenario(const config::Node& root);

@@ -20,6 +20,7 @@ namespace spheres::plant {
 struct Transmitter {
   Vec3 position = Vec3::Zero();   ///< global
   Vec3 pointing = Vec3::UnitX();  ///< unit normal τ, global
+  double timing_offset = 0.0;     ///< [s] the pulse leaves this late after its slot (Beacon::timing_offset)
 };
 
 /// A sphere body that can block a path: centre and radius.

@@ -1,0 +1,117 @@
+// `sphere_sim bench calibration [--seeds N] [--json]` (issue 11 item 6): the whole chain of the
+// offline beacon calibration, per seed — fly the survey (config/tests/calibration_survey.yaml) on
+// the misplaced layout, record it, calibrate it from the first 5 minutes and from all 10, then fly
+// example 1 on the misplaced layout with the flight software given (a) the nominal layout, (b) the
+// calibrated one, (c) the true one — and print the PADS position RMS of each flight.
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "command.hpp"
+#include "simulation.hpp"
+#include "spheres/calibration/job.hpp"
+#include "spheres/config/paths.hpp"
+
+namespace spheres::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Example 1 with the flight software's testbed replaced and the plant flying the true layout.
+std::string variant(const std::string& dir, const std::string& name, const std::string& testbed,
+                    const std::string& true_testbed, std::uint64_t seed) {
+  YAML::Node t = YAML::LoadFile(config::resolve("tests", "example1_waypoints"));
+  t["testbed"] = testbed;
+  t["simulation"]["true_testbed"] = true_testbed;
+  t["simulation"]["seed"] = seed;
+  const std::string path = dir + "/" + name + ".yaml";
+  std::ofstream(path) << YAML::Dump(t) << "\n";
+  return path;
+}
+
+double pads_rms(const std::string& table) {
+  sim::SimOptions o;
+  o.table = table;
+  sim::Simulation s(o);
+  return s.run().spheres.front().estimation_position_rms_m;
+}
+
+double layout_error(const std::string& calibrated, const Testbed& truth) {
+  const Testbed c = load_testbed(calibrated);
+  double sq = 0.0;
+  for (std::size_t j = 0; j < 5; ++j) sq += (c.beacons[j].position - truth.beacons[j].position).squaredNorm();
+  return std::sqrt(sq / 5.0);
+}
+
+}  // namespace
+
+void add_bench_calibration_command(CLI::App& bench, Action& action) {
+  auto* cmd = bench.add_subcommand("calibration", "Survey, record, calibrate and fly example 1 on nominal / calibrated / true layouts");
+  auto seeds = std::make_shared<int>(3);
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("--seeds", *seeds, "seeds 1..N")->check(CLI::Range(1, 20));
+  cmd->add_flag("--json", *json, "print the figures as JSON");
+  cmd->callback([&action, seeds, json] {
+    action = [seeds, json]() -> int {
+      const fs::path dir = fs::temp_directory_path() / ("spheres_bench_calibration_" + std::to_string(::getpid()));
+      fs::create_directories(dir);
+      const std::string truth_path = config::resolve("testbeds", "iss_misplaced");
+      const Testbed truth = load_testbed(truth_path);
+      nlohmann::json out = nlohmann::json::array();
+      if (!*json)
+        fmt::print("{:>4} {:>13} {:>13} {:>9} {:>9} {:>10} {:>10} {:>10} {:>7} {:>7}\n", "seed", "layout 5 min", "layout 10 min",
+                   "c error", "solve [s]", "PADS (a)", "PADS (b)", "PADS (c)", "b/c", "b/a");
+      for (int seed = 1; seed <= *seeds; ++seed) {
+        const std::string run = (dir / ("seed" + std::to_string(seed))).string();
+        sim::SimOptions o;
+        o.table = config::resolve("tests", "calibration_survey");
+        o.seed = static_cast<std::uint64_t>(seed);
+        o.record_dir = run + "/log";
+        sim::Simulation(o).run();
+        nlohmann::json row = {{"seed", seed}};
+        double c_error = 0.0, solve = 0.0;
+        for (double minutes : {5.0, 10.0}) {
+          calibration::Job job;
+          job.log_dir = o.record_dir;
+          job.testbed = "iss";
+          job.out = run + "/calibrated_" + std::to_string(static_cast<int>(minutes)) + ".yaml";
+          job.survey.max_seconds = minutes < 10.0 ? minutes * 60.0 : 0.0;
+          const calibration::JobResult r = calibration::run_job(job);
+          if (r.exit_code != calibration::kExitCalibrated) {
+            fmt::print(stderr, "seed {}: not calibrated: {}\n", seed, r.result.message);
+            return 1;
+          }
+          const std::string key = minutes < 10.0 ? "5min" : "10min";
+          row["layout_error_m_" + key] = layout_error(job.out, truth);
+          row["seconds_" + key] = r.result.total_seconds;
+          c_error = r.result.speed_of_sound / truth.speed_of_sound() - 1.0;
+          solve = r.result.total_seconds;
+        }
+        row["speed_of_sound_relative_error"] = c_error;
+        const double a = pads_rms(variant(run, "a_nominal", config::resolve("testbeds", "iss"), truth_path, seed));
+        const double b = pads_rms(variant(run, "b_calibrated", run + "/calibrated_10.yaml", truth_path, seed));
+        const double c = pads_rms(variant(run, "c_true", truth_path, truth_path, seed));
+        row["pads_position_rms_m"] = {{"nominal", a}, {"calibrated", b}, {"true", c}};
+        row["calibrated_over_true"] = b / c;
+        row["calibrated_over_nominal"] = b / a;
+        out.push_back(row);
+        if (!*json)
+          fmt::print("{:>4} {:>10.2f} mm {:>10.2f} mm {:>8.3f}% {:>9.2f} {:>7.2f} mm {:>7.2f} mm {:>7.2f} mm {:>7.2f} {:>7.2f}\n", seed,
+                     1e3 * row["layout_error_m_5min"].get<double>(), 1e3 * row["layout_error_m_10min"].get<double>(),
+                     100.0 * c_error, solve, 1e3 * a, 1e3 * b, 1e3 * c, b / c, b / a);
+      }
+      fs::remove_all(dir);
+      if (*json) fmt::print("{}\n", nlohmann::json{{"runs", out}}.dump(2));
+      return 0;
+    };
+  });
+}
+
+}  // namespace spheres::app
