@@ -67,7 +67,9 @@ case "${1:-}" in
     ;;
   asan)
     install_deps
-    build build-asan -DSPHERES_SANITIZE=ON
+    # -O1 -g1 (line tables: the sanitizers' stack traces keep file:line) halves the compile time of
+    # this tree against RelWithDebInfo's -O2 -g (measured: 70 s -> 32 s for the largest test file).
+    build build-asan -DSPHERES_SANITIZE=ON "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
     # The 31 s real-time HIL flight runs in the normal suite only: under the sanitizers it shows
     # nothing the other HIL process tests do not, and CI must stay under 20 minutes.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \

@@ -100,6 +100,7 @@ int main(int argc, char** argv) {
   app.add_option("--report", job.report_dir, "folder for report.json, report.txt, residuals.csv, calibration.png");
   app.add_option("--max-seconds", job.survey.max_seconds, "use only the first S seconds of the logs")->check(CLI::PositiveNumber);
   auto* sphere_opt = app.add_option("--sphere", sphere, "only this sphere's log (default: every sphereN.rawlog)")->check(CLI::Range(1, 3));
+  app.add_option("--vehicle", job.survey.vehicle, "refuse logs flown with another vehicle (its name, e.g. flight)");
   app.add_option("--loss", loss, "robust loss against echoes")->check(CLI::IsMember({"huber", "cauchy", "none"}));
   app.add_option("--loss-scale", job.options.loss_scale, "robust beyond this many range sigmas")->check(CLI::PositiveNumber);
   app.add_option("--range-sigma", job.options.range_sigma, "1-sigma ranging noise [m]")->check(CLI::Range(1e-5, 0.1));

@@ -1,10 +1,12 @@
-// `sphere_sim bench calibration [--seeds N] [--json]` (issue 11 item 6): the whole chain of the
+// `sphere_sim bench calibration [--seeds N] [--echoes] [--json]` (issue 11 items 4 and 6): the whole chain of the
 // offline beacon calibration, per seed — fly the survey (config/tests/calibration_survey.yaml) on
 // the misplaced layout, record it, calibrate it from the first 5 minutes and from all 10, then fly
 // example 1 on the misplaced layout with the flight software given (a) the nominal layout, (b) the
-// calibrated one, (c) the true one — and print the PADS position RMS of each flight.
+// calibrated one, (c) the true one — and print the PADS position RMS of each flight. With --echoes
+// also the layout error of surveys with no echoes, 5 % echoes, and 5 % without the robust loss.
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -36,6 +38,38 @@ std::string variant(const std::string& dir, const std::string& name, const std::
   return path;
 }
 
+// The survey flown on the misplaced layout with another echo rate (item 4 of issue 11).
+std::string echo_survey(const std::string& dir, double echo_rate) {
+  YAML::Node tb = YAML::LoadFile(config::resolve("testbeds", "iss_misplaced"));
+  tb["ultrasound"]["echo_rate"] = echo_rate;
+  const std::string tb_path = dir + "/iss_misplaced_echo" + std::to_string(static_cast<int>(echo_rate * 100)) + ".yaml";
+  std::ofstream(tb_path) << YAML::Dump(tb) << "\n";
+  YAML::Node t = YAML::LoadFile(config::resolve("tests", "calibration_survey"));
+  t["simulation"]["true_testbed"] = tb_path;
+  const std::string path = dir + "/survey_echo" + std::to_string(static_cast<int>(echo_rate * 100)) + ".yaml";
+  std::ofstream(path) << YAML::Dump(t) << "\n";
+  return path;
+}
+
+// Flies `table` with `seed`, recording into dir/log_NAME; calibrates all of it with `loss`; the
+// layout's RMS error against the truth [m].
+double survey_error(const std::string& table, std::uint64_t seed, const std::string& dir, const std::string& name,
+                    calibration::Loss loss, const Testbed& truth) {
+  sim::SimOptions o;
+  o.table = table;
+  o.seed = seed;
+  o.record_dir = dir + "/log_" + name;
+  sim::Simulation(o).run();
+  calibration::Job job;
+  job.log_dir = o.record_dir;
+  job.testbed = "iss";
+  job.options.loss = loss;
+  const calibration::JobResult r = calibration::run_job(job);
+  double sq = 0.0;
+  for (std::size_t j = 0; j < 5; ++j) sq += (r.result.beacons[j].calibrated - truth.beacons[j].position).squaredNorm();
+  return std::sqrt(sq / 5.0);
+}
+
 double pads_rms(const std::string& table) {
   sim::SimOptions o;
   o.table = table;
@@ -56,15 +90,18 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
   auto* cmd = bench.add_subcommand("calibration", "Survey, record, calibrate and fly example 1 on nominal / calibrated / true layouts");
   auto seeds = std::make_shared<int>(3);
   auto json = std::make_shared<bool>(false);
+  auto echoes = std::make_shared<bool>(false);
   cmd->add_option("--seeds", *seeds, "seeds 1..N")->check(CLI::Range(1, 20));
+  cmd->add_flag("--echoes", *echoes, "also: the survey with no echoes, with 5 % echoes, and with 5 % and no robust loss");
   cmd->add_flag("--json", *json, "print the figures as JSON");
-  cmd->callback([&action, seeds, json] {
-    action = [seeds, json]() -> int {
+  cmd->callback([&action, seeds, json, echoes] {
+    action = [seeds, json, echoes]() -> int {
       const fs::path dir = fs::temp_directory_path() / ("spheres_bench_calibration_" + std::to_string(::getpid()));
       fs::create_directories(dir);
       const std::string truth_path = config::resolve("testbeds", "iss_misplaced");
       const Testbed truth = load_testbed(truth_path);
       nlohmann::json out = nlohmann::json::array();
+      std::array<double, 3> echo_sq{};  // over the seeds: no echoes, 5 %, 5 % without a robust loss
       if (!*json)
         fmt::print("{:>4} {:>13} {:>13} {:>9} {:>9} {:>10} {:>10} {:>10} {:>7} {:>7}\n", "seed", "layout 5 min", "layout 10 min",
                    "c error", "solve [s]", "PADS (a)", "PADS (b)", "PADS (c)", "b/c", "b/a");
@@ -101,14 +138,42 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
         row["pads_position_rms_m"] = {{"nominal", a}, {"calibrated", b}, {"true", c}};
         row["calibrated_over_true"] = b / c;
         row["calibrated_over_nominal"] = b / a;
-        out.push_back(row);
         if (!*json)
           fmt::print("{:>4} {:>10.2f} mm {:>10.2f} mm {:>8.3f}% {:>9.2f} {:>7.2f} mm {:>7.2f} mm {:>7.2f} mm {:>7.2f} {:>7.2f}\n", seed,
                      1e3 * row["layout_error_m_5min"].get<double>(), 1e3 * row["layout_error_m_10min"].get<double>(),
                      100.0 * c_error, solve, 1e3 * a, 1e3 * b, 1e3 * c, b / c, b / a);
+        if (*echoes) {
+          const auto s = static_cast<std::uint64_t>(seed);
+          const double clean = survey_error(echo_survey(run, 0.0), s, run, "clean", calibration::Loss::Huber, truth);
+          const std::string five = echo_survey(run, 0.05);
+          const double robust = survey_error(five, s, run, "echo5", calibration::Loss::Huber, truth);
+          const double plain = survey_error(five, s, run, "echo5_plain", calibration::Loss::None, truth);
+          echo_sq[0] += clean * clean;
+          echo_sq[1] += robust * robust;
+          echo_sq[2] += plain * plain;
+          row["echoes"] = {{"layout_error_m_no_echoes", clean},
+                           {"layout_error_m_5pct_huber", robust},
+                           {"layout_error_m_5pct_no_robust_loss", plain},
+                           {"huber_5pct_over_clean", robust / clean}};
+          if (!*json)
+            fmt::print("      echoes: none {:.2f} mm, 5 % {:.2f} mm ({:.2f}x), 5 % without a robust loss {:.2f} mm\n", 1e3 * clean,
+                       1e3 * robust, robust / clean, 1e3 * plain);
+        }
+        out.push_back(row);
       }
       fs::remove_all(dir);
-      if (*json) fmt::print("{}\n", nlohmann::json{{"runs", out}}.dump(2));
+      nlohmann::json doc = {{"runs", out}};
+      if (*echoes) {
+        const double n = *seeds;
+        doc["echoes_rms_over_seeds_m"] = {{"no_echoes", std::sqrt(echo_sq[0] / n)},
+                                          {"5pct_huber", std::sqrt(echo_sq[1] / n)},
+                                          {"5pct_no_robust_loss", std::sqrt(echo_sq[2] / n)}};
+        if (!*json)
+          fmt::print("echoes, layout error RMS over the seeds: none {:.2f} mm, 5 % {:.2f} mm ({:.2f}x), 5 % without a robust "
+                     "loss {:.2f} mm\n", 1e3 * std::sqrt(echo_sq[0] / n), 1e3 * std::sqrt(echo_sq[1] / n),
+                     std::sqrt(echo_sq[1] / echo_sq[0]), 1e3 * std::sqrt(echo_sq[2] / n));
+      }
+      if (*json) fmt::print("{}\n", doc.dump(2));
       return 0;
     };
   });

@@ -93,6 +93,26 @@ TEST_CASE("a sphere standing still cannot place the layout: the unobservable bea
   fs::remove_all(dir);
 }
 
+TEST_CASE("a beacon no sphere ever hears is named before anything is solved", "[calibration]") {
+  const std::string dir = temp_dir("deaf");
+  // The still survey on a layout whose beacon 4 points into the floor.
+  std::ifstream in(std::string(SPHERES_TEST_DATA_DIR) + "/calibration_still.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string key = "true_testbed: iss_misplaced";
+  text.replace(text.find(key), key.size(), std::string("true_testbed: ") + SPHERES_TEST_DATA_DIR + "/iss_beacon4_away.yaml");
+  std::ofstream(dir + "/table.yaml") << text;
+  Job job;
+  job.log_dir = fly_and_record(dir + "/table.yaml", dir);
+  job.testbed = "iss";
+  job.out = dir + "/never.yaml";
+  const JobResult r = run_job(job);
+  REQUIRE(r.exit_code == kExitUnobservable);
+  REQUIRE(r.result.unobservable == std::vector<int>{4});
+  REQUIRE_THAT(r.result.message, Catch::Contains("heard fewer than"));
+  REQUIRE_FALSE(fs::exists(job.out));
+  fs::remove_all(dir);
+}
+
 TEST_CASE("calibration refuses bad logs with one located error", "[calibration]") {
   const std::string dir = temp_dir("bad");
   Job job;
@@ -112,6 +132,10 @@ TEST_CASE("calibration refuses bad logs with one located error", "[calibration]"
     job.testbed = "lab";
     REQUIRE_THROWS_WITH(run_job(job), Catch::Contains("does not match --testbed 'lab'"));
     job.testbed = "iss";
+    job.survey.vehicle = "prototype";
+    REQUIRE_THROWS_WITH(run_job(job), Catch::Contains("sphere1.rawlog: record at byte 0") &&
+                                          Catch::Contains("vehicle 'flight', which does not match --vehicle 'prototype'"));
+    job.survey.vehicle.clear();
     {  // invert one byte in the middle of the records
       std::fstream f(log + "/sphere1.rawlog", std::ios::in | std::ios::out | std::ios::binary);
       const auto at = static_cast<std::streamoff>(fs::file_size(log + "/sphere1.rawlog") / 2);

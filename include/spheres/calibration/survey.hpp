@@ -44,12 +44,14 @@ struct Survey {
 struct SurveyOptions {
   double max_seconds = 0.0;            ///< > 0: only the first max_seconds of each log
   std::optional<int> sphere;           ///< only this sphere's log
+  std::string vehicle;                 ///< when given, every log must have been flown with this vehicle (name)
 };
 
 /// Reads DIR/sphereN.rawlog (sensor logs; truth files are not read). Throws record::RawLogError
 /// (file and byte offset) for a missing directory or log, a corrupt or truncated log, a wrong
 /// format version, a log of another kind, or a log whose testbed does not match `nominal`
-/// (name, beacon ids, positions, slots) or whose embedded vehicle file does not parse.
+/// (name, beacon ids, positions, slots), whose vehicle is not options.vehicle (when given) or whose
+/// embedded vehicle file does not parse.
 Survey load_survey(const std::string& dir, const Testbed& nominal, const SurveyOptions& options);
 
 }  // namespace spheres::calibration

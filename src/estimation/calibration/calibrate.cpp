@@ -249,23 +249,26 @@ CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& opt)
 
   // ---- the problem -----------------------------------------------------------------------------
   ceres::Problem::Options po;
-  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.enable_fast_removal = true;
   ceres::Problem problem(po);
   ceres::EigenQuaternionManifold quaternion;
-  std::unique_ptr<ceres::LossFunction> loss;
-  if (opt.loss == Loss::Huber) loss = std::make_unique<ceres::HuberLoss>(opt.loss_scale);
-  if (opt.loss == Loss::Cauchy) loss = std::make_unique<ceres::CauchyLoss>(opt.loss_scale);
-
-  std::vector<ceres::ResidualBlockId> range_blocks(obs.size());
-  for (std::size_t i = 0; i < obs.size(); ++i) {
-    RangeObservation& o = obs[i];
+  const RobustKind robust = opt.loss == Loss::Huber ? RobustKind::Huber : opt.loss == Loss::Cauchy ? RobustKind::Cauchy
+                                                                                                  : RobustKind::None;
+  // One residual block per (sphere, flash, beacon): the receptions of one pulse, contiguous in obs.
+  std::vector<std::uint8_t> dropped(obs.size(), 0);
+  for (std::size_t i = 0; i < obs.size();) {
+    std::size_t n = 1;
+    while (i + n < obs.size() && obs[i + n].sphere == obs[i].sphere && obs[i + n].flash == obs[i].flash &&
+           obs[i + n].beacon == obs[i].beacon)
+      ++n;
+    const RangeObservation& o = obs[i];
     Track& tr = tracks[static_cast<std::size_t>(o.sphere)];
-    range_blocks[i] = problem.AddResidualBlock(new RangeCost(&o, opt.range_sigma), loss.get(),
-                                               tr.pv[static_cast<std::size_t>(o.flash)].data(),
-                                               tr.q[static_cast<std::size_t>(o.flash)].data(),
-                                               beacon[static_cast<std::size_t>(o.beacon)].data(), &c);
+    problem.AddResidualBlock(new RangeGroupCost(&obs[i], static_cast<int>(n), opt.range_sigma, robust, opt.loss_scale,
+                                                &dropped, i),
+                             nullptr, tr.pv[static_cast<std::size_t>(o.flash)].data(),
+                             tr.q[static_cast<std::size_t>(o.flash)].data(),
+                             beacon[static_cast<std::size_t>(o.beacon)].data(), &c);
+    i += n;
   }
   for (Track& tr : tracks)
     for (auto& q : tr.q)
@@ -366,10 +369,9 @@ CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& opt)
     refresh_bias();
     if (opt.loss != Loss::None && opt.outlier_sigmas > 0.0) {
       for (std::size_t i = 0; i < obs.size(); ++i) {
-        if (!range_blocks[i]) continue;
+        if (dropped[i]) continue;
         if (std::fabs(residual_m(obs[i])) > opt.outlier_sigmas * opt.range_sigma) {
-          problem.RemoveResidualBlock(range_blocks[i]);
-          range_blocks[i] = nullptr;
+          dropped[i] = 1;
           ++res.outliers;
         }
       }
@@ -385,7 +387,7 @@ CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& opt)
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const double r = residual_m(obs[i]);
     res.residuals_after.push_back(r);
-    if (range_blocks[i]) {
+    if (!dropped[i]) {
       inliers.push_back(r);
       ++used[static_cast<std::size_t>(obs[i].beacon)];
     }

@@ -1,5 +1,6 @@
 #include "residuals.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace spheres::calibration {
@@ -37,7 +38,11 @@ double RangeCost::metres(const RangeObservation& o, const double* pv, const doub
 }
 
 bool RangeCost::Evaluate(double const* const* p, double* residual, double** jacobians) const {
-  const RangeObservation& o = *obs_;
+  return row(*obs_, inv_sigma_, p, residual, jacobians);
+}
+
+bool RangeCost::row(const RangeObservation& o, double inv_sigma, double const* const* p, double* residual,
+                    double** jacobians) {
   const double* pv = p[0];
   const double* q = p[1];
   const double* b = p[2];
@@ -48,9 +53,9 @@ bool RangeCost::Evaluate(double const* const* p, double* residual, double** jaco
   const double rho = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
   if (!(rho > 1e-9)) return false;
   const double u[3] = {d[0] / rho, d[1] / rho, d[2] / rho};
-  residual[0] = (c * (o.tof - b[3]) - o.bias - rho) * inv_sigma_;
+  residual[0] = (c * (o.tof - b[3]) - o.bias - rho) * inv_sigma;
   if (!jacobians) return true;
-  const double k = inv_sigma_;
+  const double k = inv_sigma;
   if (jacobians[0]) {  // ∂r/∂x = +uᵀ/σ
     for (int i = 0; i < 3; ++i) {
       jacobians[0][i] = u[i] * k;
@@ -65,6 +70,48 @@ bool RangeCost::Evaluate(double const* const* p, double* residual, double** jaco
     jacobians[2][3] = -c * k;
   }
   if (jacobians[3]) jacobians[3][0] = (o.tof - b[3]) * k;
+  return true;
+}
+
+RangeGroupCost::RangeGroupCost(const RangeObservation* first, int count, double sigma, RobustKind kind, double scale,
+                               const std::vector<std::uint8_t>* dropped, std::size_t first_index)
+    : first_(first), count_(count), inv_sigma_(1.0 / sigma), kind_(kind), k_(scale), dropped_(dropped),
+      first_index_(first_index) {
+  set_num_residuals(count);
+  for (int size : {6, 4, 4, 1}) mutable_parameter_block_sizes()->push_back(size);
+}
+
+bool RangeGroupCost::Evaluate(double const* const* p, double* residual, double** jacobians) const {
+  static constexpr int kSizes[4] = {6, 4, 4, 1};
+  for (int i = 0; i < count_; ++i) {
+    double* rows[4] = {nullptr, nullptr, nullptr, nullptr};
+    if (jacobians)
+      for (int b = 0; b < 4; ++b)
+        if (jacobians[b]) rows[b] = jacobians[b] + i * kSizes[b];
+    double& r = residual[i];
+    const bool drop = (*dropped_)[first_index_ + static_cast<std::size_t>(i)] != 0;
+    if (drop || !RangeCost::row(first_[i], inv_sigma_, p, &r, jacobians ? rows : nullptr)) {
+      if (!drop) return false;
+      r = 0.0;
+      for (int b = 0; b < 4; ++b)
+        if (rows[b]) std::fill(rows[b], rows[b] + kSizes[b], 0.0);
+      continue;
+    }
+    const double a = std::fabs(r);
+    double robust = r, slope = 1.0;  // r' and dr'/dr
+    if (kind_ == RobustKind::Huber && a > k_) {
+      robust = std::copysign(std::sqrt(2.0 * k_ * a - k_ * k_), r);
+      slope = k_ / std::fabs(robust);
+    } else if (kind_ == RobustKind::Cauchy && a > 1e-12) {
+      const double rho = k_ * k_ * std::log1p(r * r / (k_ * k_));
+      robust = std::copysign(std::sqrt(rho), r);
+      slope = (a / (1.0 + r * r / (k_ * k_))) / std::fabs(robust);
+    }
+    r = robust;
+    for (int b = 0; b < 4; ++b)
+      if (rows[b])
+        for (int k = 0; k < kSizes[b]; ++k) rows[b][k] *= slope;
+  }
   return true;
 }
 

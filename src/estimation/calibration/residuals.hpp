@@ -7,6 +7,9 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <cstdint>
+#include <vector>
+
 #include "spheres/math/types.hpp"
 
 namespace spheres::calibration {
@@ -52,10 +55,37 @@ class RangeCost final : public ceres::SizedCostFunction<1, 6, 4, 4, 1> {
   bool Evaluate(double const* const* p, double* residual, double** jacobians) const override;
   /// The residual in metres at the given parameters (no Jacobian).
   static double metres(const RangeObservation& o, const double* pv, const double* q, const double* beacon, double c);
+  /// One row: the residual over σ and, where `rows[b]` is not null, its Jacobian row for block b.
+  static bool row(const RangeObservation& o, double inv_sigma, double const* const* p, double* residual, double** rows);
 
  private:
   const RangeObservation* obs_;  // owned by the problem builder, outlives the problem
   double inv_sigma_;
+};
+
+/// Robust losses applied to each residual on its own (Section "residuals" of the README): a
+/// reception's echo must not discount the other receivers that heard the same pulse.
+enum class RobustKind { None, Huber, Cauchy };
+
+/// The times of flight one sphere received from one beacon after one flash: they share every
+/// parameter block, so they form one residual block (Ceres' per-block costs dominate otherwise).
+/// Each residual is robustified by the square-root form r' = sign(r) √ρ(r²), J' = (dr'/dr) J —
+/// the cost is the robust cost and the gradient is exact. Receptions marked in `dropped` (echoes,
+/// after the first pass) contribute nothing.
+class RangeGroupCost final : public ceres::CostFunction {
+ public:
+  RangeGroupCost(const RangeObservation* first, int count, double sigma, RobustKind kind, double scale,
+                 const std::vector<std::uint8_t>* dropped, std::size_t first_index);
+  bool Evaluate(double const* const* p, double* residual, double** jacobians) const override;
+
+ private:
+  const RangeObservation* first_;
+  int count_;
+  double inv_sigma_;
+  RobustKind kind_;
+  double k_;
+  const std::vector<std::uint8_t>* dropped_;
+  std::size_t first_index_;
 };
 
 /// IMU tie of the attitude from flash k to k+1: Log(ΔR_measᵀ R_kᵀ R_k+1) + b_g dt, over σ.

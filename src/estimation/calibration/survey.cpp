@@ -66,6 +66,9 @@ SphereLog read_sphere(const std::string& path, const Testbed& nominal, const Sur
   s.id = sphere->get<int>();
   s.path = path;
   s.vehicle_name = header_string(log, "vehicle", "name");
+  if (!opt.vehicle.empty() && s.vehicle_name != opt.vehicle)
+    throw RawLogError(path, 0, "the log was flown with vehicle '" + s.vehicle_name + "', which does not match --vehicle '" +
+                                   opt.vehicle + "'");
   try {
     s.vehicle = parse_vehicle(config::Node::load_string(header_string(log, "vehicle", "yaml"), path + " (header vehicle)"));
   } catch (const config::ConfigError& e) {
