@@ -57,17 +57,17 @@ void ImuTrack::integrate(hal::Micros t_a, const std::vector<hal::Micros>& times,
   // The sample whose period contains t_a: the first with t_us_ >= t_a.
   std::size_t i = static_cast<std::size_t>(std::lower_bound(t_us_.begin(), t_us_.end(), t_a) - t_us_.begin());
   hal::Micros now = t_a;
-  double split_var = 0.0;
   auto sample_start = [&](std::size_t k) { return k == 0 ? t_us_[0] - first_period_us_ : t_us_[k - 1]; };
-  // The cut at t_a: the part of sample i before t_a is not ours.
-  if (i < t_us_.size()) {
-    const double period = 1e-6 * static_cast<double>(t_us_[i] - sample_start(i));
-    const double before = 1e-6 * static_cast<double>(t_a - sample_start(i));
-    if (before > 0.0 && before < period) {
-      const double s = force_[i].norm() * std::min(before, period - before);
-      split_var += s * s;
-    }
-  }
+  // A cut at `t` through sample k: how its Δv splits is unknown, |f|·min(part before, part after).
+  auto cut_variance = [&](std::size_t k, hal::Micros t) {
+    if (k >= t_us_.size()) return 0.0;
+    const double period = 1e-6 * static_cast<double>(t_us_[k] - sample_start(k));
+    const double before = 1e-6 * static_cast<double>(t - sample_start(k));
+    if (!(before > 0.0 && before < period)) return 0.0;
+    const double s = force_[k].norm() * std::min(before, period - before);
+    return s * s;
+  };
+  const double split_var = cut_variance(i, t_a);  // the part of sample i before t_a is not ours
   for (hal::Micros t : times) {
     while (now < t) {
       const std::size_t k = std::min(i, t_us_.size() - 1);
@@ -83,17 +83,7 @@ void ImuTrack::integrate(hal::Micros t_a, const std::vector<hal::Micros>& times,
     }
     Preintegrated q = acc;
     q.seconds = 1e-6 * static_cast<double>(t - t_a);
-    // The cut at t: the part of the current sample after t.
-    double var = split_var;
-    if (i < t_us_.size()) {
-      const double period = 1e-6 * static_cast<double>(t_us_[i] - sample_start(i));
-      const double inside = 1e-6 * static_cast<double>(t - sample_start(i));
-      if (inside > 0.0 && inside < period) {
-        const double s = force_[i].norm() * std::min(inside, period - inside);
-        var += s * s;
-      }
-    }
-    q.split_sigma = std::sqrt(var);
+    q.split_sigma = std::sqrt(split_var + cut_variance(i, t));  // and the part of sample i after t
     out.push_back(q);
   }
 }
