@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--script", script, "play this maneuver table's ground script (else: the interactive panel)")
       ->check(CLI::ExistingFile);
   app.add_flag("--realtime", realtime, "play the script in real time (sphere_plant --realtime)");
-  app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
+  app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start, and for the sphere a command names")->check(CLI::Range(0.1, 3600.0));
   hilnode::add_wire_options(app, wires);
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   const std::atomic<bool>& stop = hilnode::install_stop_signals();

@@ -18,6 +18,8 @@
 namespace spheres::hilnode {
 namespace {
 
+constexpr std::uint8_t kEverySphere = 0x0E;  ///< radio mask of spheres 1..3
+
 struct Command {
   exec::MsgType type = exec::MsgType::PowerOn;
   int test = 0;
@@ -55,7 +57,7 @@ bool parse(const std::string& line, Command& c, std::string& error, bool& status
     }
     c.to_mask = static_cast<std::uint8_t>(1U << n);
   } else {
-    c.to_mask = 0x0E;  // every sphere
+    c.to_mask = kEverySphere;
   }
   return true;
 }
@@ -80,10 +82,11 @@ int run_panel(hil::Participant& participant, std::istream& in, const std::atomic
   }
   // The ground node of a real-time session: the plant's start grant gives the time.
   std::mutex mutex;
+  std::atomic<bool> done{false};
+  std::atomic<int> result{0};
   std::array<hil::wire::Status, hal::kMaxSpheres + 1> last{};
   std::array<bool, hal::kMaxSpheres + 1> have{};
-  auto print_status = [&] {
-    std::lock_guard<std::mutex> lock(mutex);
+  auto take_status = [&] {  // call with `mutex` held
     for (int k = 1; k <= hal::kMaxSpheres; ++k) {
       const auto i = static_cast<std::size_t>(k);
       hil::wire::Status st;
@@ -91,6 +94,35 @@ int run_panel(hil::Participant& participant, std::istream& in, const std::atomic
         last[i] = st;
         have[i] = true;
       }
+    }
+  };
+  // A command goes to spheres that fly: wait (up to wait_peers_s) until each sphere it names is
+  // alive and has reported its status; commands typed (or piped) before that would be lost.
+  auto wait_named = [&](std::uint8_t to_mask) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long long>(wait_peers_s * 1000.0));
+    for (;;) {
+      int missing = 0, flying = 0;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        take_status();
+        for (int k = 1; k <= hal::kMaxSpheres; ++k) {
+          const auto i = static_cast<std::size_t>(k);
+          const bool up = have[i] && alive[i]->alive();
+          flying += up ? 1 : 0;
+          if ((to_mask & hal::sphere_mask(k)) && !up) missing = k;
+        }
+      }
+      if (to_mask == kEverySphere && flying > 0) missing = 0;  // a broadcast goes to whoever flies
+      if (missing == 0) return 0;
+      if (std::chrono::steady_clock::now() >= until || done.load() || stop.load()) return missing;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  };
+  auto print_status = [&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    take_status();
+    for (int k = 1; k <= hal::kMaxSpheres; ++k) {
+      const auto i = static_cast<std::size_t>(k);
       if (!have[i] && !alive[i]->alive()) continue;
       const hil::wire::Status& s = last[i];
       std::printf("sphere %d: %-5s phase %-16s test %d maneuver %d err %.3f m propellant %s battery %s\n", k,
@@ -100,8 +132,7 @@ int run_panel(hil::Participant& participant, std::istream& in, const std::atomic
     }
     std::fflush(stdout);
   };
-  std::atomic<bool> done{false};
-  std::atomic<int> result{0};
+
   // The schedule is empty: every command is typed. play_realtime keeps the ground node's part of
   // the session (ready report, time, end of run) on its own thread.
   exec::GroundStation station({}, link, 0x0E);
@@ -132,6 +163,11 @@ int run_panel(hil::Participant& participant, std::istream& in, const std::atomic
       }
       if (want_status) print_status();
       else if (!error.empty()) std::fprintf(stderr, "sphere_ctl: %s\n", error.c_str());
+      continue;
+    }
+    if (const int missing = wait_named(c.to_mask)) {
+      std::fprintf(stderr, "sphere_ctl: sphere %d is not flying (no status within %.0f s): '%s' not sent\n", missing,
+                   wait_peers_s, line.c_str());
       continue;
     }
     exec::Message m;

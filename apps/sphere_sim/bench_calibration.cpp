@@ -77,11 +77,21 @@ double pads_rms(const std::string& table) {
   return s.run().spheres.front().estimation_position_rms_m;
 }
 
-double layout_error(const std::string& calibrated, const Testbed& truth) {
+// RMS of |calibrated − true| over the beacons [m]: in the testbed frame (as the gauge defines it),
+// and after the best rigid alignment of the calibrated layout onto the true one.
+struct LayoutError {
+  double frame = 0.0, aligned = 0.0;
+};
+LayoutError layout_error(const std::string& calibrated, const Testbed& truth) {
   const Testbed c = load_testbed(calibrated);
   double sq = 0.0;
-  for (std::size_t j = 0; j < 5; ++j) sq += (c.beacons[j].position - truth.beacons[j].position).squaredNorm();
-  return std::sqrt(sq / 5.0);
+  std::vector<Vec3> est, tru;
+  for (std::size_t j = 0; j < 5; ++j) {
+    sq += (c.beacons[j].position - truth.beacons[j].position).squaredNorm();
+    est.push_back(c.beacons[j].position);
+    tru.push_back(truth.beacons[j].position);
+  }
+  return {std::sqrt(sq / 5.0), calibration::rigid_aligned_rms(est, tru)};
 }
 
 }  // namespace
@@ -105,6 +115,7 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
       if (!*json)
         fmt::print("{:>4} {:>13} {:>13} {:>9} {:>9} {:>10} {:>10} {:>10} {:>7} {:>7}\n", "seed", "layout 5 min", "layout 10 min",
                    "c error", "solve [s]", "PADS (a)", "PADS (b)", "PADS (c)", "b/c", "b/a");
+      // (layout: RMS |calibrated - true| in the testbed frame; "aligned" lines: after a rigid alignment)
       for (int seed = 1; seed <= *seeds; ++seed) {
         const std::string run = (dir / ("seed" + std::to_string(seed))).string();
         sim::SimOptions o;
@@ -126,7 +137,9 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
             return 1;
           }
           const std::string key = minutes < 10.0 ? "5min" : "10min";
-          row["layout_error_m_" + key] = layout_error(job.out, truth);
+          const LayoutError e = layout_error(job.out, truth);
+          row["layout_error_m_" + key] = e.frame;
+          row["layout_error_aligned_m_" + key] = e.aligned;
           row["seconds_" + key] = r.result.total_seconds;
           c_error = r.result.speed_of_sound / truth.speed_of_sound() - 1.0;
           solve = r.result.total_seconds;
@@ -142,6 +155,9 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
           fmt::print("{:>4} {:>10.2f} mm {:>10.2f} mm {:>8.3f}% {:>9.2f} {:>7.2f} mm {:>7.2f} mm {:>7.2f} mm {:>7.2f} {:>7.2f}\n", seed,
                      1e3 * row["layout_error_m_5min"].get<double>(), 1e3 * row["layout_error_m_10min"].get<double>(),
                      100.0 * c_error, solve, 1e3 * a, 1e3 * b, 1e3 * c, b / c, b / a);
+        if (!*json)
+          fmt::print("      aligned: {:.2f} mm (5 min), {:.2f} mm (10 min)\n", 1e3 * row["layout_error_aligned_m_5min"].get<double>(),
+                     1e3 * row["layout_error_aligned_m_10min"].get<double>());
         if (*echoes) {
           const auto s = static_cast<std::uint64_t>(seed);
           const double clean = survey_error(echo_survey(run, 0.0), s, run, "clean", calibration::Loss::Huber, truth);

@@ -135,8 +135,7 @@ CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& opt)
   std::vector<RangeObservation> obs;
   struct Tie {
     int sphere, a, b;  // pose indices
-    Preintegrated pre;
-    bool thrusting;
+    Preintegrated pre;      // its split_sigma covers thrusting across the cut samples
     double lever_sigma;  // [m/s] the smoothed ω̇ × p term's noise over the tie
   };
   std::vector<Tie> ties;
@@ -197,14 +196,10 @@ CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& opt)
       if (opt.imu && previous_pose >= 0 && 1e-6 * static_cast<double>(f.t_us - previous_t) <= kMaxTieGap) {
         std::vector<Preintegrated> pre;
         imu.integrate(previous_t, {f.t_us}, pre);
-        bool thrusting = false;
-        for (const record::ValveRecord& v : s.valves)
-          if (v.command.open_mask != 0 && v.command.at_ms * 1000 <= f.t_us && v.command.at_ms * 1000 >= previous_t - 200000)
-            thrusting = true;
         // The lever-arm term integrates to (ω_b − ω_a) × p: two smoothed rates' noise.
         const double rate_sigma = opt.gyro_noise / std::sqrt(imu.period());
         const double lever = std::sqrt(2.0 / static_cast<double>(ImuTrack::kSmooth)) * rate_sigma * imu.lever_arm();
-        ties.push_back({static_cast<int>(si), previous_pose, pose, pre.front(), thrusting, lever});
+        ties.push_back({static_cast<int>(si), previous_pose, pose, pre.front(), lever});
       }
       previous_pose = pose;
       previous_t = f.t_us;
