@@ -331,6 +331,7 @@ SimSummary Simulation::run() {
       tt.jobs = t.samples();
       tt.run_measured = t.run_samples();
       tt.overruns = t.overruns();
+      tt.skipped_periods = t.skipped_periods();
       tt.p50_us = t.lateness_percentile_us(50);
       tt.p99_us = t.lateness_percentile_us(99);
       tt.p999_us = t.lateness_percentile_us(99.9);
@@ -436,6 +437,7 @@ nlohmann::json to_json(const SimSummary& s) {
                     {"run_avg_us", tt.run_avg_us}, {"run_max_us", tt.run_max_us}};
       if (realtime) {
         t[tt.task]["overruns"] = tt.overruns;
+        t[tt.task]["skipped_periods"] = tt.skipped_periods;
         t[tt.task]["lateness_p50_us"] = tt.p50_us;
         t[tt.task]["lateness_p99_us"] = tt.p99_us;
         t[tt.task]["lateness_p999_us"] = tt.p999_us;

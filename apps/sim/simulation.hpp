@@ -57,6 +57,7 @@ constexpr double kDefaultTargetTolerance = 0.1;  ///< [m] simulation.target_tole
 struct TaskTiming {
   std::string task;
   std::uint64_t jobs = 0, overruns = 0;
+  std::uint64_t skipped_periods = 0;  ///< releases skipped after overruns (real time)
   std::uint64_t run_measured = 0;  ///< jobs whose run time was measured (lockstep samples them)
   double p50_us = 0, p99_us = 0, p999_us = 0, max_us = 0;
   double run_min_us = 0, run_avg_us = 0, run_max_us = 0;

@@ -192,7 +192,11 @@ void RealtimeScheduler::control_loop() {
       v.timing(TaskId::Control).record(start - next[i], end - start, overrun);
       if (overrun) v.on_overrun(TaskId::Control);
       next[i] += period;
-      if (next[i] <= end) next[i] = end + period - (end - next[i]) % period;  // skip missed periods
+      if (next[i] <= end) {  // skip the releases the job overran instead of running them back to back
+        const std::int64_t missed = (end - next[i]) / period + 1;
+        next[i] += missed * period;
+        v.timing(TaskId::Control).skip_periods(static_cast<std::uint64_t>(missed));
+      }
     }
   }
 }
@@ -216,7 +220,11 @@ void RealtimeScheduler::background_loop() {
       v->timing(TaskId::Background).record(start - deadline, end - start, overrun);
       if (overrun) v->on_overrun(TaskId::Background);
     }
-    if (end > deadline + period) deadline = end - (end - epoch_ns_) % period;
+    if (end > deadline + period) {  // skip the releases the job overran
+      const std::int64_t latest = end - (end - epoch_ns_) % period;  // the last release at or before `end`
+      for (VehicleTasks* v : vehicles_) v->timing(TaskId::Background).skip_periods(static_cast<std::uint64_t>((latest - deadline) / period));
+      deadline = latest;
+    }
   }
 }
 

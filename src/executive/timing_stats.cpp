@@ -43,6 +43,7 @@ void TimingStats::merge(const TimingStats& o) {
   samples_ += o.samples_;
   run_samples_ += o.run_samples_;
   overruns_ += o.overruns_;
+  skipped_ += o.skipped_;
   max_lateness_ns_ = std::max(max_lateness_ns_, o.max_lateness_ns_);
   min_run_ns_ = std::min(min_run_ns_, o.min_run_ns_);
   max_run_ns_ = std::max(max_run_ns_, o.max_run_ns_);

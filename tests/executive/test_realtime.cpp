@@ -93,3 +93,44 @@ TEST_CASE("20 ms stalls in control and PADS: overruns counted, on-times kept, te
   INFO(errors.size() << " pulses, p99 on-time error " << p99 << " ms, max " << errors.back() << " ms");
   REQUIRE(p99 <= 1);
 }
+
+TEST_CASE("an overrunning control job skips to its next period: no burst of catch-up jobs afterwards",
+          "[executive][realtime][stress]") {
+  // Issue 12 item 3. Control runs at 10 Hz (100 ms) with a 10 ms budget (the priority table): a
+  // 30 ms stall is one overrun that still ends inside its period; a 250 ms stall lets two
+  // releases pass, which are counted as skipped, not run back to back.
+  auto o = test::lockstep_options(test::data_table("exec_rt.yaml"));
+  o.realtime = true;
+  int jobs = 0;
+  std::vector<std::chrono::steady_clock::time_point> starts;
+  starts.reserve(4096);
+  o.job_hook = [&](exec::TaskId id, int sphere) {
+    if (id != exec::TaskId::Control || sphere != 1) return;
+    starts.push_back(std::chrono::steady_clock::now());
+    ++jobs;
+    if (jobs == 20) spin_for_ms(30);
+    if (jobs == 40) spin_for_ms(250);
+  };
+  sim::Simulation s(o);
+  const sim::SimSummary sum = s.run();
+  INFO(sim::to_json(sum).dump(2));
+  REQUIRE(sum.completed);
+  const auto& timing = sum.spheres.at(0).timing;
+  const auto control = *std::find_if(timing.begin(), timing.end(), [](const sim::TaskTiming& t) { return t.task == "control"; });
+  REQUIRE(jobs > 45);
+  REQUIRE(control.overruns >= 2);           // the two stalls (the host may add its own)
+  REQUIRE(control.skipped_periods >= 2);    // the 250 ms stall passed releases 41 and 42 …
+  REQUIRE(control.skipped_periods <= 4);    // … and they were not made up later
+  // No two control jobs start less than half a period apart: nothing was run to catch up.
+  for (std::size_t k = 1; k < starts.size(); ++k) {
+    const double gap_ms = std::chrono::duration<double, std::milli>(starts[k] - starts[k - 1]).count();
+    INFO("job " << k << " started " << gap_ms << " ms after the previous one");
+    REQUIRE(gap_ms > 50.0);
+  }
+  // The job after the long stall starts on the period grid, within one period of the stall's end.
+  const double after = std::chrono::duration<double, std::milli>(starts[40] - starts[39]).count();
+  REQUIRE(after > 250.0);
+  REQUIRE(after < 400.0);
+  const nlohmann::json j = sim::to_json(sum);
+  REQUIRE(j["spheres"][0]["timing"]["control"]["skipped_periods"].get<std::uint64_t>() == control.skipped_periods);
+}

@@ -24,6 +24,10 @@ class TimingStats {
   std::uint64_t samples() const { return samples_; }          ///< jobs
   std::uint64_t run_samples() const { return run_samples_; }  ///< jobs whose run time was measured
   std::uint64_t overruns() const { return overruns_; }
+  /// Releases a periodic task let pass after an overrun: it skips to its next period rather than
+  /// running a burst of catch-up jobs (issue 12 item 3).
+  void skip_periods(std::uint64_t n) { skipped_ += n; }
+  std::uint64_t skipped_periods() const { return skipped_; }
   double lateness_percentile_us(double p) const;  ///< p in [0, 100]; bin upper edge
   double lateness_max_us() const { return static_cast<double>(max_lateness_ns_) * 1e-3; }
   double run_min_us() const { return run_samples_ ? static_cast<double>(min_run_ns_) * 1e-3 : 0.0; }
@@ -36,7 +40,7 @@ class TimingStats {
 
  private:
   std::array<std::uint64_t, kFineBins + kCoarseBins + 1> bins_{};
-  std::uint64_t samples_ = 0, overruns_ = 0, run_samples_ = 0;
+  std::uint64_t samples_ = 0, overruns_ = 0, run_samples_ = 0, skipped_ = 0;
   std::int64_t max_lateness_ns_ = 0, min_run_ns_ = INT64_MAX, max_run_ns_ = 0;
   std::int64_t sum_run_ns_ = 0;
 };
