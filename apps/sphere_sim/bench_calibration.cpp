@@ -51,6 +51,26 @@ std::string echo_survey(const std::string& dir, double echo_rate) {
   return path;
 }
 
+// RMS of |calibrated − true| over the beacons [m]: in the testbed frame (as the gauge defines it),
+// and after the best rigid alignment of the calibrated layout onto the true one.
+struct LayoutError {
+  double frame = 0.0, aligned = 0.0;
+};
+LayoutError layout_error(const std::vector<Vec3>& est, const Testbed& truth) {
+  double sq = 0.0;
+  std::vector<Vec3> tru;
+  for (std::size_t j = 0; j < est.size(); ++j) {
+    sq += (est[j] - truth.beacons[j].position).squaredNorm();
+    tru.push_back(truth.beacons[j].position);
+  }
+  return {std::sqrt(sq / static_cast<double>(est.size())), calibration::rigid_aligned_rms(est, tru)};
+}
+LayoutError layout_error(const std::string& calibrated, const Testbed& truth) {
+  std::vector<Vec3> est;
+  for (const Beacon& b : load_testbed(calibrated).beacons) est.push_back(b.position);
+  return layout_error(est, truth);
+}
+
 // Flies `table` with `seed`, recording into dir/log_NAME; calibrates all of it with `loss`; the
 // layout's RMS error against the truth [m].
 double survey_error(const std::string& table, std::uint64_t seed, const std::string& dir, const std::string& name,
@@ -65,9 +85,9 @@ double survey_error(const std::string& table, std::uint64_t seed, const std::str
   job.testbed = "iss";
   job.options.loss = loss;
   const calibration::JobResult r = calibration::run_job(job);
-  double sq = 0.0;
-  for (std::size_t j = 0; j < 5; ++j) sq += (r.result.beacons[j].calibrated - truth.beacons[j].position).squaredNorm();
-  return std::sqrt(sq / 5.0);
+  std::vector<Vec3> est;
+  for (const calibration::BeaconResult& b : r.result.beacons) est.push_back(b.calibrated);
+  return layout_error(est, truth).frame;
 }
 
 double pads_rms(const std::string& table) {
@@ -77,22 +97,6 @@ double pads_rms(const std::string& table) {
   return s.run().spheres.front().estimation_position_rms_m;
 }
 
-// RMS of |calibrated − true| over the beacons [m]: in the testbed frame (as the gauge defines it),
-// and after the best rigid alignment of the calibrated layout onto the true one.
-struct LayoutError {
-  double frame = 0.0, aligned = 0.0;
-};
-LayoutError layout_error(const std::string& calibrated, const Testbed& truth) {
-  const Testbed c = load_testbed(calibrated);
-  double sq = 0.0;
-  std::vector<Vec3> est, tru;
-  for (std::size_t j = 0; j < 5; ++j) {
-    sq += (c.beacons[j].position - truth.beacons[j].position).squaredNorm();
-    est.push_back(c.beacons[j].position);
-    tru.push_back(truth.beacons[j].position);
-  }
-  return {std::sqrt(sq / 5.0), calibration::rigid_aligned_rms(est, tru)};
-}
 
 }  // namespace
 

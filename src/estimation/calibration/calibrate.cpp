@@ -50,7 +50,8 @@ double bias_of(const RangeObservation& o, const double* pv, const double* q, con
   return table(phi, psi, range);
 }
 
-double percentile_rms(const std::vector<double>& r, double limit) {
+// RMS of the residuals no larger than `limit` in magnitude.
+double rms_within(const std::vector<double>& r, double limit) {
   double sum = 0.0;
   std::size_t n = 0;
   for (double x : r)
@@ -387,8 +388,9 @@ CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& opt)
       ++used[static_cast<std::size_t>(obs[i].beacon)];
     }
   }
-  res.rms_after = percentile_rms(inliers, 1e300);
-  res.rms_before = percentile_rms(res.residuals_before, opt.outlier_sigmas > 0 ? 0.1 : 1e300);
+  res.rms_after = rms_within(inliers, 1e300);
+  // Before: echoes (0.2–1.5 m late) would swamp the figure; what the nominal layout misses is cm.
+  res.rms_before = rms_within(res.residuals_before, opt.outlier_sigmas > 0 ? 0.1 : 1e300);
   res.speed_of_sound = c;
   res.gyro_bias = Vec3(tracks.front().gyro_bias.data());
   res.accel_bias = Vec3(tracks.front().accel_bias.data());
