@@ -8,7 +8,8 @@ target_link_libraries(spheres_test_main PUBLIC Catch2::Catch2)
 function(spheres_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE spheres_test_main ${T_LIBS} spheres_build_flags)
+  # spheres_alloc_probe: the one allocation hook (tests/support/alloc_guard.hpp).
+  target_link_libraries(${name} PRIVATE spheres_test_main ${T_LIBS} spheres_build_flags spheres_alloc_probe)
   target_compile_definitions(${name} PRIVATE
     SPHERES_SOURCE_CONFIG_DIR="${SPHERES_SOURCE_CONFIG_DIR}"
     SPHERES_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")

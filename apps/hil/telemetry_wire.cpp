@@ -28,6 +28,7 @@ void to_wire(const exec::TelemetryRecord& in, bool opens_test, hil::wire::Teleme
   out.control(in.control);
   out.on_ms(in.on_ms);
   out.overruns(in.overruns);
+  out.skipped(in.skipped);
   out.reacquisitions(in.reacquisitions);
   out.has_truth(in.has_truth);
   out.truth(in.truth);
@@ -53,6 +54,7 @@ bool from_wire(const hil::wire::Telemetry& in, exec::TelemetryRecord& out) {
   out.control = in.control();
   out.on_ms = in.on_ms();
   out.overruns = in.overruns();
+  out.skipped = in.skipped();
   out.reacquisitions = in.reacquisitions();
   out.has_truth = in.has_truth();
   out.truth = in.truth();

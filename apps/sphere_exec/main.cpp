@@ -40,6 +40,7 @@ hil::wire::TaskFigures figures(const exec::TimingStats& t) {
   f.jobs(t.samples());
   f.run_measured(t.run_samples());
   f.overruns(t.overruns());
+  f.skipped_periods(t.skipped_periods());
   f.p50_us(t.lateness_percentile_us(50));
   f.p99_us(t.lateness_percentile_us(99));
   f.p999_us(t.lateness_percentile_us(99.9));

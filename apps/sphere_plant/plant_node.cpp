@@ -478,6 +478,7 @@ sim::TaskTiming timing_of(const char* name, const hil::wire::TaskFigures& f) {
   t.jobs = f.jobs();
   t.run_measured = f.run_measured();
   t.overruns = f.overruns();
+  t.skipped_periods = f.skipped_periods();
   t.p50_us = f.p50_us();
   t.p99_us = f.p99_us();
   t.p999_us = f.p999_us();

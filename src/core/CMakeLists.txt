@@ -13,3 +13,9 @@ target_include_directories(spheres_core PUBLIC
 # nlohmann_json: the raw session logs' JSON header (spheres/record/rawlog.hpp).
 target_link_libraries(spheres_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json PRIVATE spheres_build_flags)
 target_compile_definitions(spheres_core PRIVATE SPHERES_SOURCE_CONFIG_DIR="${SPHERES_SOURCE_CONFIG_DIR}")
+
+# The allocation probe (spheres/util/alloc_probe.hpp): an object library, so that its malloc
+# replacements are linked whole into the benchmarks and tests that ask for it, and nowhere else.
+add_library(spheres_alloc_probe OBJECT alloc_probe.cpp)
+target_include_directories(spheres_alloc_probe PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
+target_link_libraries(spheres_alloc_probe PRIVATE spheres_build_flags)

@@ -34,9 +34,11 @@ std::uint16_t Propulsion::tick(hal::Millis now) {
     if (!((mask_ >> j) & 1U)) continue;
     const int open_ms = static_cast<int>(std::max<hal::Millis>(elapsed, 0));
     const int due = std::min(r, open_ms);
-    used_[static_cast<std::size_t>(j)] += open_ms;
-    tank_time_ms_ += open_ms;
-    if (open_ms > r) {  // the valve stayed open past its on-time: the tick came late
+    // The valve driver's close timer (ValveCommand::open_for_ms) ended the pulse at its on-time
+    // even if this tick came later: only `due` ms were open.
+    used_[static_cast<std::size_t>(j)] += due;
+    tank_time_ms_ += due;
+    if (open_ms > r) {  // the tick came past the valve's close: the timer closed it, not this tick
       const int over = open_ms - r;
       stats_.overshoot_ms += over;
       stats_.max_overshoot_ms = std::max<std::int64_t>(stats_.max_overshoot_ms, over);

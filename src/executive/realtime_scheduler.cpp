@@ -13,6 +13,9 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <optional>
+
+#include "spheres/util/alloc_probe.hpp"
 
 namespace spheres::exec {
 namespace {
@@ -56,6 +59,34 @@ bool Wakeup::wait_for_ms(int timeout_ms) {
   }
 }
 
+// A flight thread's accounting from the end of its first job (start) to its exit: the major page
+// faults it took (getrusage per thread) and, when the probe is linked, its heap allocations.
+class RealtimeScheduler::AfterStart {
+ public:
+  explicit AfterStart(std::atomic<std::int64_t>& faults) : faults_(faults) {}
+  ~AfterStart() {
+    if (started_) faults_.fetch_add(major_faults() - faults_at_start_);
+  }
+  /// Called after every job; only the first call counts.
+  void job_done() {
+    if (started_) return;
+    started_ = true;
+    faults_at_start_ = major_faults();
+    watch_.emplace();
+  }
+
+ private:
+  static std::int64_t major_faults() {
+    rusage ru{};
+    getrusage(RUSAGE_THREAD, &ru);
+    return ru.ru_majflt;
+  }
+  std::atomic<std::int64_t>& faults_;
+  bool started_ = false;
+  std::int64_t faults_at_start_ = 0;
+  std::optional<util::WatchAllocations> watch_;
+};
+
 RealtimeScheduler::RealtimeScheduler(const hal::Clock& clock, hal::SteppedHardware* plant,
                                      std::vector<VehicleTasks*> vehicles, Wakeup& w)
     : clock_(clock), plant_(plant), vehicles_(std::move(vehicles)), pads_wakeup_(w) {}
@@ -63,6 +94,13 @@ RealtimeScheduler::RealtimeScheduler(const hal::Clock& clock, hal::SteppedHardwa
 RealtimeScheduler::~RealtimeScheduler() = default;
 
 hal::Millis RealtimeScheduler::hw_now() const { return clock_.now_ms(); }
+
+// Releases a task let pass after an overrun: in its timing figures and in the vehicle's telemetry.
+void RealtimeScheduler::skipped(VehicleTasks& v, TaskId id, std::uint64_t periods) {
+  if (periods == 0) return;
+  v.timing(id).skip_periods(periods);
+  v.on_skipped(id, periods);
+}
 
 void RealtimeScheduler::set_priority(TaskId, int fifo_priority, int nice) {
   sched_param sp{};
@@ -84,6 +122,9 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
   epoch_ns_ = fixed_epoch_ns_ != 0 ? fixed_epoch_ns_ : mono_ns();
   running_.store(true);
   fifo_failed_.store(false);
+  major_faults_.store(0);
+  if (trace_) trace_->size = 0;
+  const std::uint64_t allocations_before = util::alloc_probe_linked() ? spheres_alloc_probe_watched() : 0;
   std::vector<std::thread> threads;
   if (plant_) threads.emplace_back([this] { plant_loop(); });
   threads.emplace_back([this] { propulsion_loop(); });
@@ -99,6 +140,9 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
   if (dma_fd >= 0) close(dma_fd);
   if (report_.memory_locked) munlockall();
   report_.fifo = !fifo_failed_.load();
+  report_.major_faults_after_start = major_faults_.load();
+  if (util::alloc_probe_linked())
+    report_.allocations_after_start = static_cast<std::int64_t>(spheres_alloc_probe_watched() - allocations_before);
   if (!report_.fifo)
     report_.notice = "SCHED_FIFO not permitted here: tasks ran at nice levels (timing is not real-time grade)";
 }
@@ -128,11 +172,17 @@ void RealtimeScheduler::plant_loop() {
 void RealtimeScheduler::propulsion_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Propulsion)];
   set_priority(TaskId::Propulsion, pr.fifo_priority, pr.nice);
+  AfterStart after_start(major_faults_);
   std::int64_t deadline = epoch_ns_;
   while (running_.load(std::memory_order_acquire)) {
     deadline += 1000000LL;
     sleep_until_ns(deadline);
     const std::int64_t start = mono_ns();
+    if (trace_ && trace_->size < trace_->lateness_us.size()) {
+      trace_->release_ms[trace_->size] = static_cast<std::int32_t>((deadline - epoch_ns_) / 1000000LL);
+      trace_->lateness_us[trace_->size] = static_cast<std::int32_t>(std::min<std::int64_t>((start - deadline) / 1000, INT32_MAX));
+      ++trace_->size;
+    }
     const hal::Millis now = hw_now();
     for (VehicleTasks* v : vehicles_) {
       if (hook_) hook_(TaskId::Propulsion, v->sphere_id());
@@ -144,13 +194,19 @@ void RealtimeScheduler::propulsion_loop() {
       v->timing(TaskId::Propulsion).record(start - deadline, end - start, overrun);
       if (overrun) v->on_overrun(TaskId::Propulsion);
     }
-    if (end > deadline + 1000000LL) deadline = end - (end - epoch_ns_) % 1000000LL;  // skip missed ticks: the next tick charges them
+    after_start.job_done();
+    if (end > deadline + 1000000LL) {  // skip the missed ticks: the next tick charges their time at once
+      const std::int64_t latest = end - (end - epoch_ns_) % 1000000LL;
+      for (VehicleTasks* v : vehicles_) skipped(*v, TaskId::Propulsion, static_cast<std::uint64_t>((latest - deadline) / 1000000LL));
+      deadline = latest;
+    }
   }
 }
 
 void RealtimeScheduler::pads_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Pads)];
   set_priority(TaskId::Pads, pr.fifo_priority, pr.nice);
+  AfterStart after_start(major_faults_);
   while (running_.load(std::memory_order_acquire)) {
     if (!pads_wakeup_.wait_for_ms(20)) continue;
     while (pads_wakeup_.wait_for_ms(0)) {  // collapse queued posts: one job drains everything
@@ -170,6 +226,7 @@ void RealtimeScheduler::pads_loop() {
       v->timing(TaskId::Pads).record(posted > 0 ? start - posted : 0, t1 - t0, overrun);
       if (overrun) v->on_overrun(TaskId::Pads);
     }
+    after_start.job_done();
   }
 }
 
@@ -177,6 +234,7 @@ void RealtimeScheduler::control_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Control)];
   set_priority(TaskId::Control, pr.fifo_priority, pr.nice);
   std::vector<std::int64_t> next(vehicles_.size(), epoch_ns_);
+  AfterStart after_start(major_faults_);
   while (running_.load(std::memory_order_acquire)) {
     const std::int64_t wake = *std::min_element(next.begin(), next.end());
     sleep_until_ns(wake);
@@ -195,8 +253,9 @@ void RealtimeScheduler::control_loop() {
       if (next[i] <= end) {  // skip the releases the job overran instead of running them back to back
         const std::int64_t missed = (end - next[i]) / period + 1;
         next[i] += missed * period;
-        v.timing(TaskId::Control).skip_periods(static_cast<std::uint64_t>(missed));
+        skipped(v, TaskId::Control, static_cast<std::uint64_t>(missed));
       }
+      after_start.job_done();
     }
   }
 }
@@ -204,6 +263,7 @@ void RealtimeScheduler::control_loop() {
 void RealtimeScheduler::background_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Background)];
   set_priority(TaskId::Background, pr.fifo_priority, pr.nice);
+  AfterStart after_start(major_faults_);
   const std::int64_t period = static_cast<std::int64_t>(pr.period_ms) * 1000000LL;
   std::int64_t deadline = epoch_ns_;
   while (running_.load(std::memory_order_acquire)) {
@@ -222,9 +282,10 @@ void RealtimeScheduler::background_loop() {
     }
     if (end > deadline + period) {  // skip the releases the job overran
       const std::int64_t latest = end - (end - epoch_ns_) % period;  // the last release at or before `end`
-      for (VehicleTasks* v : vehicles_) v->timing(TaskId::Background).skip_periods(static_cast<std::uint64_t>((latest - deadline) / period));
+      for (VehicleTasks* v : vehicles_) skipped(*v, TaskId::Background, static_cast<std::uint64_t>((latest - deadline) / period));
       deadline = latest;
     }
+    after_start.job_done();
   }
 }
 

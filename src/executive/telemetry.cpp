@@ -30,6 +30,7 @@ std::string CsvSink::header() {
   for (const char* n : {"fx", "fy", "fz", "tx", "ty", "tz"}) h += std::string(",u_") + n;
   for (int i = 1; i <= 12; ++i) h += ",on" + std::to_string(i);
   for (const char* t : {"propulsion", "pads", "control", "background"}) h += std::string(",overruns_") + t;
+  for (const char* t : {"propulsion", "pads", "control", "background"}) h += std::string(",skipped_") + t;
   h += ",reacquisitions";
   for (const char* n : kStateNames) h += std::string(",true_") + n;
   return h;
@@ -54,6 +55,7 @@ void CsvSink::write(const TelemetryRecord& r) {
   for (double x : r.control) std::fprintf(file_, ",%.6g", x);
   for (auto ms : r.on_ms) std::fprintf(file_, ",%d", ms);
   for (auto n : r.overruns) std::fprintf(file_, ",%u", n);
+  for (auto n : r.skipped) std::fprintf(file_, ",%u", n);
   std::fprintf(file_, ",%u", r.reacquisitions);
   for (double x : r.truth) {
     if (r.has_truth) std::fprintf(file_, ",%.6g", x);

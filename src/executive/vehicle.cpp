@@ -94,14 +94,33 @@ void Vehicle::propulsion_task(hal::Millis now) {
     left_volume_.store(true, std::memory_order_release);
   const bool enabled = propulsion_enabled(left_volume_.load());
   if (enabled != prop_.enabled()) prop_.set_enabled(enabled);
-  const std::uint16_t mask = prop_.tick(now);
+  prop_.tick(now);
   const std::array<int, hal::kThrusters> used = prop_.take_used();  // open ms charged by this tick
   for (std::size_t j = 0; j < used.size(); ++j)
     if (used[j] != 0) thruster_open_ms_[j].fetch_add(used[j], std::memory_order_relaxed);
-  if (mask != sent_mask_ || prop_.stats().ticks == 1) {  // the valves follow every change, at its tick
-    hw_.set_valves({now, mask});
-    sent_mask_ = mask;
+  const hal::ValveCommand vc = valve_command(prop_, now);
+  if (valve_command_changes(vc, sent_valves_) || prop_.stats().ticks == 1) {  // every change, at its tick
+    hw_.set_valves(vc);
+    sent_valves_ = vc;
   }
+}
+
+// The valve states of this tick with each open valve's close timer (ValveCommand::open_for_ms):
+// the driver ends the pulse on time by itself if a later tick runs late (issue 12).
+hal::ValveCommand Vehicle::valve_command(const Propulsion& prop, hal::Millis now) {
+  hal::ValveCommand c{now, prop.mask(), {}};
+  for (int j = 0; j < hal::kThrusters; ++j)
+    if ((c.open_mask >> j) & 1U) c.open_for_ms[static_cast<std::size_t>(j)] = prop.remaining()[static_cast<std::size_t>(j)];
+  return c;
+}
+
+// A command goes out when the valve states change or an open valve's close time moves (a new
+// on-time taken while it was open); a tick that only counts down sends nothing.
+bool Vehicle::valve_command_changes(const hal::ValveCommand& next, const hal::ValveCommand& sent) {
+  if (next.open_mask != sent.open_mask) return true;
+  for (std::size_t j = 0; j < next.open_for_ms.size(); ++j)
+    if (((next.open_mask >> j) & 1U) && next.at_ms + next.open_for_ms[j] != sent.at_ms + sent.open_for_ms[j]) return true;
+  return false;
 }
 
 // "Leaving" = the estimated centre is less than a shell radius from a wall (the shell would touch
@@ -133,7 +152,7 @@ std::size_t Vehicle::preview_valves(hal::Millis now, hal::Millis until, hal::Val
   // The estimate stays what it is until PADS runs again, which only a sensor event makes it do.
   if (sys_.powered.load() && acquired_.load() && outside_volume(published_state_.load())) left = true;
   const bool enabled = propulsion_enabled(left);
-  std::uint16_t sent = sent_mask_;
+  hal::ValveCommand sent = sent_valves_;
   std::size_t n = 0;
   for (hal::Millis t = now + 1; t < until && n < capacity; ++t) {
     if (!seen) {
@@ -144,9 +163,10 @@ std::size_t Vehicle::preview_valves(hal::Millis now, hal::Millis until, hal::Val
     const std::uint16_t mask = prop.tick(t);
     (void)prop.take_used();
     if (mask != 0) last_open_ms = t;
-    if (mask != sent || prop.stats().ticks == 1) {
-      out[n++] = hal::ValveCommand{t, mask};
-      sent = mask;
+    const hal::ValveCommand vc = valve_command(prop, t);
+    if (valve_command_changes(vc, sent) || prop.stats().ticks == 1) {
+      out[n++] = vc;
+      sent = vc;
     }
   }
   return n;
@@ -456,6 +476,7 @@ void Vehicle::push_telemetry(hal::Millis now, const State& est) {
   for (int j = 0; j < hal::kThrusters; ++j)
     r.on_ms[static_cast<std::size_t>(j)] = static_cast<std::int16_t>(ctrl_.out.on_times_ms[static_cast<std::size_t>(j)]);
   for (std::size_t k = 0; k < r.overruns.size(); ++k) r.overruns[k] = overruns_[k].load(std::memory_order_relaxed);
+  for (std::size_t k = 0; k < r.skipped.size(); ++k) r.skipped[k] = skipped_[k].load(std::memory_order_relaxed);
   if (!telemetry_.push(r)) telemetry_dropped_.fetch_add(1, std::memory_order_relaxed);
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "spheres/util/spsc_ring.hpp"
@@ -32,6 +33,12 @@ struct Plant::SphereSim {
   util::SpscRing<hal::RadioPacket, 64> radio_out;  // flight software → radio, taken at the next step
   std::array<ValveSwitch, kSwitchLog> switch_log{};
   std::uint64_t switches = 0;
+  // The valve driver: what it holds open, each open valve's close timer, and the pulse bookkeeping.
+  std::uint16_t driver_mask = 0;
+  std::array<hal::Millis, hal::kThrusters> close_due{};       // INT64_MAX: no timer
+  std::array<hal::Millis, hal::kThrusters> open_commanded{};  // at_ms of the opening command
+  std::array<hal::Millis, hal::kThrusters> open_applied{};    // tick the valve opened
+  ValveTiming timing;
   std::atomic<bool> flash_requested{false};
 
   hal::Micros imu_period_us = 10000;
@@ -142,20 +149,81 @@ std::vector<ValveSwitch> Plant::valve_log(int id) const {
 
 void Plant::apply_valves() {
   const double t = time();
+  const hal::Millis now = tick();
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
     hal::ValveCommand cmd;
     // Commands due at or before this tick take effect now, in order; later ones wait.
     while (const hal::ValveCommand* next = s.valve_queue.peek()) {
-      if (next->at_ms > tick()) break;
+      if (next->at_ms > now) break;
       s.valve_queue.pop(cmd);
-      if (cmd.open_mask != s.thrusters.valve_mask() || s.switches == 0) {
-        s.switch_log[s.switches % kSwitchLog] = ValveSwitch{cmd.at_ms, tick(), cmd.open_mask};
-        ++s.switches;
+      if (cmd.open_mask != s.thrusters.valve_mask() || s.switches == 0) log_switch(s, cmd.at_ms, cmd.open_mask);
+      for (std::size_t j = 0; j < hal::kThrusters; ++j) {
+        const bool open = (cmd.open_mask >> j) & 1U;
+        if (open) {
+          s.close_due[j] = cmd.open_for_ms[j] > 0 ? cmd.at_ms + cmd.open_for_ms[j] : INT64_MAX;
+          if (!((s.driver_mask >> j) & 1U)) {
+            s.open_commanded[j] = cmd.at_ms;
+            s.open_applied[j] = now;
+          }
+        } else if ((s.driver_mask >> j) & 1U) {
+          end_pulse(s, j, std::min(cmd.at_ms, s.close_due[j]), false);
+        }
       }
+      s.driver_mask = cmd.open_mask;
       s.thrusters.command(cmd.open_mask, t);
     }
+    // The driver's close timers: a pulse ends on time even when the tick that closes it is late.
+    std::uint16_t mask = s.driver_mask;
+    for (std::size_t j = 0; j < hal::kThrusters; ++j)
+      if (((mask >> j) & 1U) && s.close_due[j] <= now) {
+        end_pulse(s, j, s.close_due[j], true);
+        mask = static_cast<std::uint16_t>(mask & ~(1U << j));
+      }
+    if (mask != s.driver_mask) {
+      log_switch(s, now, mask);
+      s.driver_mask = mask;
+      s.thrusters.command(mask, t);
+    }
   }
+}
+
+void Plant::log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mask) {
+  s.switch_log[s.switches % kSwitchLog] = ValveSwitch{commanded_ms, tick(), mask};
+  ++s.switches;
+}
+
+void Plant::end_pulse(SphereSim& s, std::size_t j, hal::Millis commanded_close, bool by_timer) {
+  ValveTiming& vt = s.timing;
+  const hal::Millis now = tick();
+  const hal::Millis error = std::abs((now - s.open_applied[j]) - (commanded_close - s.open_commanded[j]));
+  ++vt.pulses;
+  if (by_timer) ++vt.timer_closes;
+  ++vt.on_time_error_ms[static_cast<std::size_t>(std::min<hal::Millis>(error, ValveTiming::kBins - 1))];
+  vt.max_on_time_error_ms = std::max(vt.max_on_time_error_ms, error);
+  vt.max_overstay_ms = std::max(vt.max_overstay_ms, now - commanded_close);
+  s.close_due[j] = INT64_MAX;
+}
+
+const ValveTiming& Plant::valve_timing(int id) const { return sphere(id).timing; }
+
+double ValveTiming::on_time_error_percentile_ms(double p) const {
+  if (pulses == 0) return 0.0;
+  const auto target = static_cast<std::uint64_t>(std::max(1.0, p / 100.0 * static_cast<double>(pulses) + 0.5));
+  std::uint64_t acc = 0;
+  for (std::size_t i = 0; i < on_time_error_ms.size(); ++i) {
+    acc += on_time_error_ms[i];
+    if (acc >= target) return static_cast<double>(i);
+  }
+  return static_cast<double>(max_on_time_error_ms);
+}
+
+void ValveTiming::merge(const ValveTiming& o) {
+  pulses += o.pulses;
+  timer_closes += o.timer_closes;
+  for (std::size_t i = 0; i < on_time_error_ms.size(); ++i) on_time_error_ms[i] += o.on_time_error_ms[i];
+  max_on_time_error_ms = std::max(max_on_time_error_ms, o.max_on_time_error_ms);
+  max_overstay_ms = std::max(max_overstay_ms, o.max_overstay_ms);
 }
 
 void Plant::start_flash(int master_id) {

@@ -1,10 +1,9 @@
 // Real-time rule (DESIGN.md §3, issue 4): after construction, propagate(), update(),
 // set_peer_state(), set_commanded_torque() and initialize() never allocate heap memory — also on
 // the gyro-saturation path (Euler's equations, the MEKF's attitude reset) and the re-acquisition
-// path (issue 9). This file replaces the global
-// operator new/delete with counting versions and — outside AddressSanitizer builds — interposes
-// malloc/calloc/realloc (Eigen's aligned allocator calls malloc, not new); under ASan the
-// sanitizer's own malloc hook counts instead. Counting is armed only around the estimator calls.
+// path (issue 9). The one allocation probe
+// (tests/support/alloc_guard.hpp) counts malloc, calloc, realloc and every operator new — Eigen's
+// aligned allocator calls malloc, not new — and is armed only around the estimator calls.
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -15,87 +14,19 @@
 
 #include "pads_harness.hpp"
 
-#if defined(__SANITIZE_ADDRESS__)
-// From <sanitizer/allocator_interface.h> (not installed here): the sanitizer calls the hooks on
-// every allocation it serves, operator new included.
-extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
-                                                         void (*free_hook)(const volatile void*));
-#endif
-
-namespace {
-std::atomic<bool> g_armed{false};
-std::atomic<long> g_allocations{0};
-inline void count() {
-  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-void* counted_new(std::size_t n) {
-  count();
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* counted_new_aligned(std::size_t n, std::align_val_t a) {
-  count();
-  const std::size_t al = static_cast<std::size_t>(a);
-  if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t n) { return counted_new(n); }
-void* operator new[](std::size_t n) { return counted_new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  count();
-  return std::malloc(n ? n : 1);
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  count();
-  return std::malloc(n ? n : 1);
-}
-void* operator new(std::size_t n, std::align_val_t a) { return counted_new_aligned(n, a); }
-void* operator new[](std::size_t n, std::align_val_t a) { return counted_new_aligned(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-
-#if defined(__SANITIZE_ADDRESS__)
-namespace {
-void malloc_hook(const volatile void*, std::size_t) { count(); }
-void free_hook(const volatile void*) {}
-const int g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(malloc_hook, free_hook);
-}  // namespace
-#else
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* malloc(std::size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t m) {
-  count();
-  return __libc_calloc(n, m);
-}
-void* realloc(void* p, std::size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
-}
-#endif
+#include "../support/alloc_guard.hpp"
 
 using namespace spheres;
 using estimation::FilterKind;
 
 namespace {
 
+// Arms the probe for a scope and adds what it counted to `total`.
 struct Armed {
-  Armed() { g_armed.store(true); }
-  ~Armed() { g_armed.store(false); }
+  explicit Armed(long& total) : total_(total) {}
+  ~Armed() { total_ += static_cast<long>(guard_.allocations()); }
+  long& total_;
+  test::AllocGuard guard_;
 };
 
 // Feeds the plant's sensor stream to an estimator, every call counted.
@@ -116,14 +47,12 @@ class CountingFeed : public hal::HardwareListener {
       s.gyro[2] = 0.872664626;
       s.gyro_saturated = 0b100;
     }
-    const long before = g_allocations.load();
     {
-      Armed a;
+      Armed a(allocations);
       e_.set_commanded_torque(Vec3(0.0, 0.0, saturate ? 0.0188 : 0.0));
       e_.propagate(s);
       saturated += e_.gyro_saturated() ? 1 : 0;
     }
-    allocations += g_allocations.load() - before;
     ++propagations;
   }
   void on_ir(const hal::IrEvent&) override {}
@@ -144,15 +73,13 @@ class CountingFeed : public hal::HardwareListener {
     peer.velocity = s2.velocity;
     peer.attitude = s2.attitude;
     peer.rate = s2.rate;
-    const long before = g_allocations.load();
     estimation::UpdateReport r;
     {
-      Armed a;
+      Armed a(allocations);
       e_.set_peer_state(2, peer);
       r = e_.update(frame);
       if (t > 11.9 && t < 12.1) e_.initialize(e_.state(), e_.time_us());  // re-initialise: acquire again
     }
-    allocations += g_allocations.load() - before;
     ++updates;
     accepted += r.accepted ? 1 : 0;
     acquired += r.status == estimation::UpdateStatus::Acquired ? 1 : 0;
@@ -168,27 +95,27 @@ class CountingFeed : public hal::HardwareListener {
 }  // namespace
 
 TEST_CASE("the allocation counter sees new, malloc and Eigen's heap", "[estimation][realtime]") {
-  long before = g_allocations.load();
+  long n = 0;
   {
-    Armed a;
+    Armed a(n);
     std::vector<int> v(100);
     v[5] = 1;
   }
-  REQUIRE(g_allocations.load() > before);
-  before = g_allocations.load();
+  REQUIRE(n > 0);
+  n = 0;
   {
-    Armed a;
+    Armed a(n);
     Eigen::MatrixXd m = Eigen::MatrixXd::Identity(20, 20);  // Eigen's aligned_malloc
     REQUIRE(m(3, 3) == 1.0);
   }
-  REQUIRE(g_allocations.load() > before);
-  before = g_allocations.load();
+  REQUIRE(n > 0);
+  n = 0;
   {
-    Armed a;
+    Armed a(n);
     void* volatile p = std::malloc(64);  // volatile: the pair must not be optimised away
     std::free(p);
   }
-  REQUIRE(g_allocations.load() > before);
+  REQUIRE(n == 1);
 }
 
 TEST_CASE("propagate, update, set_peer_state and initialize never allocate", "[estimation][realtime]") {

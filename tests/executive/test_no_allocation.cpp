@@ -1,10 +1,12 @@
 // Real-time rule (DESIGN.md §3): after start, the propulsion, PADS and control tasks neither
-// allocate nor take a blocking lock. A counting operator new (alloc_guard_impl.hpp, this
-// executable only) is armed around each of those tasks for 20 s of a flown test.
+// allocate nor take a blocking lock. The allocation probe (tests/support/alloc_guard.hpp: malloc,
+// calloc, realloc and every operator new) is armed around each of those tasks for 20 s of a flown
+// test.
+#include <cstdlib>
+
 #include <catch2/catch.hpp>
 
 #include "../support/alloc_guard.hpp"
-#include "../support/alloc_guard_impl.hpp"
 #include "scenario_support.hpp"
 #include "spheres/executive/vehicle.hpp"
 #include "spheres/plant/plant.hpp"
@@ -45,5 +47,12 @@ TEST_CASE("propulsion, PADS and control tasks do not allocate after start", "[ex
     auto* leak = new int(3);
     REQUIRE(g.allocations() == 1);
     delete leak;
+    // Eigen's aligned allocator and C code allocate with malloc (volatile: kept by the optimiser).
+    void* volatile raw = std::malloc(24);
+    void* volatile grown = std::realloc(raw, 4096);
+    void* volatile zeroed = std::calloc(4, 8);
+    REQUIRE(g.allocations() == 4);
+    std::free(grown);
+    std::free(zeroed);
   }
 }

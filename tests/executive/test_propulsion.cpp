@@ -57,8 +57,12 @@ TEST_CASE("a late tick closes expired valves at once and records the overshoot",
   REQUIRE(p.remaining()[1] == 55);
   REQUIRE(p.stats().late_ticks == 1);
   REQUIRE(p.stats().max_gap_ms == 25);
-  REQUIRE(p.stats().overshoot_ms == 15);     // thruster 1 was open 25 ms with 10 ms left
+  REQUIRE(p.stats().overshoot_ms == 15);     // the tick came 25 ms after with 10 ms left
   REQUIRE(p.stats().max_overshoot_ms == 15);
+  // The valve driver's timer closed thruster 1 at its on-time: it is charged 30 ms, not 45.
+  const auto used = p.take_used();
+  REQUIRE(used[0] == 30);
+  REQUIRE(used[1] == 45);
   // A command that reaches the propulsion task late starts late but keeps its whole on-time
   // (the interrupt counts on-times from the tick that takes them, B.2.4); the delay is counted.
   p.command(times({{5, 40}}), 50);

@@ -134,3 +134,39 @@ TEST_CASE("an overrunning control job skips to its next period: no burst of catc
   const nlohmann::json j = sim::to_json(sum);
   REQUIRE(j["spheres"][0]["timing"]["control"]["skipped_periods"].get<std::uint64_t>() == control.skipped_periods);
 }
+
+TEST_CASE("40 ms propulsion stalls while valves are open: the valve driver ends every pulse on time",
+          "[executive][realtime][stress]") {
+  // Issue 12 item 2: a late tick must not hold a valve open. Every 300th propulsion job of sphere 1
+  // stalls for 40 ms (a host stall as the flight software sees it); the plant keeps real time
+  // meanwhile, and each valve's close timer ends its pulse at the commanded ms.
+  auto o = test::lockstep_options(test::data_table("exec_rt.yaml"));
+  o.realtime = true;
+  int jobs = 0, stalls = 0;
+  o.job_hook = [&](exec::TaskId id, int sphere) {
+    if (id != exec::TaskId::Propulsion || sphere != 1) return;
+    if (++jobs % 300 == 0) {
+      ++stalls;
+      spin_for_ms(40);
+    }
+  };
+  sim::Simulation s(o);
+  const sim::SimSummary sum = s.run();
+  INFO(sim::to_json(sum).dump(2));
+  REQUIRE(sum.completed);
+  REQUIRE(stalls > 10);
+  const plant::ValveTiming& vt = s.plant().valve_timing(1);
+  INFO(vt.pulses << " pulses, " << vt.timer_closes << " ended by their timers");
+  REQUIRE(vt.pulses > 20);
+  REQUIRE(vt.timer_closes > 0);       // stalls did fall inside pulses …
+  REQUIRE(vt.max_overstay_ms <= 1);   // … and no valve stayed open past its close
+  REQUIRE(vt.on_time_error_percentile_ms(99) <= 1.0);
+  // Each stall let about 40 ticks pass: skipped, counted in the summary and the telemetry.
+  const auto& timing = sum.spheres.at(0).timing;
+  const auto prop = *std::find_if(timing.begin(), timing.end(), [](const sim::TaskTiming& t) { return t.task == "propulsion"; });
+  REQUIRE(prop.overruns >= static_cast<std::uint64_t>(stalls));
+  REQUIRE(prop.skipped_periods >= static_cast<std::uint64_t>(stalls) * 35);
+  const auto& last = s.memory(1).records.back();
+  REQUIRE(last.skipped[0] >= static_cast<std::uint64_t>(stalls - 2) * 35);
+  REQUIRE(last.skipped[0] <= prop.skipped_periods);
+}

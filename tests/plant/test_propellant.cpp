@@ -8,7 +8,6 @@
 #include <catch2/catch.hpp>
 
 #include "../support/alloc_guard.hpp"
-#include "../support/alloc_guard_impl.hpp"
 #include "../support/config_error.hpp"
 #include "../support/temp_file.hpp"
 #include "plant_fixtures.hpp"

@@ -5,13 +5,11 @@
 #include <new>
 
 #include "../support/alloc_guard.hpp"
-#include "../support/alloc_guard_impl.hpp"
 #include "sci_fixtures.hpp"
 
 using namespace spheres;
 using namespace spheres::test;
 
-// The allocation counter of this test binary: tests/support/alloc_guard_impl.hpp.
 
 namespace {
 

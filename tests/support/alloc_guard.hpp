@@ -1,32 +1,25 @@
-// Heap-allocation hook for tests: replaces the global operator new/delete in the test executable
-// that includes alloc_guard_impl (one translation unit), counting allocations while armed.
-// AllocGuard arms it for a scope; a real-time path under test must leave the count at zero.
+// Heap-allocation guard for tests, on the one allocation probe (spheres/util/alloc_probe.hpp,
+// linked into every test executable): while a guard lives, every allocation of any thread —
+// malloc, calloc, realloc, aligned forms, every operator new — is counted. A real-time path
+// under test must leave the count at zero.
 #pragma once
 
-#include <atomic>
 #include <cstddef>
+
+#include "spheres/util/alloc_probe.hpp"
 
 namespace spheres::test {
 
-struct AllocCounter {
-  static std::atomic<bool>& armed() {
-    static std::atomic<bool> a{false};
-    return a;
-  }
-  static std::atomic<std::size_t>& count() {
-    static std::atomic<std::size_t> c{0};
-    return c;
-  }
-};
-
 class AllocGuard {
  public:
-  AllocGuard() {
-    AllocCounter::count().store(0);
-    AllocCounter::armed().store(true);
-  }
-  ~AllocGuard() { AllocCounter::armed().store(false); }
-  std::size_t allocations() const { return AllocCounter::count().load(); }
+  AllocGuard() : start_(spheres_alloc_probe_armed()) { spheres_alloc_probe_arm_all(1); }
+  ~AllocGuard() { spheres_alloc_probe_arm_all(0); }
+  AllocGuard(const AllocGuard&) = delete;
+  AllocGuard& operator=(const AllocGuard&) = delete;
+  std::size_t allocations() const { return static_cast<std::size_t>(spheres_alloc_probe_armed() - start_); }
+
+ private:
+  std::uint64_t start_;
 };
 
 }  // namespace spheres::test

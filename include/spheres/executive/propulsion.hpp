@@ -1,7 +1,10 @@
 // The propulsion task's state machine (Section 4.1; prop of B.2.4): at 1 kHz it counts down the
-// commanded on-times, drives the valves, and accumulates thrustersUsed and tankTime. A late tick
-// (the thread woke k > 1 ms after the previous one) charges the whole elapsed time at once: every
-// valve whose on-time expired meanwhile closes now, and the extra open time is recorded as
+// commanded on-times, drives the valves, and accumulates thrustersUsed and tankTime. Each valve
+// command carries every open valve's remaining on-time, which arms the valve driver's close timer
+// (hal::ValveCommand::open_for_ms): a pulse ends on time even when the tick that would end it runs
+// late (a host stall). A late tick (the thread woke k > 1 ms after the previous one) charges the
+// whole elapsed time at once: every valve whose on-time expired meanwhile is closed in its state
+// too, charged only its on-time, and how far the tick came past the close is recorded as
 // overshoot — a valve never stays open because a tick was late.
 //
 // When a command takes effect (the same rule in both schedulers): the control job that runs in
@@ -23,7 +26,7 @@ struct PropulsionStats {
   std::uint64_t ticks = 0;
   std::uint64_t late_ticks = 0;           ///< ticks more than 1 ms after the previous one
   std::int64_t max_gap_ms = 0;            ///< longest time between two ticks
-  std::int64_t overshoot_ms = 0;          ///< open time beyond the commanded on-times, summed
+  std::int64_t overshoot_ms = 0;          ///< late ticks' time past valves' closes (timers closed them), summed
   std::int64_t max_overshoot_ms = 0;      ///< worst single valve
   std::uint64_t late_starts = 0;          ///< commands applied after their start_ms (a late tick)
   std::int64_t max_start_delay_ms = 0;    ///< the worst of those delays

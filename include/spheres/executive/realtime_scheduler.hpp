@@ -38,6 +38,19 @@ struct RealtimeReport {
   bool memory_locked = false;    ///< mlockall succeeded
   bool dma_latency_held = false; ///< /dev/cpu_dma_latency held at 0
   std::string notice;            ///< what was not permitted, said once
+  /// Measured in the four flight threads from the end of each one's first job to its exit
+  /// (the plant's thread is test equipment and not counted):
+  std::int64_t major_faults_after_start = 0;  ///< getrusage(RUSAGE_THREAD) ru_majflt
+  std::int64_t allocations_after_start = -1;  ///< -1: no allocation probe in this binary
+};
+
+/// Lateness of every propulsion tick of a run, for plots of where the stalls fell: storage the
+/// caller reserves before run() (nothing is allocated while flying); ticks beyond it are not kept.
+struct LatenessTrace {
+  explicit LatenessTrace(std::size_t capacity) : release_ms(capacity), lateness_us(capacity) {}
+  std::vector<std::int32_t> release_ms;   ///< the tick's release, ms after the epoch
+  std::vector<std::int32_t> lateness_us;  ///< its wake-up lateness
+  std::size_t size = 0;
 };
 
 class RealtimeScheduler {
@@ -60,6 +73,8 @@ class RealtimeScheduler {
   /// millisecond k runs at epoch + k ms, half a millisecond before the plant steps [k, k + 1].
   /// 0 (default): the start of run().
   void set_epoch_ns(std::int64_t epoch_ns) { fixed_epoch_ns_ = epoch_ns; }
+  /// Keeps each propulsion tick's lateness in `trace` (null: none).
+  void set_lateness_trace(LatenessTrace* trace) { trace_ = trace; }
 
  private:
   void plant_loop();
@@ -68,6 +83,8 @@ class RealtimeScheduler {
   void control_loop();
   void background_loop();
   void set_priority(TaskId id, int fifo_priority, int nice);
+  class AfterStart;
+  static void skipped(VehicleTasks& v, TaskId id, std::uint64_t periods);
   hal::Millis hw_now() const;
 
   const hal::Clock& clock_;
@@ -80,6 +97,8 @@ class RealtimeScheduler {
   std::function<void(TaskId, int)> hook_;
   RealtimeReport report_;
   std::atomic<bool> fifo_failed_{false};
+  std::atomic<std::int64_t> major_faults_{0};
+  LatenessTrace* trace_ = nullptr;
 };
 
 }  // namespace spheres::exec

@@ -59,6 +59,9 @@ class VehicleTasks {
   /// Called by the scheduler from the task's thread when a job overran, so the vehicle can put
   /// the counts in its telemetry (thread-safe counters, unlike timing()).
   virtual void on_overrun(TaskId) {}
+  /// Likewise when a periodic task let `periods` releases pass after an overrun (it skips to its
+  /// next period instead of running them back to back).
+  virtual void on_skipped(TaskId, std::uint64_t /*periods*/) {}
 };
 
 

@@ -50,6 +50,7 @@ struct TelemetryRecord {
   std::array<double, kControlSize> control{};
   std::array<std::int16_t, 12> on_ms{};
   std::array<std::uint32_t, 4> overruns{};  ///< per task so far: propulsion, pads, control, background
+  std::array<std::uint32_t, 4> skipped{};   ///< periods each task let pass after overruns, so far
   std::uint32_t reacquisitions = 0;         ///< PADS restarts from its memoryless fix so far
   bool has_truth = false;
   std::array<double, kStateSize> truth{};  ///< simulation only, joined outside flight code (the harness)

@@ -125,6 +125,9 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void background_task(hal::Millis now_ms) override;
   TimingStats& timing(TaskId id) override { return timing_[static_cast<std::size_t>(id)]; }
   void on_overrun(TaskId id) override { overruns_[static_cast<std::size_t>(id)].fetch_add(1, std::memory_order_relaxed); }
+  void on_skipped(TaskId id, std::uint64_t periods) override {
+    skipped_[static_cast<std::size_t>(id)].fetch_add(static_cast<std::uint32_t>(periods), std::memory_order_relaxed);
+  }
 
   // --- hal::HardwareListener (hardware thread) ------------------------------------------------
   void on_imu(const hal::ImuSample& s) override;
@@ -168,6 +171,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
                              hal::Millis& last_open_ms) const;
 
  private:
+  static hal::ValveCommand valve_command(const Propulsion& prop, hal::Millis now);
+  static bool valve_command_changes(const hal::ValveCommand& next, const hal::ValveCommand& sent);
   struct PropulsionCommand {
     std::array<int, hal::kThrusters> on_ms{};
     hal::Millis start_ms = 0;
@@ -218,6 +223,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   Propulsion prop_;
   std::array<TimingStats, kTaskCount> timing_{};
   std::array<std::atomic<std::uint32_t>, kTaskCount> overruns_{};  // for telemetry
+  std::array<std::atomic<std::uint32_t>, kTaskCount> skipped_{};
   std::atomic<int> control_frequency_{10};
   std::atomic<bool> thrusters_enabled_{false};
   std::atomic<bool> left_volume_{false};
@@ -257,7 +263,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   std::atomic<std::uint32_t> prop_seq_{0};
   std::uint32_t prop_seen_seq_ = 0;
   hal::Millis last_command_ms_ = 0;  // control task: start of the last command
-  std::uint16_t sent_mask_ = 0;      // propulsion task: valve states last sent to the hardware
+  hal::ValveCommand sent_valves_{};  // propulsion task: valve command last sent to the hardware
   std::atomic<bool> estimator_ready_{false};
   std::atomic<bool> acquired_{false};           // PADS has a position and attitude fix
   // thrustersUsed (B.2.4) as running totals of valve-open ms per thruster: written by the

@@ -21,10 +21,14 @@ constexpr int kMaxSpheres = 3;
 constexpr int kTransmitters = kBeacons + kMaxSpheres;
 
 /// Valve states for the 12 thrusters, applied by the propulsion hardware at millisecond `at_ms`.
-/// Bit i (0-based) is thruster i+1.
+/// Bit i (0-based) is thruster i+1. `open_for_ms[i]` > 0 arms the valve driver's own close timer:
+/// an open valve closes by itself at at_ms + open_for_ms[i] unless a later command says otherwise,
+/// so a pulse ends on time even when the propulsion tick that would close it runs late (a host
+/// stall; issue 12). 0 with the bit set: open until the next command.
 struct ValveCommand {
   Millis at_ms = 0;
   std::uint16_t open_mask = 0;
+  std::array<std::int32_t, kThrusters> open_for_ms{};
   bool is_open(int thruster_id) const { return (open_mask >> (thruster_id - 1)) & 1U; }
 };
 

@@ -27,6 +27,21 @@ struct ValveSwitch {
   std::uint16_t mask = 0;
 };
 
+/// How the valves kept the commanded pulse timing (issue 12), kept by the plant's thread. A pulse
+/// is a valve's opening and its closing; its commanded times are the opening command's at_ms and
+/// the close it was given (the closing command's at_ms, or the opening's at_ms + open_for_ms when
+/// the driver's own timer closed it); its valve times are the ticks the valve really switched.
+struct ValveTiming {
+  static constexpr int kBins = 64;  ///< 1 ms bins; the last holds everything at or beyond it
+  std::uint64_t pulses = 0;
+  std::uint64_t timer_closes = 0;   ///< pulses the driver's close timer ended (the tick came late)
+  std::array<std::uint64_t, kBins> on_time_error_ms{};  ///< |valve open time − commanded on-time|
+  std::int64_t max_on_time_error_ms = 0;
+  std::int64_t max_overstay_ms = 0;  ///< longest a valve stayed open past its commanded close
+  double on_time_error_percentile_ms(double p) const;
+  void merge(const ValveTiming& o);
+};
+
 struct PlantCounters {
   std::uint64_t steps = 0;
   std::uint64_t imu_samples = 0;
@@ -64,6 +79,7 @@ class Plant {
   const ImuModel& imu(int sphere_id) const;
   /// The most recent valve switches of a sphere, oldest first (a ring of kSwitchLog entries).
   std::vector<ValveSwitch> valve_log(int sphere_id) const;
+  const ValveTiming& valve_timing(int sphere_id) const;
 
   RadioChannel& radio(hal::Channel channel);
   /// The ground station (laptop) end of the STL channel.
@@ -80,6 +96,8 @@ class Plant {
   SphereSim& sphere(int id);
   const SphereSim& sphere(int id) const;
   void apply_valves();
+  void log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mask);
+  void end_pulse(SphereSim& s, std::size_t thruster, hal::Millis commanded_close, bool by_timer);
   void start_flash(int master_id);
   void ping(int tx);
   void deliver_events();

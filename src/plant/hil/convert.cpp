@@ -33,6 +33,7 @@ static_assert(array_size<decltype(std::declval<wire::Telemetry>().truth())> == w
 static_assert(array_size<decltype(std::declval<wire::Telemetry>().control())> == wire::kControlSize);
 static_assert(array_size<decltype(std::declval<wire::Telemetry>().on_ms())> == wire::kThrusters);
 static_assert(array_size<decltype(std::declval<wire::Telemetry>().overruns())> == wire::kTasks);
+static_assert(array_size<decltype(std::declval<wire::Telemetry>().skipped())> == wire::kTasks);
 static_assert(array_size<decltype(std::declval<wire::Truth>().state())> == wire::kStateSize);
 
 namespace {
@@ -53,6 +54,7 @@ bool all_finite(const std::array<double, N>& a) {
 
 constexpr unsigned kNodeBits = (1U << (hal::kMaxSpheres + 1)) - 1U;  // ground + spheres
 constexpr unsigned kThrusterBits = (1U << hal::kThrusters) - 1U;
+constexpr std::int32_t kMaxOnTimeMs = 1000000;  // the propulsion task's own clamp
 constexpr unsigned kReceiverBits = (1U << hal::kReceiversPerFace) - 1U;
 constexpr unsigned kGyroBits = 0x7U;
 
@@ -95,6 +97,7 @@ void to_wire(const hal::ValveCommand& in, const Stamp& stamp, wire::ValveCommand
   set_stamp(out, stamp);
   out.at_ms(in.at_ms);
   out.open_mask(in.open_mask);
+  for (std::size_t j = 0; j < in.open_for_ms.size(); ++j) out.open_for_ms()[j] = in.open_for_ms[j];
   out.cancel(false);
 }
 
@@ -148,8 +151,11 @@ bool from_wire(const wire::TofFrame& in, hal::TofFrame& out) {
 
 bool from_wire(const wire::ValveCommand& in, hal::ValveCommand& out) {
   if ((in.open_mask() & ~kThrusterBits) != 0U) return false;
+  for (std::int32_t ms : in.open_for_ms())
+    if (ms < 0 || ms > kMaxOnTimeMs) return false;
   out.at_ms = in.at_ms();
   out.open_mask = in.open_mask();
+  for (std::size_t j = 0; j < out.open_for_ms.size(); ++j) out.open_for_ms[j] = in.open_for_ms()[j];
   return true;
 }
 
