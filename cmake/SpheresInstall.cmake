@@ -52,7 +52,7 @@ endif()
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/cmake/plugin_template/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spheres/plugin_template
         PATTERN "kit_test.cmake" EXCLUDE)
 install(FILES ${PROJECT_SOURCE_DIR}/src/gnc/MODULES.md DESTINATION ${CMAKE_INSTALL_DATADIR}/spheres)
-install(PROGRAMS ${PROJECT_SOURCE_DIR}/apps/plot_calibration.py ${PROJECT_SOURCE_DIR}/apps/read_rawlog.py
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/apps/plot_calibration.py ${PROJECT_SOURCE_DIR}/apps/plot_jitter.py ${PROJECT_SOURCE_DIR}/apps/read_rawlog.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/spheres)  # sphere_calibrate looks for its plot script here
 
 # Package config.

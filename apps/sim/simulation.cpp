@@ -171,7 +171,7 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
   m.scenario = plant::parse_plant_scenario(root);
   const sci::Plan& plan = m.flight->plan();
   const RunLimits limits = read_run_limits(root);
-  m.duration_limit = limits.duration_limit;
+  m.duration_limit = options.duration_limit.value_or(limits.duration_limit);
   m.target_tolerance = limits.target_tolerance;
   if (options.seed) m.scenario.seed = *options.seed;
   if (options.filter) m.flight->pads().filter = *options.filter;
@@ -274,15 +274,21 @@ SimSummary Simulation::run() {
   if (m.opt.realtime) {
     out.scheduler = "realtime";
     exec::Wakeup wakeup;
-    for (auto& v : m.vehicles) v->set_pads_wakeup(&wakeup);
+    for (auto& v : m.vehicles) {
+      v->set_pads_wakeup(&wakeup);
+      v->set_telemetry_drained_outside(true);  // this thread writes the files, not a flight task
+    }
     exec::RealtimeScheduler rt(m, &m, tasks, wakeup);  // the plant is the hardware's clock
     if (m.opt.job_hook) rt.set_job_hook(m.opt.job_hook);
+    rt.set_lateness_trace(m.opt.lateness_trace);
     rt.run(limit_ms, [&] {
+      for (auto& v : m.vehicles) v->drain_telemetry();
       progress(m.plant->tick());
       return m.done();
     });
     for (auto& v : m.vehicles) v->set_pads_wakeup(nullptr);
     out.realtime_notice = rt.report().notice;
+    out.realtime = rt.report();
   } else {
     out.scheduler = "lockstep";
     exec::LockstepScheduler& ls = m.lockstep_scheduler();

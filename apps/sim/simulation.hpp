@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "spheres/estimation/pads_config.hpp"
+#include "spheres/executive/realtime_scheduler.hpp"
 #include "spheres/executive/session_recorder.hpp"
 #include "spheres/executive/tasks.hpp"
 #include "spheres/executive/telemetry.hpp"
@@ -47,6 +48,10 @@ struct SimOptions {
   std::optional<estimation::FilterKind> filter;  ///< overrides pads.filter
   /// Real time only: called at the start of every job (stall injection in tests).
   std::function<void(exec::TaskId, int)> job_hook;
+  /// Overrides simulation.duration_limit [s] (benchmarks fly a table for a set time).
+  std::optional<double> duration_limit;
+  /// Real time only: keeps every propulsion tick's lateness here (reserved by the caller).
+  exec::LatenessTrace* lateness_trace = nullptr;
 };
 
 /// The simulation's judgement of a flight with the truth it has (the flight software cannot see it).
@@ -99,6 +104,7 @@ struct SimSummary {
   std::uint64_t seed = 0;
   std::string scheduler;     ///< "lockstep" | "realtime"
   std::string realtime_notice;
+  exec::RealtimeReport realtime;  ///< real time only: privileges granted, faults and allocations after start
   bool completed = false;    ///< every expected test completed
   /// 0 success; 1 a test did not finish within the duration limit, or a sphere was lost: its
   /// estimator diverged, it left the volume, or it ended farther than simulation.target_tolerance

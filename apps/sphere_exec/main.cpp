@@ -187,10 +187,12 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   }
   exec::Wakeup wakeup;
   vehicle.set_pads_wakeup(&wakeup);
+  vehicle.set_telemetry_drained_outside(true);  // published from this thread, not a flight task
   exec::RealtimeScheduler scheduler(link, nullptr, {&vehicle}, wakeup);
   scheduler.set_epoch_ns(epoch);
   bool plant_lost = false;
   scheduler.run(1000000000LL, [&] {
+    vehicle.drain_telemetry();
     plant_lost = plant_lost || link.plant_gone();
     return link.ended() || stop.load() || plant_lost;
   });

@@ -13,9 +13,13 @@ std::atomic<std::uint64_t> g_watched{0};
 std::atomic<std::uint64_t> g_armed_count{0};
 std::atomic<int> g_arm_all{0};
 thread_local int t_watch = 0;
+thread_local std::uint64_t t_count = 0;
 
 inline void count() {
-  if (t_watch > 0) g_watched.fetch_add(1, std::memory_order_relaxed);
+  if (t_watch > 0) {
+    g_watched.fetch_add(1, std::memory_order_relaxed);
+    ++t_count;
+  }
   if (g_arm_all.load(std::memory_order_relaxed) > 0) g_armed_count.fetch_add(1, std::memory_order_relaxed);
 }
 }  // namespace
@@ -23,6 +27,7 @@ inline void count() {
 extern "C" {
 void spheres_alloc_probe_watch_thread(int on) { t_watch += on ? 1 : -1; }
 std::uint64_t spheres_alloc_probe_watched() { return g_watched.load(); }
+std::uint64_t spheres_alloc_probe_this_thread() { return t_count; }
 void spheres_alloc_probe_arm_all(int on) { g_arm_all.fetch_add(on ? 1 : -1); }
 std::uint64_t spheres_alloc_probe_armed() { return g_armed_count.load(); }
 }

@@ -63,9 +63,12 @@ bool Wakeup::wait_for_ms(int timeout_ms) {
 // faults it took (getrusage per thread) and, when the probe is linked, its heap allocations.
 class RealtimeScheduler::AfterStart {
  public:
-  explicit AfterStart(std::atomic<std::int64_t>& faults) : faults_(faults) {}
+  AfterStart(std::atomic<std::int64_t>& faults, std::atomic<std::int64_t>& allocations)
+      : faults_(faults), allocations_(allocations) {}
   ~AfterStart() {
-    if (started_) faults_.fetch_add(major_faults() - faults_at_start_);
+    if (!started_) return;
+    faults_.fetch_add(major_faults() - faults_at_start_);
+    if (util::alloc_probe_linked()) allocations_.fetch_add(static_cast<std::int64_t>(spheres_alloc_probe_this_thread() - allocations_at_start_));
   }
   /// Called after every job; only the first call counts.
   void job_done() {
@@ -73,6 +76,7 @@ class RealtimeScheduler::AfterStart {
     started_ = true;
     faults_at_start_ = major_faults();
     watch_.emplace();
+    if (util::alloc_probe_linked()) allocations_at_start_ = spheres_alloc_probe_this_thread();
   }
 
  private:
@@ -82,6 +86,8 @@ class RealtimeScheduler::AfterStart {
     return ru.ru_majflt;
   }
   std::atomic<std::int64_t>& faults_;
+  std::atomic<std::int64_t>& allocations_;
+  std::uint64_t allocations_at_start_ = 0;
   bool started_ = false;
   std::int64_t faults_at_start_ = 0;
   std::optional<util::WatchAllocations> watch_;
@@ -102,6 +108,12 @@ void RealtimeScheduler::skipped(VehicleTasks& v, TaskId id, std::uint64_t period
   v.on_skipped(id, periods);
 }
 
+// A flight thread, its priority set, waits here until run() has fixed the epoch.
+void RealtimeScheduler::wait_for_start() {
+  ready_.fetch_add(1);
+  while (!go_.load(std::memory_order_acquire)) sleep_until_ns(mono_ns() + 100000LL);
+}
+
 void RealtimeScheduler::set_priority(TaskId, int fifo_priority, int nice) {
   sched_param sp{};
   sp.sched_priority = fifo_priority;
@@ -119,10 +131,12 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
     const std::int32_t zero = 0;
     report_.dma_latency_held = write(dma_fd, &zero, sizeof(zero)) == static_cast<ssize_t>(sizeof(zero));
   }
-  epoch_ns_ = fixed_epoch_ns_ != 0 ? fixed_epoch_ns_ : mono_ns();
   running_.store(true);
+  go_.store(false);
+  ready_.store(0);
   fifo_failed_.store(false);
   major_faults_.store(0);
+  for (auto& a : allocations_) a.store(0);
   if (trace_) trace_->size = 0;
   const std::uint64_t allocations_before = util::alloc_probe_linked() ? spheres_alloc_probe_watched() : 0;
   std::vector<std::thread> threads;
@@ -131,6 +145,12 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
   threads.emplace_back([this] { pads_loop(); });
   threads.emplace_back([this] { control_loop(); });
   threads.emplace_back([this] { background_loop(); });
+  // Time starts once every thread exists and has its priority: creating a thread under
+  // mlockall(MCL_FUTURE) faults in its whole stack (milliseconds each), which would otherwise
+  // count as the first jobs' lateness.
+  while (ready_.load() < static_cast<int>(threads.size())) sleep_until_ns(mono_ns() + 100000LL);
+  epoch_ns_ = fixed_epoch_ns_ != 0 ? fixed_epoch_ns_ : mono_ns();
+  go_.store(true, std::memory_order_release);
 
   const std::int64_t t_end = epoch_ns_ + max_ms * 1000000LL;
   while (mono_ns() < t_end && !(stop && stop())) sleep_until_ns(mono_ns() + 10000000LL);
@@ -143,12 +163,14 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
   report_.major_faults_after_start = major_faults_.load();
   if (util::alloc_probe_linked())
     report_.allocations_after_start = static_cast<std::int64_t>(spheres_alloc_probe_watched() - allocations_before);
+  for (std::size_t k = 0; k < allocations_.size(); ++k) report_.allocations_by_task[k] = allocations_[k].load();
   if (!report_.fifo)
     report_.notice = "SCHED_FIFO not permitted here: tasks ran at nice levels (timing is not real-time grade)";
 }
 
 void RealtimeScheduler::plant_loop() {
   set_priority(TaskId::Propulsion, kPlantFifoPriority, -20);
+  wait_for_start();
   // Phase: the plant steps from tick k to k + 1 at half past wall millisecond k, and the flight
   // tasks run on the whole milliseconds. So the propulsion tick of millisecond k reads k as the
   // hardware time and its valve command (at_ms = k) reaches the plant before the step that
@@ -172,7 +194,8 @@ void RealtimeScheduler::plant_loop() {
 void RealtimeScheduler::propulsion_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Propulsion)];
   set_priority(TaskId::Propulsion, pr.fifo_priority, pr.nice);
-  AfterStart after_start(major_faults_);
+  wait_for_start();
+  AfterStart after_start(major_faults_, allocations_[static_cast<std::size_t>(TaskId::Propulsion)]);
   std::int64_t deadline = epoch_ns_;
   while (running_.load(std::memory_order_acquire)) {
     deadline += 1000000LL;
@@ -206,7 +229,8 @@ void RealtimeScheduler::propulsion_loop() {
 void RealtimeScheduler::pads_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Pads)];
   set_priority(TaskId::Pads, pr.fifo_priority, pr.nice);
-  AfterStart after_start(major_faults_);
+  wait_for_start();
+  AfterStart after_start(major_faults_, allocations_[static_cast<std::size_t>(TaskId::Pads)]);
   while (running_.load(std::memory_order_acquire)) {
     if (!pads_wakeup_.wait_for_ms(20)) continue;
     while (pads_wakeup_.wait_for_ms(0)) {  // collapse queued posts: one job drains everything
@@ -233,8 +257,9 @@ void RealtimeScheduler::pads_loop() {
 void RealtimeScheduler::control_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Control)];
   set_priority(TaskId::Control, pr.fifo_priority, pr.nice);
+  wait_for_start();
   std::vector<std::int64_t> next(vehicles_.size(), epoch_ns_);
-  AfterStart after_start(major_faults_);
+  AfterStart after_start(major_faults_, allocations_[static_cast<std::size_t>(TaskId::Control)]);
   while (running_.load(std::memory_order_acquire)) {
     const std::int64_t wake = *std::min_element(next.begin(), next.end());
     sleep_until_ns(wake);
@@ -263,7 +288,8 @@ void RealtimeScheduler::control_loop() {
 void RealtimeScheduler::background_loop() {
   const auto& pr = kPriorityTable[static_cast<std::size_t>(TaskId::Background)];
   set_priority(TaskId::Background, pr.fifo_priority, pr.nice);
-  AfterStart after_start(major_faults_);
+  wait_for_start();
+  AfterStart after_start(major_faults_, allocations_[static_cast<std::size_t>(TaskId::Background)]);
   const std::int64_t period = static_cast<std::int64_t>(pr.period_ms) * 1000000LL;
   std::int64_t deadline = epoch_ns_;
   while (running_.load(std::memory_order_acquire)) {

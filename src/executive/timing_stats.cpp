@@ -4,14 +4,22 @@
 
 namespace spheres::exec {
 
+std::size_t TimingStats::bin_of(std::int64_t ns) {
+  const std::int64_t us = std::max<std::int64_t>(0, ns) / 1000;
+  if (us < kFineBins) return static_cast<std::size_t>(us);
+  if (us < kFineBins + static_cast<std::int64_t>(kCoarseBins) * 100) return static_cast<std::size_t>(kFineBins + (us - kFineBins) / 100);
+  return kFineBins + kCoarseBins;
+}
+
+double TimingStats::bin_lower_us(int i) {
+  if (i < kFineBins) return static_cast<double>(i);
+  return kFineBins + static_cast<double>(i - kFineBins) * 100.0;
+}
+
 void TimingStats::record(std::int64_t lateness_ns, std::int64_t run_ns, bool overrun) {
   const std::int64_t late = std::max<std::int64_t>(0, lateness_ns);
-  const std::int64_t us = late / 1000;
-  std::size_t bin;
-  if (us < kFineBins) bin = static_cast<std::size_t>(us);
-  else if (us < kFineBins + static_cast<std::int64_t>(kCoarseBins) * 100) bin = static_cast<std::size_t>(kFineBins + (us - kFineBins) / 100);
-  else bin = kFineBins + kCoarseBins;
-  ++bins_[bin];
+  ++bins_[bin_of(late)];
+  ++run_bins_[bin_of(run_ns)];
   ++samples_;
   ++run_samples_;
   if (overrun) ++overruns_;
@@ -21,25 +29,36 @@ void TimingStats::record(std::int64_t lateness_ns, std::int64_t run_ns, bool ove
   sum_run_ns_ += run_ns;
 }
 
-double TimingStats::lateness_percentile_us(double p) const {
-  if (samples_ == 0) return 0.0;
-  const auto target = static_cast<std::uint64_t>(std::max(1.0, p / 100.0 * static_cast<double>(samples_) + 0.5));
+double TimingStats::percentile(const std::array<std::uint64_t, kFineBins + kCoarseBins + 1>& bins, std::uint64_t n,
+                               double p, double max_us) {
+  if (n == 0) return 0.0;
+  const auto target = static_cast<std::uint64_t>(std::max(1.0, p / 100.0 * static_cast<double>(n) + 0.5));
   std::uint64_t acc = 0;
-  for (std::size_t i = 0; i < bins_.size(); ++i) {
-    acc += bins_[i];
+  for (std::size_t i = 0; i < bins.size(); ++i) {
+    acc += bins[i];
     if (acc >= target) {
-      double upper;
-      if (i < kFineBins) upper = static_cast<double>(i + 1);
-      else if (i < kFineBins + kCoarseBins) upper = kFineBins + static_cast<double>(i - kFineBins + 1) * 100.0;
-      else upper = lateness_max_us();
-      return std::min(upper, lateness_max_us());
+      const double upper = i < kFineBins + kCoarseBins ? bin_lower_us(static_cast<int>(i + 1)) : max_us;
+      return std::min(upper, max_us);
     }
   }
-  return lateness_max_us();
+  return max_us;
+}
+
+double TimingStats::lateness_percentile_us(double p) const { return percentile(bins_, samples_, p, lateness_max_us()); }
+
+double TimingStats::run_percentile_us(double p) const { return percentile(run_bins_, run_samples_, p, run_max_us()); }
+
+double TimingStats::late_percent(double threshold_us) const {
+  if (samples_ == 0) return 0.0;
+  std::uint64_t late = 0;
+  for (int i = 0; i < kBins; ++i)
+    if (bin_lower_us(i) >= threshold_us) late += bins_[static_cast<std::size_t>(i)];
+  return 100.0 * static_cast<double>(late) / static_cast<double>(samples_);
 }
 
 void TimingStats::merge(const TimingStats& o) {
   for (std::size_t i = 0; i < bins_.size(); ++i) bins_[i] += o.bins_[i];
+  for (std::size_t i = 0; i < run_bins_.size(); ++i) run_bins_[i] += o.run_bins_[i];
   samples_ += o.samples_;
   run_samples_ += o.run_samples_;
   overruns_ += o.overruns_;

@@ -588,12 +588,18 @@ void Vehicle::background_task(hal::Millis now) {
       next_ir_sent_ = false;
     }
   }
-  flush();
+  OutgoingMessage o;
+  while (tx_ring_.pop(o)) transmit(o);
+  if (!telemetry_outside_) drain_telemetry();
 }
 
 void Vehicle::flush() {
   OutgoingMessage o;
   while (tx_ring_.pop(o)) transmit(o);
+  drain_telemetry();
+}
+
+void Vehicle::drain_telemetry() {
   TelemetryRecord r;
   while (telemetry_.pop(r)) {
     if (!sink_) continue;

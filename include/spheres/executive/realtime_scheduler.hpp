@@ -6,6 +6,7 @@
 // given, runs in its own thread above every flight task, stepping once per millisecond.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <functional>
 #include <string>
@@ -42,6 +43,7 @@ struct RealtimeReport {
   /// (the plant's thread is test equipment and not counted):
   std::int64_t major_faults_after_start = 0;  ///< getrusage(RUSAGE_THREAD) ru_majflt
   std::int64_t allocations_after_start = -1;  ///< -1: no allocation probe in this binary
+  std::array<std::int64_t, kTaskCount> allocations_by_task{};  ///< the same, per flight thread
 };
 
 /// Lateness of every propulsion tick of a run, for plots of where the stalls fell: storage the
@@ -84,6 +86,7 @@ class RealtimeScheduler {
   void background_loop();
   void set_priority(TaskId id, int fifo_priority, int nice);
   class AfterStart;
+  void wait_for_start();
   static void skipped(VehicleTasks& v, TaskId id, std::uint64_t periods);
   hal::Millis hw_now() const;
 
@@ -92,12 +95,15 @@ class RealtimeScheduler {
   std::vector<VehicleTasks*> vehicles_;
   Wakeup& pads_wakeup_;
   std::atomic<bool> running_{false};
+  std::atomic<bool> go_{false};
+  std::atomic<int> ready_{0};
   std::int64_t epoch_ns_ = 0;
   std::int64_t fixed_epoch_ns_ = 0;  // CLOCK_MONOTONIC at start: the tasks' deadlines count from it
   std::function<void(TaskId, int)> hook_;
   RealtimeReport report_;
   std::atomic<bool> fifo_failed_{false};
   std::atomic<std::int64_t> major_faults_{0};
+  std::array<std::atomic<std::int64_t>, kTaskCount> allocations_{};
   LatenessTrace* trace_ = nullptr;
 };
 

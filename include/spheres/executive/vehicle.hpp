@@ -139,6 +139,13 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void set_pads_wakeup(class Wakeup* w) { pads_wakeup_ = w; }
   /// Telemetry drained by the background task goes here (may be null).
   void set_telemetry_sink(TelemetrySink* sink) { sink_ = sink; }
+  /// Real time: the background task leaves the telemetry ring to a thread outside the flight
+  /// tasks, which calls drain_telemetry() (a sink opens files and formats text: it allocates and
+  /// blocks, which no flight task may do after start; issue 12). Lockstep: the background task
+  /// drains it itself (default), so the files' contents never depend on thread timing.
+  void set_telemetry_drained_outside(bool outside) { telemetry_outside_ = outside; }
+  /// Writes every record waiting in the telemetry ring to the sink (one consumer at a time).
+  void drain_telemetry();
 
   State estimate() const { return published_state_.load(); }
   const CtrlData& ctrl() const { return ctrl_; }
@@ -263,7 +270,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   std::atomic<std::uint32_t> prop_seq_{0};
   std::uint32_t prop_seen_seq_ = 0;
   hal::Millis last_command_ms_ = 0;  // control task: start of the last command
-  hal::ValveCommand sent_valves_{};  // propulsion task: valve command last sent to the hardware
+  hal::ValveCommand sent_valves_{};
+  bool telemetry_outside_ = false;  // propulsion task: valve command last sent to the hardware
   std::atomic<bool> estimator_ready_{false};
   std::atomic<bool> acquired_{false};           // PADS has a position and attitude fix
   // thrustersUsed (B.2.4) as running totals of valve-open ms per thruster: written by the

@@ -16,6 +16,8 @@ extern "C" {
 __attribute__((weak)) void spheres_alloc_probe_watch_thread(int on);
 /// Allocations by watched threads since the process started.
 __attribute__((weak)) std::uint64_t spheres_alloc_probe_watched();
+/// The calling thread's allocations while watched.
+__attribute__((weak)) std::uint64_t spheres_alloc_probe_this_thread();
 /// Counts every thread's allocations while armed (> 0); nests.
 __attribute__((weak)) void spheres_alloc_probe_arm_all(int on);
 /// Allocations of any thread made while armed, since the process started.

@@ -1,0 +1,38 @@
+// A helper process a benchmark starts and stops itself (stress-ng, cyclictest): spawned in a
+// process group of its own whose id is its PID, so stop() signals exactly what this object
+// started (the process and the workers it forked), never anything found by name.
+#pragma once
+
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+namespace spheres::app {
+
+class ChildProcess {
+ public:
+  /// Starts argv[0] (looked up on PATH) with its stdout to `stdout_path` ("" : /dev/null) and
+  /// stderr to /dev/null. Throws std::runtime_error naming the program when it cannot start.
+  ChildProcess(const std::vector<std::string>& argv, const std::string& stdout_path);
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  pid_t pid() const { return pid_; }
+  /// Waits for the process to exit by itself, at most `timeout_s`; then stops it. Returns its exit
+  /// status (-1 if it had to be stopped or died of a signal).
+  int wait(double timeout_s);
+  /// SIGTERM to its process group, SIGKILL after 2 s, then reaps it. Idempotent.
+  void stop();
+
+ private:
+  pid_t pid_ = -1;
+  bool reaped_ = false;
+  int status_ = -1;
+};
+
+/// True when `program` is an executable on PATH.
+bool on_path(const std::string& program);
+
+}  // namespace spheres::app
