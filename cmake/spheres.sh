@@ -19,6 +19,7 @@ PACKAGES=(
   libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
   python3 python3-matplotlib
   iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
+  stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates, issue 12)
 )
 
 install_deps() {
@@ -63,7 +64,14 @@ case "${1:-}" in
   test)
     install_deps
     build build
-    run_tests build
+    run_tests build -LE stress
+    ;;
+  stress)
+    # Timing gates under CPU, memory, I/O and network load (tests/stress), one at a time:
+    # SPHERES_STRESS_SECONDS per bench run (default 30; .ci/run uses a short version).
+    install_deps
+    build build
+    SPHERES_STRESS_SECONDS="${SPHERES_STRESS_SECONDS:-30}" ctest --test-dir build --output-on-failure -L stress
     ;;
   asan)
     install_deps
@@ -73,10 +81,10 @@ case "${1:-}" in
     # The 31 s real-time HIL flight runs in the normal suite only: under the sanitizers it shows
     # nothing the other HIL process tests do not, and CI must stay under 20 minutes.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      run_tests build-asan -E "realtime flies example 1"
+      run_tests build-asan -E "realtime flies example 1" -LE stress
     ;;
   *)
-    echo "usage: cmake/spheres.sh main|test|asan|deps" >&2
+    echo "usage: cmake/spheres.sh main|test|stress|asan|deps" >&2
     exit 2
     ;;
 esac

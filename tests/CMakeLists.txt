@@ -13,7 +13,10 @@ function(spheres_test name)
   target_compile_definitions(${name} PRIVATE
     SPHERES_SOURCE_CONFIG_DIR="${SPHERES_SOURCE_CONFIG_DIR}"
     SPHERES_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  if(name STREQUAL "test_hil_process")
+  if(name STREQUAL "test_stress")
+    # Timing gates under load (cmake/spheres.sh stress): serial, never beside other tests.
+    catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 3600 RUN_SERIAL TRUE LABELS stress)
+  elseif(name STREQUAL "test_hil_process")
     catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE LABELS hil)
   else()
     catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 300)
@@ -46,6 +49,11 @@ if(TARGET test_hil_process)
                              SPHERE_EXEC_EXE="$<TARGET_FILE:sphere_exec>"
                              SPHERE_CTL_EXE="$<TARGET_FILE:sphere_ctl>")
   add_dependencies(test_hil_process sphere_sim sphere_hil sphere_plant sphere_exec sphere_ctl)
+endif()
+spheres_test_folder(test_stress stress nlohmann_json::nlohmann_json)
+if(TARGET test_stress)
+  target_compile_definitions(test_stress PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
+  add_dependencies(test_stress sphere_sim)
 endif()
 if(TARGET test_apps)
   target_compile_definitions(test_apps PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")

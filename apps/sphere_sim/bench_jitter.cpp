@@ -6,10 +6,12 @@
 // --lockstep it flies the same table in virtual time instead and prints each task's CPU time
 // per job against its budget in the priority table (item 7).
 #include <sched.h>
+#include <time.h>
 #include <stdlib.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -118,6 +120,37 @@ struct CyclicResult {
   }
 };
 
+void baseline_loop(exec::TimingStats& stats, double seconds) {
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  auto ns = [](const timespec& t) { return static_cast<std::int64_t>(t.tv_sec) * 1000000000LL + t.tv_nsec; };
+  std::int64_t next = ns(now);
+  const std::int64_t end = next + static_cast<std::int64_t>(seconds * 1e9);
+  while (next < end) {
+    next += 1000000LL;
+    timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    const std::int64_t late = ns(now) - next;
+    stats.record(late, 0, false);
+    if (late > 1000000LL) next += late / 1000000LL * 1000000LL;  // skip the missed periods
+  }
+}
+
+CyclicResult from_stats(const exec::TimingStats& t) {  // the fallback baseline, 1 µs bins to 1 ms
+  CyclicResult r;
+  for (int i = 0; i < exec::TimingStats::kBins; ++i) {
+    const auto lo = static_cast<std::size_t>(exec::TimingStats::bin_lower_us(i));
+    if (lo < r.bins.size()) r.bins[lo] += t.bin_count(i);
+    else r.overflows += t.bin_count(i);
+    r.total += t.bin_count(i);
+  }
+  r.max_us = t.lateness_max_us();
+  r.ran = r.total > 0;
+  return r;
+}
+
 CyclicResult parse_cyclictest(const std::string& path) {
   CyclicResult r;
   std::ifstream in(path);
@@ -194,12 +227,23 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
     stress = std::make_unique<ChildProcess>(stress_args(load, o.seconds, io_dir), "");
     std::this_thread::sleep_for(std::chrono::milliseconds(500));  // let the workers start
   }
+  // The machine's baseline in the same seconds: cyclictest at the propulsion priority. Without
+  // SCHED_FIFO cyclictest cannot run at all (rt-tests 2.4 puts its main thread in SCHED_FIFO
+  // whatever --policy says), so the bench's own thread does what it does: a 1 kHz absolute
+  // clock_nanosleep loop at normal priority, lateness per wake-up, missed periods skipped.
   const std::string cyclic_out = tmp.path + "/cyclictest-" + load + ".txt";
-  std::vector<std::string> cargs = {"cyclictest", "-m", "-t1", "-i1000", "-q", "-h", std::to_string(kCyclicBins),
-                                    "-D", std::to_string(static_cast<int>(std::ceil(o.seconds)))};
-  if (fifo_allowed) cargs.push_back("-p" + std::to_string(exec::kPriorityTable[0].fifo_priority));
-  else cargs.push_back("--policy=other");
-  ChildProcess cyclic(cargs, cyclic_out);
+  std::unique_ptr<ChildProcess> cyclic;
+  exec::TimingStats own_baseline;
+  std::thread baseline_thread;
+  if (fifo_allowed) {
+    cyclic = std::make_unique<ChildProcess>(
+        std::vector<std::string>{"cyclictest", "-m", "-t1", "-i1000", "-q", "-h", std::to_string(kCyclicBins), "-D",
+                                 std::to_string(static_cast<int>(std::ceil(o.seconds))),
+                                 "-p" + std::to_string(exec::kPriorityTable[0].fifo_priority)},
+        cyclic_out);
+  } else {
+    baseline_thread = std::thread([&own_baseline, seconds = o.seconds] { baseline_loop(own_baseline, seconds); });
+  }
 
   sim::SimOptions so;
   so.table = table;
@@ -219,9 +263,10 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
   }
   sim::Simulation sim(so);
   const sim::SimSummary sum = sim.run();
-  cyclic.wait(10.0);
+  if (cyclic) cyclic->wait(10.0);
+  if (baseline_thread.joinable()) baseline_thread.join();
   if (stress) stress->stop();
-  const CyclicResult cy = parse_cyclictest(cyclic_out);
+  const CyclicResult cy = fifo_allowed ? parse_cyclictest(cyclic_out) : from_stats(own_baseline);
   if (!cy.ran) throw std::runtime_error("cyclictest produced no histogram (is rt-tests installed?)");
 
   const bool degraded = !sum.realtime.fifo || !sum.realtime.memory_locked;
@@ -269,7 +314,8 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
   r.plot = {{"figures", j}, {"histograms", hist}, {"valve_pulses", vt.pulses}, {"valve_timer_closes", vt.timer_closes}};
   r.plot["trace"]["release_ms"] = std::vector<std::int32_t>(trace.release_ms.begin(), trace.release_ms.begin() + static_cast<long>(trace.size));
   r.plot["trace"]["lateness_us"] = std::vector<std::int32_t>(trace.lateness_us.begin(), trace.lateness_us.begin() + static_cast<long>(trace.size));
-  if (!sum.realtime.notice.empty()) r.plot["notice"] = sum.realtime.notice;
+  if (!sum.realtime.notice.empty())
+    r.plot["notice"] = sum.realtime.notice + (fifo_allowed ? "" : "; the baseline is the bench's own 1 kHz loop (cyclictest needs SCHED_FIFO)");
   for (int k = 0; k < exec::kTaskCount; ++k)
     r.plot["allocations_by_task"][exec::task_name(static_cast<exec::TaskId>(k))] = sum.realtime.allocations_by_task[static_cast<std::size_t>(k)];
   return r;
@@ -366,13 +412,17 @@ int bench_jitter(const JitterOptions& o) {
       throw std::runtime_error(std::string(program) + " not found: install stress-ng and rt-tests (cmake/spheres.sh deps)");
   TempDir tmp;
   nlohmann::json all = nlohmann::json::array();
+  bool noticed = false;
   for (const std::string& load : o.loads) {
     LoadResult r = fly_under_load(o, load, tmp);
     if (!o.plots.empty()) write_plots(o.plots, load, r.plot);
     if (!o.json) print_load(r.figures);
     if (!o.json && r.figures["allocations_after_start"].get<std::int64_t>() > 0)
       fmt::print("  allocations by task: {}\n", r.plot["allocations_by_task"].dump());
-    if (!o.json && r.plot.contains("notice")) fmt::print("  note: {}\n", r.plot["notice"].get<std::string>());
+    if (r.plot.contains("notice") && !noticed) {  // said once, on stderr, whatever the output format
+      fmt::print(stderr, "note: {}\n", r.plot["notice"].get<std::string>());
+      noticed = true;
+    }
     all.push_back(r.figures);
   }
   if (o.json) fmt::print("{}\n", (all.size() == 1 ? all[0] : all).dump(2));

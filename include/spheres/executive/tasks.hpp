@@ -29,7 +29,10 @@ struct TaskPriority {
   int budget_us;      ///< run-time budget of one job: a job that runs longer is an overrun
 };
 
-/// The one priority table (PX4 style): every thread's priority comes from here.
+/// The one priority table (PX4 style): every thread's priority comes from here. Budgets follow
+/// the periods (half of each, a tenth of control's 100 ms), each ≥ 3× the CPU time a job really
+/// costs: p99 per job, three spheres, `sphere_sim bench jitter --lockstep` — propulsion 6 µs,
+/// PADS 13 µs, control 4 µs, background 6 µs (src/executive/README.md, "Where the budgets …").
 constexpr std::array<TaskPriority, kTaskCount> kPriorityTable = {{
     {TaskId::Propulsion, "propulsion", 80, -15, 1, 500},
     {TaskId::Pads, "pads", 70, -10, 0, 5000},       // half the 10 ms IMU period

@@ -1,0 +1,135 @@
+// Timing-jitter gates (issue 12 item 2, 4, 5), labelled `stress`: run by `cmake/spheres.sh
+// stress` (SPHERES_STRESS_SECONDS per bench run, default 30) and, short, by .ci/run; not in the
+// quick suite. Each case runs `sphere_sim bench jitter --json` (three spheres, real-time scheduler,
+// in-process plant) under one stress-ng load, with cyclictest measuring the machine in the same
+// seconds, and checks the gates on percentiles and rates — never on the maximum, which the host's
+// own stalls (5–85 ms on this machine kind) make meaningless; the maximum is printed.
+#include <unistd.h>
+
+#include <cstdlib>
+#include <string>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "../support/run_command.hpp"
+#include "../support/temp_file.hpp"
+
+#ifndef SPHERE_SIM_EXE
+#error "SPHERE_SIM_EXE must be defined by the build"
+#endif
+
+namespace {
+
+int stress_seconds() {
+  const char* s = std::getenv("SPHERES_STRESS_SECONDS");
+  const int v = s ? std::atoi(s) : 30;
+  return v >= 3 ? v : 3;
+}
+
+struct Bench {
+  nlohmann::json j;
+  std::string err;  // stderr: the notice, if any
+};
+
+Bench bench(const std::string& args, const std::string& prefix = "") {
+  spheres::test::TempFile err_file("jitter_stderr.txt", "");
+  const std::string& err = err_file.path();
+  const std::string cmd = "{ " + prefix + std::string(SPHERE_SIM_EXE) + " bench jitter --json --spheres 3 --seconds " +
+                          std::to_string(stress_seconds()) + " " + args + " 2>" + err + "; }";
+  const auto r = spheres::test::run_command(cmd);
+  INFO(cmd << "\n" << r.out);
+  REQUIRE(r.exit_code == 0);
+  Bench b;
+  b.j = nlohmann::json::parse(r.out);
+  b.err = spheres::test::read_text(err);
+  return b;
+}
+
+std::string figures(const nlohmann::json& j) {
+  const auto& p = j["tasks"]["propulsion"];
+  const auto& c = j["cyclictest"];
+  return "load " + j["load"].get<std::string>() + ": propulsion p50/p99/p99.9/max " + std::to_string(p["p50_us"].get<double>()) +
+         "/" + std::to_string(p["p99_us"].get<double>()) + "/" + std::to_string(p["p999_us"].get<double>()) + "/" +
+         std::to_string(p["max_us"].get<double>()) + " us, late " + std::to_string(p["late_1ms_pct"].get<double>()) +
+         " %; cyclictest p99 " + std::to_string(c["p99_us"].get<double>()) + " us, late " +
+         std::to_string(c["late_1ms_pct"].get<double>()) + " %";
+}
+
+// The gates of one run: the SCHED_FIFO ones, or the degraded ones when FIFO or mlockall was refused.
+void check_gates(const nlohmann::json& j) {
+  INFO(j.dump(2));
+  const auto& p = j["tasks"]["propulsion"];
+  const auto& cy = j["cyclictest"];
+  WARN(figures(j));
+  REQUIRE(j["seconds"].get<double>() == stress_seconds());
+  REQUIRE(p["late_1ms_pct"].get<double>() >= 0.0);
+  if (j["degraded"].get<bool>()) {
+    REQUIRE(p["p99_us"].get<double>() <= 5000.0);
+    REQUIRE(p["late_1ms_pct"].get<double>() <= 3.0);
+  } else {
+    REQUIRE(j["policy"] == "fifo");
+    REQUIRE(p["p50_us"].get<double>() <= 50.0);
+    // Twice the machine's own p99 (plus the histograms' 1 µs resolution), and 200 µs at most;
+    // p99.9 1.5 ms at most. The absolute bounds hold while the machine itself stays within half
+    // of them in the same seconds: under I/O load cyclictest's own p99 reaches 140–180 µs here,
+    // and with every stressor at once 7 ms (the host stalls the VM), which no task scheduled by
+    // this kernel can beat; then the relative bound alone applies (measured figures: the note of
+    // issue 12).
+    const double p99 = p["p99_us"].get<double>(), p999 = p["p999_us"].get<double>();
+    REQUIRE(p99 <= 2.0 * cy["p99_us"].get<double>() + 2.0);
+    if (cy["p99_us"].get<double>() <= 100.0) REQUIRE(p99 <= 200.0);
+    if (cy["p999_us"].get<double>() <= 750.0) REQUIRE(p999 <= 1500.0);
+    else REQUIRE(p999 <= 2.0 * cy["p999_us"].get<double>() + 100.0);
+    // ≤ 0.1 % of ticks ≥ 1 ms late, or, when the host stalled more, no more than twice its rate.
+    const double late = p["late_1ms_pct"].get<double>();
+    REQUIRE((late <= 0.1 || late <= 2.0 * cy["late_1ms_pct"].get<double>()));
+  }
+  REQUIRE(j["valve_on_time_error_p99_ms"].get<double>() <= 1.0);
+  REQUIRE(j["valve_overstay_max_ms"].get<double>() <= 1.0);
+  REQUIRE(j["major_faults_after_start"].get<std::int64_t>() == 0);
+  REQUIRE(j["allocations_after_start"].get<std::int64_t>() == 0);
+  for (const char* t : {"propulsion", "pads", "control", "background"}) REQUIRE(j["tasks"][t]["p50_us"].get<double>() > 0.0);
+}
+
+}  // namespace
+
+TEST_CASE("jitter gates with no load", "[stress]") { check_gates(bench("--load none").j); }
+TEST_CASE("jitter gates under CPU load", "[stress]") { check_gates(bench("--load cpu").j); }
+TEST_CASE("jitter gates under memory load", "[stress]") { check_gates(bench("--load memory").j); }
+TEST_CASE("jitter gates under I/O load", "[stress]") { check_gates(bench("--load io").j); }
+TEST_CASE("jitter gates under network load on the loopback", "[stress]") { check_gates(bench("--load net").j); }
+TEST_CASE("jitter gates under every load at once", "[stress]") { check_gates(bench("--load all").j); }
+
+TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (no priority inversion)", "[stress]") {
+  // Item 4: no flight task takes a blocking lock, so a background task that spends 4 of every
+  // 10 ms busy (its budget is 5 ms) delays nothing above it. Propulsion's p99 within 20 % (plus
+  // the histogram's 1 µs resolution) of the same run without the burst.
+  const auto quiet = bench("--load none").j;
+  const auto busy = bench("--load none --background-burst 4").j;
+  const double p99_quiet = quiet["tasks"]["propulsion"]["p99_us"].get<double>();
+  const double p99_busy = busy["tasks"]["propulsion"]["p99_us"].get<double>();
+  INFO("propulsion p99 " << p99_quiet << " us quiet, " << p99_busy << " us with the background burst");
+  WARN(figures(quiet) + "\n" + figures(busy));
+  // The burst really ran: the background task's run time shows it.
+  REQUIRE(busy["tasks"]["background"]["run_max_us"].get<double>() >= 4000.0);
+  REQUIRE(quiet["tasks"]["background"]["run_max_us"].get<double>() < 4000.0);
+  REQUIRE(p99_busy <= 1.2 * p99_quiet + 2.0);
+  REQUIRE(busy["allocations_after_start"].get<std::int64_t>() == 0);
+}
+
+TEST_CASE("without privileges: one notice, nice levels, degraded gates", "[stress]") {
+  // Item 5. As root the test drops to nobody with setpriv (no CAP_SYS_NICE, no memlock): the
+  // bench must say so once, report degraded, and meet the degraded gates. As any other user the
+  // bench runs as that user, which is the same unprivileged case.
+  const std::string prefix = geteuid() == 0 ? "setpriv --reuid=65534 --regid=65534 --clear-groups --inh-caps=-all " : "";
+  const Bench b = bench("--load cpu", prefix);
+  INFO(b.err);
+  REQUIRE(b.j["degraded"].get<bool>());
+  REQUIRE(b.j["policy"] == "other");
+  std::size_t notes = 0;
+  for (std::size_t at = b.err.find("note: "); at != std::string::npos; at = b.err.find("note: ", at + 1)) ++notes;
+  REQUIRE(notes == 1);
+  REQUIRE(b.err.find("SCHED_FIFO not permitted") != std::string::npos);
+  check_gates(b.j);
+}
