@@ -329,6 +329,7 @@ SimSummary Simulation::run() {
     s.gyro_saturated_samples = r.gyro_saturated_samples;
     s.velocity_nulled = r.velocity_nulled;
     s.telemetry_dropped = r.telemetry_dropped;
+    s.valves = valve_figures(m.plant->valve_timing(s.id));
     s.tracking = st.tracking;
     for (int k = 0; k < exec::kTaskCount; ++k) {
       const exec::TimingStats& t = v.timing(static_cast<exec::TaskId>(k));
@@ -337,6 +338,7 @@ SimSummary Simulation::run() {
       tt.jobs = t.samples();
       tt.run_measured = t.run_samples();
       tt.overruns = t.overruns();
+      tt.late_1ms_pct = t.late_percent(1000.0);
       tt.skipped_periods = t.skipped_periods();
       tt.p50_us = t.lateness_percentile_us(50);
       tt.p99_us = t.lateness_percentile_us(99);
@@ -424,6 +426,15 @@ void judge(SimSummary& out) {
   out.exit_code = out.failures.empty() ? 0 : 1;
 }
 
+ValveFigures valve_figures(const plant::ValveTiming& v) {
+  ValveFigures f;
+  f.pulses = v.pulses;
+  f.timer_closes = v.timer_closes;
+  f.on_time_error_p99_ms = v.on_time_error_percentile_ms(99);
+  f.overstay_max_ms = static_cast<double>(v.max_overstay_ms);
+  return f;
+}
+
 nlohmann::json to_json(const SimSummary& s) {
   nlohmann::json j;
   const bool realtime = s.scheduler == "realtime" || s.scheduler == "hil-realtime";
@@ -432,6 +443,10 @@ nlohmann::json to_json(const SimSummary& s) {
               {"timing_clock", realtime ? "monotonic" : "thread_cpu"}, {"target_tolerance_m", s.target_tolerance},
               {"exit_code", s.exit_code}, {"failures", s.failures}};
   if (!s.realtime_notice.empty()) j["run"]["notice"] = s.realtime_notice;
+  if (s.scheduler == "realtime")
+    j["run"]["realtime"] = {{"fifo", s.realtime.fifo}, {"memory_locked", s.realtime.memory_locked},
+                            {"major_faults_after_start", s.realtime.major_faults_after_start},
+                            {"allocations_after_start", s.realtime.allocations_after_start}};
   j["spheres"] = nlohmann::json::array();
   for (const SphereSummary& x : s.spheres) {
     nlohmann::json t = nlohmann::json::object();
@@ -448,6 +463,7 @@ nlohmann::json to_json(const SimSummary& s) {
         t[tt.task]["lateness_p99_us"] = tt.p99_us;
         t[tt.task]["lateness_p999_us"] = tt.p999_us;
         t[tt.task]["lateness_max_us"] = tt.max_us;
+        t[tt.task]["late_1ms_pct"] = tt.late_1ms_pct;
       }
     }
     nlohmann::json tr = nlohmann::json::array();
@@ -472,7 +488,13 @@ nlohmann::json to_json(const SimSummary& s) {
                             {"velocity_nulled", x.velocity_nulled},
                             {"telemetry_dropped", x.telemetry_dropped},
                             {"timing", t},
+                            {"valves", {{"pulses", x.valves.pulses}, {"timer_closes", x.valves.timer_closes},
+                                        {"on_time_error_p99_ms", x.valves.on_time_error_p99_ms},
+                                        {"overstay_max_ms", x.valves.overstay_max_ms}}},
                             {"tracking", tr}});
+    if (x.major_faults_after_start >= 0)
+      j["spheres"].back()["flight_threads_after_start"] = {{"major_faults", x.major_faults_after_start},
+                                                          {"allocations", x.allocations_after_start}};
   }
   j["telemetry_files"] = s.telemetry_files;
   if (!s.raw_logs.empty()) {

@@ -22,6 +22,7 @@
 
 namespace spheres::plant {
 class Plant;
+struct ValveTiming;
 struct PlantScenario;
 struct SphereSetup;
 }
@@ -65,7 +66,14 @@ struct TaskTiming {
   std::uint64_t skipped_periods = 0;  ///< releases skipped after overruns (real time)
   std::uint64_t run_measured = 0;  ///< jobs whose run time was measured (lockstep samples them)
   double p50_us = 0, p99_us = 0, p999_us = 0, max_us = 0;
+  double late_1ms_pct = 0;  ///< percent of jobs that woke 1 ms or more late (real time)
   double run_min_us = 0, run_avg_us = 0, run_max_us = 0;
+};
+
+/// The valve driver's figures of one sphere (plant::ValveTiming, issue 12).
+struct ValveFigures {
+  std::uint64_t pulses = 0, timer_closes = 0;
+  double on_time_error_p99_ms = 0.0, overstay_max_ms = 0.0;
 };
 
 struct SphereSummary {
@@ -87,6 +95,10 @@ struct SphereSummary {
   bool velocity_nulled = false;
   std::uint64_t telemetry_dropped = 0;
   std::vector<TaskTiming> timing;
+  ValveFigures valves;
+  /// Real time over the HIL: the sphere's own executive process's flight threads after start
+  /// (in process, one set of threads serves every sphere: SimSummary::realtime). -1: unknown.
+  std::int64_t major_faults_after_start = -1, allocations_after_start = -1;
   /// Mean |target − true position| of each maneuver flown (test maneuvers only), in order.
   struct ManeuverTracking {
     int test = 0;
@@ -118,6 +130,7 @@ struct SimSummary {
   nlohmann::json extra = nlohmann::json::object();  ///< further top-level sections (sphere_plant: "hil")
 };
 
+ValveFigures valve_figures(const plant::ValveTiming& v);
 nlohmann::json to_json(const SimSummary& s);
 
 /// The run's limits from a table's simulation section (simulation.duration_limit, .target_tolerance).

@@ -41,6 +41,7 @@ hil::wire::TaskFigures figures(const exec::TimingStats& t) {
   f.run_measured(t.run_samples());
   f.overruns(t.overruns());
   f.skipped_periods(t.skipped_periods());
+  f.late_1ms_pct(t.late_percent(1000.0));
   f.p50_us(t.lateness_percentile_us(50));
   f.p99_us(t.lateness_percentile_us(99));
   f.p999_us(t.lateness_percentile_us(99.9));
@@ -213,6 +214,8 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   hil::wire::Summary s;
   s.onboard_ms(link.now_ms());
   fill_summary(s, vehicle, expected);
+  s.major_faults_after_start(scheduler.report().major_faults_after_start);
+  s.allocations_after_start(scheduler.report().allocations_after_start);
   s.samples_rejected(link.samples_rejected());
   const hilnode::LatencyHistogram& lat = link.event_latency();
   s.event_latency_samples(lat.count());
@@ -279,6 +282,8 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   hil::wire::Summary s;
   s.onboard_ms(link.now_ms());
   fill_summary(s, vehicle, expected);
+  s.major_faults_after_start(-1);  // lockstep: no real-time threads
+  s.allocations_after_start(-1);
   s.promise_violations(link.counters().revisions);
   s.samples_rejected(link.samples_rejected());
   summary.write(s);

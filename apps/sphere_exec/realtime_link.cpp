@@ -1,5 +1,8 @@
 #include "realtime_link.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 
 #include "spheres/hil/convert.hpp"
@@ -27,9 +30,62 @@ RealtimeLink::RealtimeLink(hil::Participant& p, int sphere)
       ir_in_(p, sphere, [this](const hil::wire::IrEvent& w) { on_event(w, ir_, &hal::HardwareListener::on_ir); }),
       tof_in_(p, sphere, [this](const hil::wire::TofFrame& w) { on_event(w, tof_, &hal::HardwareListener::on_tof); }),
       radio_in_(p, sphere,
-                [this](const hil::wire::RadioPacket& w) { on_event(w, radio_, &hal::HardwareListener::on_radio); }) {}
+                [this](const hil::wire::RadioPacket& w) { on_event(w, radio_, &hal::HardwareListener::on_radio); }) {
 
-RealtimeLink::~RealtimeLink() { listener_.store(nullptr); }
+  sender_ = std::thread([this] { sender_loop(); });
+}
+
+RealtimeLink::~RealtimeLink() {
+  listener_.store(nullptr);
+  sending_.store(false);
+  send_wakeup_.post();
+  sender_.join();
+}
+
+void RealtimeLink::sender_loop() {
+  sched_param sp{};
+  sp.sched_priority = exec::kLinkFifoPriority;
+  pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);  // else normal priority, like the tasks' fallback
+  while (sending_.load(std::memory_order_acquire)) {
+    send_wakeup_.wait_for_ms(20);
+    idle_.store(false);
+    send_queued();
+    idle_.store(true);
+  }
+  send_queued();  // whatever came last
+}
+
+void RealtimeLink::send_queued() {
+  QueuedValves v;
+  while (valve_queue_.pop(v)) {
+    hil::to_wire(v.cmd, hil::Stamp{static_cast<std::uint8_t>(sphere_), 0, v.stamp_ms}, valve_sample_);
+    valve_sample_.wall_ns(v.wall_ns);
+    valves_.write(valve_sample_);
+  }
+  QueuedRadio r;
+  while (radio_queue_.pop(r)) {
+    if (!hil::to_wire(r.packet, hil::Stamp{static_cast<std::uint8_t>(sphere_), 0, r.stamp_ms}, radio_sample_)) {
+      dropped_.fetch_add(1, std::memory_order_relaxed);  // malformed (length, channel, addresses)
+      continue;
+    }
+    radio_sample_.wall_ns(r.wall_ns);
+    radio_tx_.write(radio_sample_);
+  }
+  for (const std::uint32_t n = flashes_requested_.load(); flashes_sent_ != n; ++flashes_sent_) {
+    hil::wire::IrFlashRequest f;
+    f.stamp_ms(now_ms());
+    ir_flash_.write(f);
+  }
+}
+
+void RealtimeLink::drain_queued() {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+  while (std::chrono::steady_clock::now() < until &&
+         (!valve_queue_.empty() || !radio_queue_.empty() || flashes_sent_ != flashes_requested_.load() || !idle_.load())) {
+    send_wakeup_.post();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
 
 template <class W, class H>
 void RealtimeLink::on_event(const W& w, H& scratch, void (hal::HardwareListener::*on)(const H&)) {
@@ -47,24 +103,31 @@ hal::Micros RealtimeLink::now_us() const {
   return std::max<std::int64_t>(0, (monotonic_ns() - e) / 1000);
 }
 
+// The flight tasks' side: queue and wake the sender; never a DDS call (see the header).
 void RealtimeLink::set_valves(const hal::ValveCommand& cmd) {
-  hil::to_wire(cmd, hil::Stamp{static_cast<std::uint8_t>(sphere_), 0, now_ms()}, valve_sample_);
-  valve_sample_.wall_ns(monotonic_ns());
-  valves_.write(valve_sample_);
+  QueuedValves q;
+  q.stamp_ms = now_ms();
+  q.wall_ns = monotonic_ns();
+  q.cmd = cmd;
+  if (!valve_queue_.push(q)) dropped_.fetch_add(1, std::memory_order_relaxed);
+  send_wakeup_.post();
 }
 
 void RealtimeLink::request_ir_flash() {
-  hil::wire::IrFlashRequest r;
-  r.stamp_ms(now_ms());
-  ir_flash_.write(r);
+  flashes_requested_.fetch_add(1, std::memory_order_release);
+  send_wakeup_.post();
 }
 
 bool RealtimeLink::radio_send(const hal::RadioPacket& packet) {
-  hal::RadioPacket p = packet;
-  p.from = static_cast<std::uint8_t>(sphere_);
-  if (!hil::to_wire(p, hil::Stamp{static_cast<std::uint8_t>(sphere_), 0, now_ms()}, radio_sample_)) return false;
-  radio_sample_.wall_ns(monotonic_ns());
-  return radio_tx_.write(radio_sample_);
+  QueuedRadio q;
+  q.stamp_ms = now_ms();
+  q.wall_ns = monotonic_ns();
+  q.packet = packet;
+  q.packet.from = static_cast<std::uint8_t>(sphere_);
+  const bool queued = radio_queue_.push(q);
+  if (!queued) dropped_.fetch_add(1, std::memory_order_relaxed);
+  send_wakeup_.post();
+  return queued;
 }
 
 bool RealtimeLink::wait_plant(std::chrono::milliseconds t) {
@@ -98,7 +161,10 @@ std::int64_t RealtimeLink::wait_start(const std::atomic<bool>& stop, std::chrono
   return epoch_ns_.load();
 }
 
-void RealtimeLink::final_report(bool done, std::uint32_t telemetry_seq) { report(done, true, telemetry_seq); }
+void RealtimeLink::final_report(bool done, std::uint32_t telemetry_seq) {
+  drain_queued();  // the report's *_seq count every command the tasks issued
+  report(done, true, telemetry_seq);
+}
 
 bool RealtimeLink::wait_plant_gone(std::chrono::milliseconds timeout) {
   const auto until = std::chrono::steady_clock::now() + timeout;

@@ -4,14 +4,19 @@
 // process on the host), so the propulsion tick of ms k reads k and its valve command reaches the
 // plant before the step that integrates [k, k + 1] (half a millisecond later).
 // Events arrive on Fast DDS threads and go straight to the vehicle's listener (which only pushes
-// into its rings and posts the PADS wake-up); commands are written from the task that issues them
-// (a DDS write with preallocated history does not allocate). Sensor events are timed from their
-// wall_ns to here (same host: one monotonic clock).
+// into its rings and posts the PADS wake-up). Commands do not go on DDS from the task that issues
+// them: a Fast DDS write allocates (measured: every valve command of the propulsion task, every
+// radio packet and flash request of the background task; issue 12), which no flight task may do
+// after start. The tasks push them into lock-free rings and post a semaphore; the link's sender
+// thread (kLinkFifoPriority, above the flight tasks, like a bus driver) writes them, stamped with
+// the time they were issued. Sensor events are timed from their wall_ns to here (same host: one
+// monotonic clock).
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <thread>
 
 #include "latency.hpp"
 #include "doorbell.hpp"
@@ -19,6 +24,8 @@
 #include "inbox.hpp"
 #include "spheres/hal/hardware.hpp"
 #include "spheres/hal/stepped_hardware.hpp"
+#include "spheres/executive/realtime_scheduler.hpp"
+#include "spheres/util/spsc_ring.hpp"
 
 namespace spheres::hilnode {
 
@@ -37,6 +44,8 @@ class RealtimeLink final : public hal::Hardware, public hal::Clock {
   bool wait_plant_gone(std::chrono::milliseconds timeout);
   const LatencyHistogram& event_latency() const { return latency_; }
   std::uint64_t samples_rejected() const { return rejected_.load(); }
+  /// Commands a full ring refused (the sender fell behind): each one counted, none blocked.
+  std::uint64_t commands_dropped() const { return dropped_.load(); }
   /// The plant's heartbeat lapsed (it was alive, and is not): it is gone.
   bool plant_gone() { return plant_.gone(); }
 
@@ -52,6 +61,21 @@ class RealtimeLink final : public hal::Hardware, public hal::Clock {
   template <class W, class H>
   void on_event(const W& w, H& scratch, void (hal::HardwareListener::*on)(const H&));
   void report(bool done, bool last, std::uint32_t telemetry_seq);
+  void sender_loop();
+  void send_queued();
+  /// Waits (≤ 1 s) until the sender has written everything queued (before the last report).
+  void drain_queued();
+
+  struct Queued {  // a command with the onboard ms and wall time it was issued at
+    hal::Millis stamp_ms = 0;
+    std::int64_t wall_ns = 0;
+  };
+  struct QueuedValves : Queued {
+    hal::ValveCommand cmd;
+  };
+  struct QueuedRadio : Queued {
+    hal::RadioPacket packet;
+  };
 
   int sphere_;
   std::atomic<std::int64_t> epoch_ns_{0};
@@ -71,6 +95,15 @@ class RealtimeLink final : public hal::Hardware, public hal::Clock {
   Outbox<hil::Stream::ir_flash> ir_flash_;
   Outbox<hil::Stream::radio_tx> radio_tx_;
   Outbox<hil::Stream::report> report_;
+  util::SpscRing<QueuedValves, 256> valve_queue_;  // producer: the propulsion task
+  util::SpscRing<QueuedRadio, 64> radio_queue_;    // producer: the background task
+  std::atomic<std::uint32_t> flashes_requested_{0};
+  std::uint32_t flashes_sent_ = 0;
+  std::atomic<std::uint64_t> dropped_{0};
+  std::atomic<bool> sending_{true};
+  std::atomic<bool> idle_{true};
+  exec::Wakeup send_wakeup_;
+  std::thread sender_;
   PeerWatch plant_;
   // Readers last: they deliver as soon as they exist, and are deleted first.
   hil::Reader<hil::Stream::grant> grants_;

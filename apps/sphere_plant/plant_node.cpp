@@ -479,6 +479,7 @@ sim::TaskTiming timing_of(const char* name, const hil::wire::TaskFigures& f) {
   t.run_measured = f.run_measured();
   t.overruns = f.overruns();
   t.skipped_periods = f.skipped_periods();
+  t.late_1ms_pct = f.late_1ms_pct();
   t.p50_us = f.p50_us();
   t.p99_us = f.p99_us();
   t.p999_us = f.p999_us();
@@ -800,6 +801,11 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     s.velocity_nulled = f.velocity_nulled();
     s.telemetry_dropped = f.telemetry_dropped();
     s.tracking = j.tracking;
+    s.valves = sim::valve_figures(plant.valve_timing(sp->id));
+    if (sp->final_summary) {
+      s.major_faults_after_start = f.major_faults_after_start();
+      s.allocations_after_start = f.allocations_after_start();
+    }
     for (int k = 0; k < exec::kTaskCount; ++k)
       s.timing.push_back(timing_of(exec::task_name(static_cast<exec::TaskId>(k)), f.tasks()[static_cast<std::size_t>(k)]));
     out.spheres.push_back(s);

@@ -48,6 +48,8 @@ struct JitterOptions {
   bool lockstep = false;
   std::string plots;
   double background_burst_ms = 0.0;  // each background job also spins this long (item 4)
+  bool hil = false;                  // over DDS: sphere_hil run --realtime
+  int domain = 190;                  // its DDS domain
 };
 
 const std::vector<std::string> kLoads = {"none", "cpu", "memory", "io", "net", "all"};
@@ -206,50 +208,93 @@ struct LoadResult {
   nlohmann::json plot;     // histograms and the lateness trace, for --plots
 };
 
+bool fifo_permitted() {  // may this process have SCHED_FIFO? (the scheduler finds out again per thread)
+  sched_param sp{};
+  sp.sched_priority = exec::kPriorityTable[0].fifo_priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) return false;
+  sp.sched_priority = 0;
+  sched_setscheduler(0, SCHED_OTHER, &sp);  // the bench's own thread stays normal
+  return true;
+}
+
+// The machine under one load for the seconds of a flight: stress-ng's workers, and the baseline.
+// The machine's baseline in the same seconds is cyclictest at the propulsion priority. Without
+// SCHED_FIFO cyclictest cannot run at all (rt-tests 2.4 puts its main thread in SCHED_FIFO
+// whatever --policy says), so the bench's own thread does what it does: a 1 kHz absolute
+// clock_nanosleep loop at normal priority, lateness per wake-up, missed periods skipped.
+class MachineLoad {
+ public:
+  MachineLoad(const std::string& load, double seconds, const TempDir& tmp, bool fifo)
+      : fifo_(fifo), cyclic_out_(tmp.path + "/cyclictest-" + load + ".txt") {
+    const std::string io_dir = tmp.path + "/io";
+    fs::create_directories(io_dir);
+    if (load != "none") {
+      stress_ = std::make_unique<ChildProcess>(stress_args(load, seconds, io_dir), "");
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));  // let the workers start
+    }
+    if (fifo_) {
+      cyclic_ = std::make_unique<ChildProcess>(
+          std::vector<std::string>{"cyclictest", "-m", "-t1", "-i1000", "-q", "-h", std::to_string(kCyclicBins), "-D",
+                                   std::to_string(static_cast<int>(std::ceil(seconds))),
+                                   "-p" + std::to_string(exec::kPriorityTable[0].fifo_priority)},
+          cyclic_out_);
+    } else {
+      baseline_ = std::thread([this, seconds] { baseline_loop(own_baseline_, seconds); });
+    }
+  }
+  ~MachineLoad() {
+    if (baseline_.joinable()) baseline_.join();
+  }
+  /// Waits for the baseline to end, stops the load (by PID), returns the baseline's histogram.
+  CyclicResult finish() {
+    if (cyclic_) cyclic_->wait(10.0);
+    if (baseline_.joinable()) baseline_.join();
+    if (stress_) stress_->stop();
+    CyclicResult cy = fifo_ ? parse_cyclictest(cyclic_out_) : from_stats(own_baseline_);
+    if (!cy.ran) throw std::runtime_error("cyclictest produced no histogram (is rt-tests installed?)");
+    return cy;
+  }
+
+ private:
+  bool fifo_;
+  std::string cyclic_out_;
+  std::unique_ptr<ChildProcess> stress_, cyclic_;
+  exec::TimingStats own_baseline_;
+  std::thread baseline_;
+};
+
+void put_machine(nlohmann::json& j, nlohmann::json& hist, const std::string& load, double seconds, bool fifo,
+                 bool degraded, const CyclicResult& cy) {
+  j["load"] = load;
+  j["policy"] = fifo ? "fifo" : "other";
+  j["degraded"] = degraded;
+  j["seconds"] = seconds;
+  j["cyclictest"] = latency_json(cy.percentile(50), cy.percentile(99), cy.percentile(99.9), cy.max_us, cy.late_percent(1000.0));
+  nlohmann::json cyh = {{"lower_us", nlohmann::json::array()}, {"count", nlohmann::json::array()}};
+  for (std::size_t i = 0; i < cy.bins.size(); ++i)
+    if (cy.bins[i] > 0) {
+      cyh["lower_us"].push_back(i);
+      cyh["count"].push_back(cy.bins[i]);
+    }
+  if (cy.overflows > 0) {
+    cyh["lower_us"].push_back(kCyclicBins);
+    cyh["count"].push_back(cy.overflows);
+  }
+  hist["cyclictest"] = cyh;
+}
+
 LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const TempDir& tmp) {
   const std::string table = tmp.path + "/jitter.yaml";
   std::ofstream(table) << flight_table(o.spheres, o.seconds);
-  const std::string io_dir = tmp.path + "/io";
-  fs::create_directories(io_dir);
   const std::string out_dir = tmp.path + "/out-" + load;
-
-  // The probe: may this process have SCHED_FIFO? (the scheduler finds out again per thread)
-  sched_param sp{};
-  sp.sched_priority = exec::kPriorityTable[0].fifo_priority;
-  const bool fifo_allowed = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
-  if (fifo_allowed) {
-    sp.sched_priority = 0;
-    sched_setscheduler(0, SCHED_OTHER, &sp);  // the bench's own thread stays normal
-  }
-
-  std::unique_ptr<ChildProcess> stress;
-  if (load != "none") {
-    stress = std::make_unique<ChildProcess>(stress_args(load, o.seconds, io_dir), "");
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // let the workers start
-  }
-  // The machine's baseline in the same seconds: cyclictest at the propulsion priority. Without
-  // SCHED_FIFO cyclictest cannot run at all (rt-tests 2.4 puts its main thread in SCHED_FIFO
-  // whatever --policy says), so the bench's own thread does what it does: a 1 kHz absolute
-  // clock_nanosleep loop at normal priority, lateness per wake-up, missed periods skipped.
-  const std::string cyclic_out = tmp.path + "/cyclictest-" + load + ".txt";
-  std::unique_ptr<ChildProcess> cyclic;
-  exec::TimingStats own_baseline;
-  std::thread baseline_thread;
-  if (fifo_allowed) {
-    cyclic = std::make_unique<ChildProcess>(
-        std::vector<std::string>{"cyclictest", "-m", "-t1", "-i1000", "-q", "-h", std::to_string(kCyclicBins), "-D",
-                                 std::to_string(static_cast<int>(std::ceil(o.seconds))),
-                                 "-p" + std::to_string(exec::kPriorityTable[0].fifo_priority)},
-        cyclic_out);
-  } else {
-    baseline_thread = std::thread([&own_baseline, seconds = o.seconds] { baseline_loop(own_baseline, seconds); });
-  }
+  const bool fifo_allowed = fifo_permitted();
+  MachineLoad machine(load, o.seconds, tmp, fifo_allowed);
 
   sim::SimOptions so;
   so.table = table;
   so.realtime = true;
   so.duration_limit = o.seconds;
-  so.out_dir = out_dir;  // the background task writes real telemetry files, as in a flight
+  so.out_dir = out_dir;  // real telemetry files, as in a flight (written outside the flight tasks)
   exec::LatenessTrace trace(static_cast<std::size_t>(o.seconds * 1000.0) + 1000);
   so.lateness_trace = &trace;
   if (o.background_burst_ms > 0.0) {
@@ -263,21 +308,13 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
   }
   sim::Simulation sim(so);
   const sim::SimSummary sum = sim.run();
-  if (cyclic) cyclic->wait(10.0);
-  if (baseline_thread.joinable()) baseline_thread.join();
-  if (stress) stress->stop();
-  const CyclicResult cy = fifo_allowed ? parse_cyclictest(cyclic_out) : from_stats(own_baseline);
-  if (!cy.ran) throw std::runtime_error("cyclictest produced no histogram (is rt-tests installed?)");
+  const CyclicResult cy = machine.finish();
 
-  const bool degraded = !sum.realtime.fifo || !sum.realtime.memory_locked;
   LoadResult r;
   nlohmann::json& j = r.figures;
-  j["load"] = load;
-  j["policy"] = sum.realtime.fifo ? "fifo" : "other";
-  j["degraded"] = degraded;
-  j["seconds"] = o.seconds;
-  j["cyclictest"] = latency_json(cy.percentile(50), cy.percentile(99), cy.percentile(99.9), cy.max_us, cy.late_percent(1000.0));
-  nlohmann::json tasks, hist;
+  nlohmann::json hist;
+  put_machine(j, hist, load, o.seconds, sum.realtime.fifo, !sum.realtime.fifo || !sum.realtime.memory_locked, cy);
+  nlohmann::json tasks;
   for (int k = 0; k < exec::kTaskCount; ++k) {
     const auto id = static_cast<exec::TaskId>(k);
     exec::TimingStats t;
@@ -300,17 +337,6 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
   j["major_faults_after_start"] = sum.realtime.major_faults_after_start;
   j["allocations_after_start"] = sum.realtime.allocations_after_start;
 
-  nlohmann::json cyh = {{"lower_us", nlohmann::json::array()}, {"count", nlohmann::json::array()}};
-  for (std::size_t i = 0; i < cy.bins.size(); ++i)
-    if (cy.bins[i] > 0) {
-      cyh["lower_us"].push_back(i);
-      cyh["count"].push_back(cy.bins[i]);
-    }
-  if (cy.overflows > 0) {
-    cyh["lower_us"].push_back(kCyclicBins);
-    cyh["count"].push_back(cy.overflows);
-  }
-  hist["cyclictest"] = cyh;
   r.plot = {{"figures", j}, {"histograms", hist}, {"valve_pulses", vt.pulses}, {"valve_timer_closes", vt.timer_closes}};
   r.plot["trace"]["release_ms"] = std::vector<std::int32_t>(trace.release_ms.begin(), trace.release_ms.begin() + static_cast<long>(trace.size));
   r.plot["trace"]["lateness_us"] = std::vector<std::int32_t>(trace.lateness_us.begin(), trace.lateness_us.begin() + static_cast<long>(trace.size));
@@ -318,6 +344,82 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
     r.plot["notice"] = sum.realtime.notice + (fifo_allowed ? "" : "; the baseline is the bench's own 1 kHz loop (cyclictest needs SCHED_FIFO)");
   for (int k = 0; k < exec::kTaskCount; ++k)
     r.plot["allocations_by_task"][exec::task_name(static_cast<exec::TaskId>(k))] = sum.realtime.allocations_by_task[static_cast<std::size_t>(k)];
+  return r;
+}
+
+// sphere_hil next to this sphere_sim (build tree: ../sphere_hil/; installed: the same bin/).
+std::string sphere_hil_exe() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    for (const fs::path& p : {exe.parent_path() / "sphere_hil", exe.parent_path().parent_path() / "sphere_hil" / "sphere_hil"})
+      if (fs::is_regular_file(p, ec)) return p.string();
+  }
+  return "sphere_hil";
+}
+
+// --hil: the same flight over DDS, one sphere_exec per sphere against sphere_plant (sphere_hil
+// run --realtime, shared memory on this host). Each executive is its own process, so the tasks'
+// figures are the worst sphere's (percentiles of different processes do not merge), overruns
+// and the after-start counts are summed; there is no per-tick trace.
+LoadResult fly_hil_under_load(const JitterOptions& o, const std::string& load, const TempDir& tmp) {
+  const std::string table = tmp.path + "/jitter_hil.yaml";
+  std::string text = flight_table(o.spheres, o.seconds);
+  text.replace(text.find("duration_limit: "), text.find(',', text.find("duration_limit: ")) - text.find("duration_limit: "),
+               "duration_limit: " + std::to_string(o.seconds));
+  std::ofstream(table) << text;
+  const std::string out_dir = tmp.path + "/hil-" + load;
+  const bool fifo_allowed = fifo_permitted();
+  MachineLoad machine(load, o.seconds, tmp, fifo_allowed);
+  ChildProcess hil({sphere_hil_exe(), "run", table, "--realtime", "--quiet", "--out", out_dir, "--domain", std::to_string(o.domain)},
+                   tmp.path + "/sphere_hil-" + load + ".txt");
+  const int rc = hil.wait(o.seconds + 60.0);
+  const CyclicResult cy = machine.finish();
+  nlohmann::json summary;
+  {
+    std::ifstream in(out_dir + "/summary.json");
+    if (!in) throw std::runtime_error("sphere_hil run ended with status " + std::to_string(rc) + " and no summary.json (its output: " + tmp.path + "/sphere_hil-" + load + ".txt)");
+    in >> summary;
+  }
+  LoadResult r;
+  nlohmann::json& j = r.figures;
+  nlohmann::json hist;
+  put_machine(j, hist, load, o.seconds, fifo_allowed, !fifo_allowed, cy);
+  std::int64_t faults = 0, allocations = 0;
+  double on_time = 0.0, overstay = 0.0;
+  nlohmann::json tasks;
+  for (const auto& pr : exec::kPriorityTable) {
+    nlohmann::json tj = latency_json(0, 0, 0, 0, 0);
+    std::uint64_t overruns = 0;
+    double run_max = 0.0;
+    for (const auto& s : summary.at("spheres")) {
+      const auto& t = s.at("timing").at(pr.name);
+      tj["p50_us"] = std::max(tj["p50_us"].get<double>(), t.at("lateness_p50_us").get<double>());
+      tj["p99_us"] = std::max(tj["p99_us"].get<double>(), t.at("lateness_p99_us").get<double>());
+      tj["p999_us"] = std::max(tj["p999_us"].get<double>(), t.at("lateness_p999_us").get<double>());
+      tj["max_us"] = std::max(tj["max_us"].get<double>(), t.at("lateness_max_us").get<double>());
+      tj["late_1ms_pct"] = std::max(tj["late_1ms_pct"].get<double>(), t.at("late_1ms_pct").get<double>());
+      overruns += t.at("overruns").get<std::uint64_t>();
+      run_max = std::max(run_max, t.at("run_max_us").get<double>());
+    }
+    tj["overruns"] = overruns;
+    tj["run_max_us"] = run_max;
+    tasks[pr.name] = tj;
+  }
+  for (const auto& s : summary.at("spheres")) {
+    on_time = std::max(on_time, s.at("valves").at("on_time_error_p99_ms").get<double>());
+    overstay = std::max(overstay, s.at("valves").at("overstay_max_ms").get<double>());
+    if (!s.contains("flight_threads_after_start")) throw std::runtime_error("sphere_hil's summary.json lacks a sphere's executive figures");
+    faults += s["flight_threads_after_start"]["major_faults"].get<std::int64_t>();
+    allocations += s["flight_threads_after_start"]["allocations"].get<std::int64_t>();
+  }
+  j["tasks"] = tasks;
+  j["valve_on_time_error_p99_ms"] = on_time;
+  j["valve_overstay_max_ms"] = overstay;
+  j["major_faults_after_start"] = faults;
+  j["allocations_after_start"] = allocations;
+  r.plot = {{"figures", j}, {"histograms", hist}, {"trace", {{"release_ms", nlohmann::json::array()}, {"lateness_us", nlohmann::json::array()}}}};
+  if (!fifo_allowed) r.plot["notice"] = "SCHED_FIFO not permitted here: the executives ran at nice levels (timing is not real-time grade)";
   return r;
 }
 
@@ -414,7 +516,7 @@ int bench_jitter(const JitterOptions& o) {
   nlohmann::json all = nlohmann::json::array();
   bool noticed = false;
   for (const std::string& load : o.loads) {
-    LoadResult r = fly_under_load(o, load, tmp);
+    LoadResult r = o.hil ? fly_hil_under_load(o, load, tmp) : fly_under_load(o, load, tmp);
     if (!o.plots.empty()) write_plots(o.plots, load, r.plot);
     if (!o.json) print_load(r.figures);
     if (!o.json && r.figures["allocations_after_start"].get<std::int64_t>() > 0)
@@ -440,6 +542,8 @@ void add_bench_jitter_command(CLI::App& bench, Action& action) {
   cmd->add_option("--load", *loads, "none|cpu|memory|io|net|all, or a comma-separated list run one after another (all: every stressor at once)");
   cmd->add_flag("--json", opt->json, "print the figures as JSON (one object; an array for several loads)");
   cmd->add_option("--plots", opt->plots, "write per load a latency histogram per task and a lateness time series here");
+  cmd->add_flag("--hil", opt->hil, "fly over DDS: sphere_plant and one sphere_exec per sphere (sphere_hil run --realtime)");
+  cmd->add_option("--domain", opt->domain, "DDS domain of --hil (default 190)")->check(CLI::Range(0, 232));
   cmd->add_flag("--lockstep", opt->lockstep, "fly in virtual time and print each task's CPU time per job against its budget");
   cmd->add_option("--background-burst", opt->background_burst_ms,
                   "make sphere 1's background job also spin this many ms (priority-inversion check)")
@@ -456,6 +560,8 @@ void add_bench_jitter_command(CLI::App& bench, Action& action) {
       if (comma == std::string::npos) break;
       start = comma + 1;
     }
+    if (opt->hil && (opt->lockstep || opt->background_burst_ms > 0.0))
+      throw CLI::ValidationError("--hil", "flies the HIL processes in real time: not with --lockstep or --background-burst");
     action = [opt] { return bench_jitter(*opt); };
   });
 }

@@ -169,4 +169,11 @@ TEST_CASE("40 ms propulsion stalls while valves are open: the valve driver ends 
   const auto& last = s.memory(1).records.back();
   REQUIRE(last.skipped[0] >= static_cast<std::uint64_t>(stalls - 2) * 35);
   REQUIRE(last.skipped[0] <= prop.skipped_periods);
+  // summary.json carries the valve driver's figures and the late-tick rate.
+  const nlohmann::json j = sim::to_json(sum);
+  REQUIRE(j["spheres"][0]["valves"]["pulses"].get<std::uint64_t>() == vt.pulses);
+  REQUIRE(j["spheres"][0]["valves"]["overstay_max_ms"].get<double>() == static_cast<double>(vt.max_overstay_ms));
+  // The stalls were inside jobs: the ticks after them skip ahead instead of waking late in a row.
+  REQUIRE(j["spheres"][0]["timing"]["propulsion"]["late_1ms_pct"].get<double>() < 0.5);
+  REQUIRE(j["run"]["realtime"]["major_faults_after_start"].get<std::int64_t>() >= 0);
 }

@@ -101,6 +101,28 @@ TEST_CASE("jitter gates under I/O load", "[stress]") { check_gates(bench("--load
 TEST_CASE("jitter gates under network load on the loopback", "[stress]") { check_gates(bench("--load net").j); }
 TEST_CASE("jitter gates under every load at once", "[stress]") { check_gates(bench("--load all").j); }
 
+TEST_CASE("jitter over DDS: one sphere_exec per sphere against sphere_plant, no load", "[stress]") {
+  // --hil: the HIL substitute in real time on this host (shared memory, DDS domain 190). Three
+  // executives, their link senders and the plant share two cores, so the propulsion tail is
+  // wider than in process (measured p99 55–65 µs against cyclictest's 30); the gate here is the
+  // absolute one and four times the machine's p99, and everything else as in process: valves,
+  // faults, and no allocation in any flight task (DDS writes happen on the link's sender thread).
+  const auto j = bench("--load none --hil --domain 190").j;
+  INFO(j.dump(2));
+  WARN(figures(j));
+  const auto& p = j["tasks"]["propulsion"];
+  if (!j["degraded"].get<bool>()) {
+    REQUIRE(p["p50_us"].get<double>() <= 50.0);
+    REQUIRE(p["p99_us"].get<double>() <= 4.0 * j["cyclictest"]["p99_us"].get<double>() + 2.0);
+    if (j["cyclictest"]["p99_us"].get<double>() <= 100.0) REQUIRE(p["p99_us"].get<double>() <= 200.0);
+    REQUIRE(p["p999_us"].get<double>() <= 1500.0);
+  }
+  REQUIRE(j["valve_on_time_error_p99_ms"].get<double>() <= 1.0);
+  REQUIRE(j["valve_overstay_max_ms"].get<double>() <= 1.0);
+  REQUIRE(j["major_faults_after_start"].get<std::int64_t>() == 0);
+  REQUIRE(j["allocations_after_start"].get<std::int64_t>() == 0);
+}
+
 TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (no priority inversion)", "[stress]") {
   // Item 4: no flight task takes a blocking lock, so a background task that spends 4 of every
   // 10 ms busy (its budget is 5 ms) delays nothing above it. Propulsion's p99 within 20 % (plus

@@ -41,6 +41,9 @@ constexpr std::array<TaskPriority, kTaskCount> kPriorityTable = {{
 }};
 /// The in-process plant stands for the hardware: it runs above every flight task.
 constexpr int kPlantFifoPriority = 85;
+/// The HIL link's sender (sphere_exec): the "bus driver" that puts the flight tasks' queued
+/// commands on DDS, whose writes allocate. Above every flight task, below the plant.
+constexpr int kLinkFifoPriority = 82;
 
 constexpr const char* task_name(TaskId id) { return kPriorityTable[static_cast<std::size_t>(id)].name; }
 
