@@ -35,9 +35,12 @@ struct Plant::SphereSim {
   std::uint64_t switches = 0;
   // The valve driver: what it holds open, each open valve's close timer, and the pulse bookkeeping.
   std::uint16_t driver_mask = 0;
-  std::array<hal::Millis, hal::kThrusters> close_due{};       // INT64_MAX: no timer
-  std::array<hal::Millis, hal::kThrusters> open_commanded{};  // at_ms of the opening command
-  std::array<hal::Millis, hal::kThrusters> open_applied{};    // tick the valve opened
+  // A timer runs from the tick its command took effect, as the propulsion task counts an on-time
+  // from the tick that takes it (B.2.4): a command applied late shifts its pulse, never shortens it.
+  std::array<hal::Millis, hal::kThrusters> close_due{};         // driver time; INT64_MAX: no timer
+  std::array<hal::Millis, hal::kThrusters> commanded_close{};   // command time: at_ms + open_for_ms
+  std::array<hal::Millis, hal::kThrusters> open_commanded{};    // at_ms of the opening command
+  std::array<hal::Millis, hal::kThrusters> open_applied{};      // tick the valve opened
   ValveTiming timing;
   std::atomic<bool> flash_requested{false};
 
@@ -161,13 +164,17 @@ void Plant::apply_valves() {
       for (std::size_t j = 0; j < hal::kThrusters; ++j) {
         const bool open = (cmd.open_mask >> j) & 1U;
         if (open) {
-          s.close_due[j] = cmd.open_for_ms[j] > 0 ? cmd.at_ms + cmd.open_for_ms[j] : INT64_MAX;
           if (!((s.driver_mask >> j) & 1U)) {
             s.open_commanded[j] = cmd.at_ms;
             s.open_applied[j] = now;
           }
+          // The pulse keeps the shift its opening took (0 when on time), also when a later command
+          // moves its close: it is held open for exactly the commanded on-time.
+          const hal::Millis shift = s.open_applied[j] - s.open_commanded[j];
+          s.close_due[j] = cmd.open_for_ms[j] > 0 ? cmd.at_ms + cmd.open_for_ms[j] + shift : INT64_MAX;
+          s.commanded_close[j] = cmd.open_for_ms[j] > 0 ? cmd.at_ms + cmd.open_for_ms[j] : INT64_MAX;
         } else if ((s.driver_mask >> j) & 1U) {
-          end_pulse(s, j, std::min(cmd.at_ms, s.close_due[j]), false);
+          end_pulse(s, j, std::min(cmd.at_ms, s.commanded_close[j]), false);
         }
       }
       s.driver_mask = cmd.open_mask;
@@ -177,7 +184,7 @@ void Plant::apply_valves() {
     std::uint16_t mask = s.driver_mask;
     for (std::size_t j = 0; j < hal::kThrusters; ++j)
       if (((mask >> j) & 1U) && s.close_due[j] <= now) {
-        end_pulse(s, j, s.close_due[j], true);
+        end_pulse(s, j, s.commanded_close[j], true);
         mask = static_cast<std::uint16_t>(mask & ~(1U << j));
       }
     if (mask != s.driver_mask) {
@@ -196,12 +203,16 @@ void Plant::log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mas
 void Plant::end_pulse(SphereSim& s, std::size_t j, hal::Millis commanded_close, bool by_timer) {
   ValveTiming& vt = s.timing;
   const hal::Millis now = tick();
-  const hal::Millis error = std::abs((now - s.open_applied[j]) - (commanded_close - s.open_commanded[j]));
+  // Open time as the valve did it against the on-time the commands asked for (both from the
+  // pulse's own opening), so a pulse shifted whole by a late command is no error; one held open
+  // past its commanded close is (an overstay).
+  const hal::Millis open = now - s.open_applied[j], commanded = commanded_close - s.open_commanded[j];
+  const hal::Millis error = std::abs(open - commanded);
   ++vt.pulses;
   if (by_timer) ++vt.timer_closes;
   ++vt.on_time_error_ms[static_cast<std::size_t>(std::min<hal::Millis>(error, ValveTiming::kBins - 1))];
   vt.max_on_time_error_ms = std::max(vt.max_on_time_error_ms, error);
-  vt.max_overstay_ms = std::max(vt.max_overstay_ms, now - commanded_close);
+  vt.max_overstay_ms = std::max(vt.max_overstay_ms, open - commanded);
   s.close_due[j] = INT64_MAX;
 }
 

@@ -89,3 +89,32 @@ TEST_CASE("a closing command that reaches the driver late is an overstay and an 
   REQUIRE(q.valve_timing(1).max_overstay_ms == 0);
   REQUIRE(q.thrusters(1).valve_open_seconds(1) == Approx(0.040).margin(1e-12));
 }
+
+TEST_CASE("an opening command that reaches the driver late shifts its pulse whole", "[plant][valves]") {
+  // As the propulsion task counts an on-time from the tick that takes it (B.2.4), the close timer
+  // counts from the tick its command took effect: meant for ms 10, applied at 20, 30 ms → 20..50.
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  plant::Plant p(sc);
+  step_to(p, 20);
+  p.hardware(1).set_valves(open_for(10, 4, 30));
+  step_to(p, 200);
+  const auto log = p.valve_log(1);
+  REQUIRE(log.size() == 2);
+  REQUIRE(log[0].applied_ms == 20);
+  REQUIRE(log[1].applied_ms == 50);
+  REQUIRE(p.thrusters(1).valve_open_seconds(4) == Approx(0.030).margin(1e-12));
+  REQUIRE(p.valve_timing(1).max_on_time_error_ms == 0);
+  REQUIRE(p.valve_timing(1).max_overstay_ms == 0);
+  // Held open by a later command that came on time: the pulse keeps its 10 ms shift and lasts
+  // exactly the commanded 10 → 70, i.e. 20 → 80 at the valve.
+  plant::Plant q(sc);
+  step_to(q, 20);
+  q.hardware(1).set_valves(open_for(10, 4, 30));
+  step_to(q, 30);
+  q.hardware(1).set_valves(open_for(30, 4, 40));
+  step_to(q, 200);
+  REQUIRE(q.valve_log(1).back().applied_ms == 80);
+  REQUIRE(q.thrusters(1).valve_open_seconds(4) == Approx(0.060).margin(1e-12));
+  REQUIRE(q.valve_timing(1).max_overstay_ms == 0);
+  REQUIRE(q.valve_timing(1).max_on_time_error_ms == 0);
+}

@@ -28,16 +28,17 @@ struct ValveSwitch {
 };
 
 /// How the valves kept the commanded pulse timing (issue 12), kept by the plant's thread. A pulse
-/// is a valve's opening and its closing; its commanded times are the opening command's at_ms and
-/// the close it was given (the closing command's at_ms, or the opening's at_ms + open_for_ms when
-/// the driver's own timer closed it); its valve times are the ticks the valve really switched.
+/// is a valve's opening and its closing. Its commanded on-time runs from the opening command's
+/// at_ms to the close the commands gave it (a closing command's at_ms, or the last command's
+/// at_ms + open_for_ms); its valve time runs between the ticks the valve really switched. A close
+/// timer counts from the tick its command took effect, so a late command shifts a pulse whole.
 struct ValveTiming {
   static constexpr int kBins = 64;  ///< 1 ms bins; the last holds everything at or beyond it
   std::uint64_t pulses = 0;
   std::uint64_t timer_closes = 0;   ///< pulses the driver's close timer ended (the tick came late)
   std::array<std::uint64_t, kBins> on_time_error_ms{};  ///< |valve open time − commanded on-time|
   std::int64_t max_on_time_error_ms = 0;
-  std::int64_t max_overstay_ms = 0;  ///< longest a valve stayed open past its commanded close
+  std::int64_t max_overstay_ms = 0;  ///< longest a valve stayed open past its commanded on-time
   double on_time_error_percentile_ms(double p) const;
   void merge(const ValveTiming& o);
 };
