@@ -126,11 +126,16 @@ TEST_CASE("jitter over DDS: one sphere_exec per sphere against sphere_plant, no 
 TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (no priority inversion)", "[stress]") {
   // Item 4: no flight task takes a blocking lock, so a background task that spends 4 of every
   // 10 ms busy (its budget is 5 ms) delays nothing above it. Propulsion's p99 within 20 % (plus
-  // the histogram's 1 µs resolution) of the same run without the burst.
+  // the histogram's 1 µs resolution) of the same flight without the burst. Runs alternate
+  // quiet, busy, quiet, busy and the means are compared: one short run's p99 alone varies by
+  // about as much as the bound (seen at 5 s per run).
   const auto quiet = bench("--load none").j;
   const auto busy = bench("--load none --background-burst 4").j;
-  const double p99_quiet = quiet["tasks"]["propulsion"]["p99_us"].get<double>();
-  const double p99_busy = busy["tasks"]["propulsion"]["p99_us"].get<double>();
+  const auto quiet2 = bench("--load none").j;
+  const auto busy2 = bench("--load none --background-burst 4").j;
+  auto p99 = [](const nlohmann::json& j) { return j["tasks"]["propulsion"]["p99_us"].get<double>(); };
+  const double p99_quiet = 0.5 * (p99(quiet) + p99(quiet2));
+  const double p99_busy = 0.5 * (p99(busy) + p99(busy2));
   INFO("propulsion p99 " << p99_quiet << " us quiet, " << p99_busy << " us with the background burst");
   WARN(figures(quiet) + "\n" + figures(busy));
   // The burst really ran: the background task's run time shows it.
@@ -138,6 +143,7 @@ TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (
   REQUIRE(quiet["tasks"]["background"]["run_max_us"].get<double>() < 4000.0);
   REQUIRE(p99_busy <= 1.2 * p99_quiet + 2.0);
   REQUIRE(busy["allocations_after_start"].get<std::int64_t>() == 0);
+  REQUIRE(busy2["tasks"]["background"]["run_max_us"].get<double>() >= 4000.0);
 }
 
 TEST_CASE("without privileges: one notice, nice levels, degraded gates", "[stress]") {
