@@ -71,6 +71,7 @@ case "${1:-}" in
     # SPHERES_STRESS_SECONDS per bench run (default 30; .ci/run uses a short version).
     install_deps
     build build
+    sync  # the build's writeback would otherwise land in the first timing runs as an I/O load
     SPHERES_STRESS_SECONDS="${SPHERES_STRESS_SECONDS:-30}" ctest --test-dir build --output-on-failure -L stress
     ;;
   asan)
