@@ -2,7 +2,9 @@
 // allocate nor take a blocking lock. The allocation probe (tests/support/alloc_guard.hpp: malloc,
 // calloc, realloc and every operator new) is armed around each of those tasks for 20 s of a flown
 // test.
+#include <atomic>
 #include <cstdlib>
+#include <thread>
 
 #include <catch2/catch.hpp>
 
@@ -54,5 +56,21 @@ TEST_CASE("propulsion, PADS and control tasks do not allocate after start", "[ex
     REQUIRE(g.allocations() == 4);
     std::free(grown);
     std::free(zeroed);
+    // The per-thread guard counts this thread only, not another thread's allocations.
+    std::atomic<int> step{0};
+    std::thread other([&step] {  // created before the guard: creating a thread allocates
+      while (step.load() == 0) std::this_thread::yield();
+      int* volatile theirs = new int(4);  // volatile: not elided
+      delete theirs;
+      step.store(2);
+    });
+    test::ThreadAllocGuard mine;
+    step.store(1);
+    while (step.load() != 2) std::this_thread::yield();
+    REQUIRE(mine.allocations() == 0);
+    other.join();
+    int* volatile own = new int(5);
+    REQUIRE(mine.allocations() == 1);
+    delete own;
   }
 }

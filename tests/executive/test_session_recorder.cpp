@@ -288,7 +288,9 @@ TEST_CASE("session recorder: the producer side allocates nothing", "[executive][
     rec.set_listener(&vehicle);
     std::size_t allocations = 0;
     {
-      test::AllocGuard g;  // counts every thread's allocations, the writer's too
+      // The producer side is the calling thread (the flight tasks'): the writer thread may open
+      // its file and stdio buffers (under ASan the sanitizer's hook sees those), not this one.
+      test::ThreadAllocGuard g;
       for (int k = 0; k < 1000; ++k) {
         hw.now = k * 1000;
         hw.listener->on_imu(imu_at(k * 1000));

@@ -22,4 +22,18 @@ class AllocGuard {
   std::uint64_t start_;
 };
 
+/// Counts only the calling thread's allocations while it lives (the producer side of a queue, a
+/// flight task), whatever other threads — a writer, the sanitizer's own — do meanwhile.
+class ThreadAllocGuard {
+ public:
+  ThreadAllocGuard() : start_(spheres_alloc_probe_this_thread()) { spheres_alloc_probe_watch_thread(1); }
+  ~ThreadAllocGuard() { spheres_alloc_probe_watch_thread(0); }
+  ThreadAllocGuard(const ThreadAllocGuard&) = delete;
+  ThreadAllocGuard& operator=(const ThreadAllocGuard&) = delete;
+  std::size_t allocations() const { return static_cast<std::size_t>(spheres_alloc_probe_this_thread() - start_); }
+
+ private:
+  std::uint64_t start_;
+};
+
 }  // namespace spheres::test
