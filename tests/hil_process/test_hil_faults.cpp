@@ -54,11 +54,14 @@ struct Session {
   ~Session() {  // whatever a failed check left running: by PID only
     for (Proc* p : all) kill_and_reap(*p);
   }
-  void start(const std::string& table, int domain, bool realtime, int spheres) {
+  // transport "udp": the wires on 127.0.0.1 instead of shared memory (see the lockstep kill test).
+  void start(const std::string& table, int domain, bool realtime, int spheres, const std::string& transport = "shm") {
     hilnode::clean_stale_shm("/dev/shm", 0.0);  // as sphere_hil (or sphere_plant --clean-shm) does first
     const std::string d = std::to_string(domain);
     std::vector<std::string> rt;
     if (realtime) rt.push_back("--realtime");
+    rt.push_back("--transport");
+    rt.push_back(transport);
     auto with = [&](std::vector<std::string> a) {
       a.insert(a.end(), rt.begin(), rt.end());
       return a;
@@ -74,10 +77,14 @@ struct Session {
 }  // namespace
 
 TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear message and exit 1", "[hil][process][faults]") {
+  // Over UDP on 127.0.0.1: Fast DDS 2.9's shared-memory transport lets a process killed while it
+  // holds a port's segment mutex abort its peers (boost::interprocess_exception "owner died
+  // without unlocking", seen twice in CI in this very test, where the executive writes every
+  // millisecond). The real-time kill tests still kill executives and the plant over shared memory.
   const auto before = fastdds_shm_files();
   Session s;
   s.dir = scratch("lockstep_kill");
-  s.start(kConfig + "/tests/example2_formation.yaml", 110, false, 2);
+  s.start(kConfig + "/tests/example2_formation.yaml", 110, false, 2, "udp");
   // Under way: the plant is past its first seconds of flight (its progress is in the CSVs).
   REQUIRE(seconds_until([&] { return fs::exists(s.dir + "/out/sphere1_test1_1.csv"); }, std::chrono::seconds(30)) >= 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -94,10 +101,7 @@ TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear mess
   // The others end on their own once the plant is gone (the end of the run, or its heartbeat).
   CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
   CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
-  // The killed executive left its segments; the next start cleans them (shm_cleanup.hpp).
-  CHECK(fastdds_shm_files() != before);
-  hilnode::clean_stale_shm("/dev/shm", 0.0);
-  CHECK(fastdds_shm_files() == before);
+  for (const auto& f : fastdds_shm_files()) CHECK(before.count(f) == 1);  // nothing new in /dev/shm over UDP
 }
 
 TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valves closed, and it rejoins",
