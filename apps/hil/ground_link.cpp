@@ -61,6 +61,7 @@ bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& sto
   hil::wire::Grant pending;
   bool have = false;
   auto quiet = std::chrono::steady_clock::now();
+  std::int64_t plant_seen_ms = -1;
   report(next_ms(), false);
   for (;;) {
     hil::wire::Grant g;
@@ -96,8 +97,15 @@ bool GroundLink::play(exec::GroundStation& station, const std::atomic<bool>& sto
     }
     if (bell_.wait_for(std::chrono::milliseconds(100))) continue;
     if (now_.load() == 0) report(next_ms(), false);  // the first report may have preceded the plant's reader (exec_link.cpp)
-    if (std::chrono::steady_clock::now() - quiet > std::chrono::seconds(30)) {
-      error = "no grant from sphere_plant for 30 s (plant gone?)";
+    // No grant is no fault while the plant flies on without the ground (nothing scripted until
+    // later): only a plant whose time stood still for 30 s is.
+    if (const std::int64_t plant_ms = plant_.onboard_ms(); plant_ms != plant_seen_ms) {
+      plant_seen_ms = plant_ms;
+      quiet = std::chrono::steady_clock::now();
+    }
+    if (std::chrono::steady_clock::now() - quiet > progress_timeout_) {
+      error = "sphere_plant made no progress for " + std::to_string(progress_timeout_.count() / 1000) +
+              " s (its time stayed at " + std::to_string(plant_seen_ms) + " ms) and sent no grant";
       return false;
     }
   }

@@ -27,6 +27,9 @@ class GroundLink final : public exec::GroundLink {
   /// command when the shared monotonic clock reaches it, until the plant ends the run.
   bool play_realtime(exec::GroundStation& station, const std::atomic<bool>& stop, std::string& error);
   bool wait_plant_gone(std::chrono::milliseconds timeout);
+  /// How long the plant may make no progress (its heartbeat's tick stands still) while the ground
+  /// waits for a grant before play() gives up.
+  void set_progress_timeout(std::chrono::milliseconds t) { progress_timeout_ = t; }
   /// The session's time as this node last saw it [ms] (any thread).
   hal::Millis now_ms() const { return now_.load(); }
   /// Ends play_realtime() from another thread (a panel that quits): it sends its last report.
@@ -41,6 +44,7 @@ class GroundLink final : public exec::GroundLink {
   Outbox<hil::Stream::report> report_;
   PeerWatch plant_;
   std::atomic<hal::Millis> now_{0};
+  std::chrono::milliseconds progress_timeout_{30000};
   std::atomic<bool> leaving_{false};
   hil::wire::RadioPacket sample_{};
 };

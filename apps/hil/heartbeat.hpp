@@ -58,7 +58,8 @@ class PeerWatch {
   /// the sanitizers), kLockstepLeaseMs, so that a starved heartbeat thread is not taken for a death.
   explicit PeerWatch(hil::Participant& participant, int node, std::int32_t lease_ms = hil::kHeartbeatLeaseMs)
       : lease_ns_(static_cast<std::int64_t>(lease_ms) * 1000000LL),
-        reader_(participant, node, [this](const hil::wire::Heartbeat&) {
+        reader_(participant, node, [this](const hil::wire::Heartbeat& h) {
+          onboard_ms_.store(h.onboard_ms(), std::memory_order_relaxed);
           last_ns_.store(monotonic_ns(), std::memory_order_release);
         }) {}
   bool alive() const {
@@ -72,10 +73,14 @@ class PeerWatch {
   }
   /// Forget the past: a node that rejoins is watched afresh.
   void reset() { seen_ = false; }
+  /// The time stamp of the newest heartbeat (the plant's: its tick, so a lockstep node can tell a
+  /// plant that has no work for it from one that stopped making progress); -1 before the first.
+  std::int64_t onboard_ms() const { return onboard_ms_.load(std::memory_order_relaxed); }
 
  private:
   std::int64_t lease_ns_;
   std::atomic<std::int64_t> last_ns_{0};
+  std::atomic<std::int64_t> onboard_ms_{-1};
   bool seen_ = false;
   hil::Reader<hil::Stream::heartbeat> reader_;  // last: delivers as soon as it exists
 };

@@ -24,12 +24,15 @@ int main(int argc, char** argv) {
   CLI::App app{"the test bed's control panel (Section 5.2) on the HIL wires", "sphere_ctl"};
   std::string script;
   double wait_peers = 20.0;
+  double node_timeout = 30.0;
   bool realtime = false;
   hilnode::WireOptions wires;
   app.add_option("--script", script, "play this maneuver table's ground script (else: the interactive panel)")
       ->check(CLI::ExistingFile);
   app.add_flag("--realtime", realtime, "play the script in real time (sphere_plant --realtime)");
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start, and for the sphere a command names")->check(CLI::Range(0.1, 3600.0));
+  app.add_option("--node-timeout", node_timeout, "seconds sphere_plant may make no progress before the run counts as hung")
+      ->check(CLI::Range(1.0, 3600.0));
   hilnode::add_wire_options(app, wires);
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
@@ -43,6 +46,7 @@ int main(int argc, char** argv) {
     exec::FlightSoftware flight(root);
     hil::Participant participant(wires.participant("sphere_ctl"));
     hilnode::GroundLink link(participant, realtime);
+    link.set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
     exec::GroundStation station(exec::ground_schedule(flight.plan()), link, flight.plan().participants());
     if (!link.wait_plant(std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0)))) {
       fmt::print(stderr, "sphere_ctl: no sphere_plant on domain {} within {} s\n", wires.domain, wait_peers);

@@ -147,6 +147,7 @@ bool ExecLink::window_end(bool done_flag) {
   if (end_of_run_) return true;
   send_report(done_flag, false);
   auto waited = std::chrono::microseconds(0);
+  std::int64_t plant_seen_ms = plant_.onboard_ms();
   const auto slice = std::chrono::microseconds(100000);  // also the resend period of a first report
   for (;;) {
     hil::wire::Grant g;
@@ -178,9 +179,16 @@ bool ExecLink::window_end(bool done_flag) {
       // writer (a data-sharing reader starts at the writer's newest sample): say it again.
       if (counters_.windows == 0) send_report(done_flag, false);
       waited += slice;
+      // Waiting is no fault while the plant's time moves on (its heartbeat carries its tick): only
+      // a plant that stood still for the whole timeout is.
+      if (const std::int64_t plant_ms = plant_.onboard_ms(); plant_ms != plant_seen_ms) {
+        plant_seen_ms = plant_ms;
+        waited = std::chrono::microseconds(0);
+      }
       if (waited >= grant_timeout_)
-        throw std::runtime_error("sphere " + std::to_string(sphere_) + ": no grant from sphere_plant for " +
-                                 std::to_string(grant_timeout_.count() / 1000) + " s (plant gone?)");
+        throw std::runtime_error("sphere " + std::to_string(sphere_) + ": sphere_plant made no progress for " +
+                                 std::to_string(grant_timeout_.count() / 1000) + " s (its time stayed at " +
+                                 std::to_string(plant_seen_ms) + " ms) and sent no grant");
     }
   }
 }

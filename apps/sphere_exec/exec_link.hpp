@@ -57,8 +57,9 @@ class ExecLink final : public hal::Hardware, public hal::SteppedHardware {
   /// After the run: the last report (the vehicle has flushed its telemetry).
   void final_report(bool done_flag, std::uint32_t telemetry_seq);
   void set_telemetry_seq(const std::uint32_t* seq) { telemetry_seq_ = seq; }
-  /// How long to wait for a grant before the plant counts as gone.
-  void set_grant_timeout(std::chrono::milliseconds t) { grant_timeout_ = t; }
+  /// How long the plant may make no progress (its heartbeat's tick stands still) while this node
+  /// waits for a grant before the run counts as hung.
+  void set_progress_timeout(std::chrono::milliseconds t) { grant_timeout_ = t; }
   /// A flag (set by a signal handler) that ends the wait for a grant: window_end() returns true.
   void set_stop_flag(const std::atomic<bool>* flag) { stop_flag_ = flag; }
   /// After the last report: waits until the plant has left (its grant writer is gone) or `timeout`.

@@ -229,8 +229,8 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   return 0;
 }
 
-int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers, bool realtime,
-        RecordOptions rec) {
+int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers, double node_timeout,
+        bool realtime, RecordOptions rec) {
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
   const config::Node root = config::Node::load_file(table);
   if (!rec.seed)  // the table's seed, unless told the plant's (sphere_hil passes --seed)
@@ -256,6 +256,7 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   exec::LockstepScheduler scheduler(link, {&vehicle});
   link.attach(vehicle, scheduler);
   link.set_stop_flag(&stop);
+  link.set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
   hilnode::HeartbeatThread heartbeat(participant, sphere);
 
   if (!link.wait_plant(peers)) {
@@ -301,6 +302,7 @@ int main(int argc, char** argv) {
   std::string table;
   int sphere = 1;
   double wait_peers = 20.0;
+  double node_timeout = 30.0;
   bool realtime = false;
   hilnode::WireOptions wires;
   app.add_option("TABLE", table, "maneuver table (YAML)")->required()->check(CLI::ExistingFile);
@@ -308,6 +310,9 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::Range(1, 3));
   app.add_option("--wait-peers", wait_peers, "seconds to wait for sphere_plant at start")->check(CLI::Range(0.1, 3600.0));
+  app.add_option("--node-timeout", node_timeout,
+                 "lockstep: seconds sphere_plant may make no progress while this node waits before the run counts as hung")
+      ->check(CLI::Range(1.0, 3600.0));
   app.add_flag("--realtime", realtime, "real-time scheduler on the plant's clock (the plant runs --realtime too)");
   RecordOptions rec;
   double air_temperature = 0.0;
@@ -323,7 +328,7 @@ int main(int argc, char** argv) {
   if (*air_opt) rec.air_temperature_c = air_temperature;
   if (*seed_opt) rec.seed = static_cast<std::uint64_t>(seed);
   try {
-    return run(table, sphere, wires, wait_peers, realtime, rec);
+    return run(table, sphere, wires, wait_peers, node_timeout, realtime, rec);
   } catch (const config::ConfigError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

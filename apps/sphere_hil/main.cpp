@@ -35,6 +35,7 @@ struct RunOptions {
   std::optional<long long> seed;
   bool quiet = false;
   bool realtime = false;
+  std::optional<double> node_timeout;  ///< passed to every process: a node or the plant hung this long fails the run
   hilnode::WireOptions wires;
 };
 
@@ -94,6 +95,7 @@ int run(RunOptions o) {
   if (!o.quiet && isatty(STDERR_FILENO)) plant_args.push_back("--progress");
   auto mode = [&](std::vector<std::string> a) {
     if (o.realtime) a.push_back("--realtime");
+    if (o.node_timeout) a.insert(a.end(), {"--node-timeout", fmt::format("{}", *o.node_timeout)});
     return a;
   };
   children.start("sphere_plant", mode(plant_args));
@@ -165,9 +167,14 @@ int main(int argc, char** argv) {
   cmd->add_flag("--realtime", o.realtime, "the plant ticks at 1 kHz by the wall clock, the executives in real time");
   cmd->add_option("--record", o.record_dir,
                   "folder for raw session logs: sphereN.rawlog from each sphere_exec, sphereN.truth.rawlog from the plant");
+  double node_timeout = 30.0;
+  auto* timeout_opt = cmd->add_option("--node-timeout", node_timeout,
+                                      "seconds a process may make no progress before the run counts as hung (default 30)")
+                          ->check(CLI::Range(1.0, 3600.0));
   hilnode::add_wire_options(*cmd, o.wires);
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) o.seed = seed;
+  if (*timeout_opt) o.node_timeout = node_timeout;
   try {
     return run(o);
   } catch (const config::ConfigError& e) {

@@ -618,7 +618,11 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     return done_at >= 0 && now >= done_at + 1000;
   };
   Millis P = plant.tick();
-  HeartbeatThread plant_heartbeat(participant, hil::kPlant);  // the nodes see the plant vanish
+  // The heartbeat carries the plant's tick: the nodes see the plant vanish, and in lockstep tell a
+  // plant that has flown on without needing them (the ground between two script events) from one
+  // that stopped making progress.
+  std::atomic<std::int64_t> heartbeat_ms{P};
+  HeartbeatThread plant_heartbeat(participant, hil::kPlant, &heartbeat_ms);
   bool fifo_granted = false;
   std::string lost;  // a node that died mid-run (its heartbeat lease expired)
 
@@ -677,6 +681,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
         if (end) break;
         plant.step();
         P = plant.tick();
+        heartbeat_ms.store(P, std::memory_order_relaxed);
         after_step(P);
       }
       progress(P, "hil real time");
@@ -737,6 +742,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     for (auto& s : spheres) s->apply(P);
     plant.step();
     P = plant.tick();
+    heartbeat_ms.store(P, std::memory_order_relaxed);
     after_step(P);
     progress(P, "hil lockstep");
   }

@@ -160,7 +160,7 @@ void Plant::apply_valves() {
     while (const hal::ValveCommand* next = s.valve_queue.peek()) {
       if (next->at_ms > now) break;
       s.valve_queue.pop(cmd);
-      if (cmd.open_mask != s.thrusters.valve_mask() || s.switches == 0) log_switch(s, cmd.at_ms, cmd.open_mask);
+      std::uint16_t applied = cmd.open_mask;
       for (std::size_t j = 0; j < hal::kThrusters; ++j) {
         const bool open = (cmd.open_mask >> j) & 1U;
         if (open) {
@@ -174,11 +174,22 @@ void Plant::apply_valves() {
           s.close_due[j] = cmd.open_for_ms[j] > 0 ? cmd.at_ms + cmd.open_for_ms[j] + shift : INT64_MAX;
           s.commanded_close[j] = cmd.open_for_ms[j] > 0 ? cmd.at_ms + cmd.open_for_ms[j] : INT64_MAX;
         } else if ((s.driver_mask >> j) & 1U) {
-          end_pulse(s, j, std::min(cmd.at_ms, s.commanded_close[j]), false);
+          if (cmd.at_ms >= s.commanded_close[j] && s.close_due[j] > now) {
+            // The pulse's natural end (its on-time ran out in the flight software's count) while
+            // the driver still owes it time: its opening came late, so its timer, which keeps that
+            // shift, ends it. A propulsion tick that read its clock, stalled and then sent the
+            // opening counts the stall as open time; closing here would cut the pulse short.
+            applied = static_cast<std::uint16_t>(applied | (1U << j));
+          } else {
+            // A close before the commanded one cuts the pulse (a shorter new on-time, the
+            // thrusters disabled on leaving the volume): at once.
+            end_pulse(s, j, std::min(cmd.at_ms, s.commanded_close[j]), false);
+          }
         }
       }
-      s.driver_mask = cmd.open_mask;
-      s.thrusters.command(cmd.open_mask, t);
+      if (applied != s.thrusters.valve_mask() || s.switches == 0) log_switch(s, cmd.at_ms, applied);
+      s.driver_mask = applied;
+      s.thrusters.command(applied, t);
     }
     // The driver's close timers: a pulse ends on time even when the tick that closes it is late.
     std::uint16_t mask = s.driver_mask;

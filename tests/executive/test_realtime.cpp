@@ -3,6 +3,7 @@
 // commanded on-times meanwhile (checked against the valve time stamps the plant logged), and the
 // test still completes. This runs in real time (≈ 12 s).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <vector>
@@ -137,15 +138,21 @@ TEST_CASE("an overrunning control job skips to its next period: no burst of catc
 
 TEST_CASE("40 ms propulsion stalls while valves are open: the valve driver ends every pulse on time",
           "[executive][realtime][stress]") {
-  // Issue 12 item 2: a late tick must not hold a valve open. Every 300th propulsion job of sphere 1
-  // stalls for 40 ms (a host stall as the flight software sees it); the plant keeps real time
-  // meanwhile, and each valve's close timer ends its pulse at the commanded ms.
+  // Issue 12 item 2: a late tick must not hold a valve open. Propulsion jobs of sphere 1 stall for
+  // 40 ms (a host stall as the flight software sees it, after the job read its clock): every 300th
+  // one, which falls anywhere in a pulse, and the first one after every third control job, which
+  // is the tick that takes the new on-times and opens the valves late. The plant keeps real time
+  // meanwhile; each valve's close timer ends its pulse at the commanded ms, and a pulse opened late
+  // keeps its whole on-time.
   auto o = test::lockstep_options(test::data_table("exec_rt.yaml"));
   o.realtime = true;
-  int jobs = 0, stalls = 0;
+  int jobs = 0, stalls = 0, controls = 0;
+  std::atomic<bool> stall_next{false};  // set by the control thread, taken by the propulsion thread
   o.job_hook = [&](exec::TaskId id, int sphere) {
-    if (id != exec::TaskId::Propulsion || sphere != 1) return;
-    if (++jobs % 300 == 0) {
+    if (sphere != 1) return;
+    if (id == exec::TaskId::Control && ++controls % 3 == 0) stall_next.store(true);
+    if (id != exec::TaskId::Propulsion) return;
+    if (stall_next.exchange(false) || ++jobs % 300 == 0) {
       ++stalls;
       spin_for_ms(40);
     }

@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <set>
 
+#include <nlohmann/json.hpp>
+
 #include "../hil/hil_fixtures.hpp"
 #include "process.hpp"
 
@@ -132,6 +134,25 @@ TEST_CASE("SIGTERM to sphere_hil stops every child it started, by PID, and leave
   CHECK(p.status == 128 + SIGTERM);
   for (pid_t c : pids) CHECK_FALSE(pid_alive(c));
   CHECK(no_new_files(before));
+}
+
+TEST_CASE("a lockstep node with nothing to do waits as long as the plant flies on: only a plant that stands still is hung",
+          "[hil][process]") {
+  // The scripted ground of example 2 has nothing to send after its start commands, so the plant
+  // grants it nothing for the whole flight (about 10 s of wall time here, over 30 s under ASan).
+  // Its wait used to count as "no grant: plant gone?" after a fixed 30 s; it now counts only while
+  // the plant's own time (carried by its heartbeat) stands still. With a 1 s timeout the flight
+  // must still end normally.
+  const std::string base = scratch("idle_ground");
+  const int rc = run({kHil, "run", kConfig + "/tests/example2_formation.yaml", "--out", base + "/out", "--quiet",
+                      "--domain", "131", "--node-timeout", "1"},
+                     base + "/o.txt", base + "/e.txt", kRunTimeout);
+  INFO(read_file(base + "/e.txt"));
+  REQUIRE(rc == 0);
+  const nlohmann::json j = nlohmann::json::parse(read_file(base + "/out/summary.json"));
+  REQUIRE(j["run"]["wall_seconds"].get<double>() > 2.0);  // the ground did wait several timeouts
+  REQUIRE(j["run"]["exit_code"].get<int>() == 0);
+  REQUIRE(j["spheres"][1]["tests_completed"].get<int>() == 1);
 }
 
 TEST_CASE("sphere_hil run refuses a bad table before it starts any process", "[hil][process]") {

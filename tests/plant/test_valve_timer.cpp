@@ -118,3 +118,35 @@ TEST_CASE("an opening command that reaches the driver late shifts its pulse whol
   REQUIRE(q.valve_timing(1).max_overstay_ms == 0);
   REQUIRE(q.valve_timing(1).max_on_time_error_ms == 0);
 }
+
+TEST_CASE("a late opening keeps its whole pulse when the flight software's own count ends it", "[plant][valves]") {
+  // The propulsion tick of ms 10 read its clock, stalled 30 ms and only then sent its opening
+  // (applied at 40), then its next tick at 41 counted the stall as open time and ended the 25 ms
+  // pulse. The driver's timer, which kept the 30 ms shift, ends it at 65: 25 ms at the valve, not 1.
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  plant::Plant p(sc);
+  step_to(p, 40);
+  p.hardware(1).set_valves(open_for(10, 5, 25));
+  step_to(p, 41);
+  p.hardware(1).set_valves({41, 0, {}});
+  step_to(p, 200);
+  const auto log = p.valve_log(1);
+  REQUIRE(log.size() == 2);
+  REQUIRE(log[0].applied_ms == 40);
+  REQUIRE(log[1].applied_ms == 65);
+  REQUIRE(log[1].mask == 0);
+  REQUIRE(p.thrusters(1).valve_open_seconds(5) == Approx(0.025).margin(1e-12));
+  REQUIRE(p.valve_timing(1).pulses == 1);
+  REQUIRE(p.valve_timing(1).max_on_time_error_ms == 0);
+  REQUIRE(p.valve_timing(1).max_overstay_ms == 0);
+  // A close before the commanded one cuts the pulse at once (here: the thrusters disabled at 20
+  // of a pulse meant to run 10 → 35), late opening or not.
+  plant::Plant q(sc);
+  step_to(q, 15);
+  q.hardware(1).set_valves(open_for(10, 5, 25));
+  step_to(q, 20);
+  q.hardware(1).set_valves({20, 0, {}});
+  step_to(q, 200);
+  REQUIRE(q.valve_log(1).back().applied_ms == 20);
+  REQUIRE(q.thrusters(1).valve_open_seconds(5) == Approx(0.005).margin(1e-12));
+}
