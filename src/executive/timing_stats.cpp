@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "spheres/util/histogram.hpp"
+
 namespace spheres::exec {
 
 std::size_t TimingStats::bin_of(std::int64_t ns) {
@@ -32,16 +34,9 @@ void TimingStats::record(std::int64_t lateness_ns, std::int64_t run_ns, bool ove
 double TimingStats::percentile(const std::array<std::uint64_t, kFineBins + kCoarseBins + 1>& bins, std::uint64_t n,
                                double p, double max_us) {
   if (n == 0) return 0.0;
-  const auto target = static_cast<std::uint64_t>(std::max(1.0, p / 100.0 * static_cast<double>(n) + 0.5));
-  std::uint64_t acc = 0;
-  for (std::size_t i = 0; i < bins.size(); ++i) {
-    acc += bins[i];
-    if (acc >= target) {
-      const double upper = i < kFineBins + kCoarseBins ? bin_lower_us(static_cast<int>(i + 1)) : max_us;
-      return std::min(upper, max_us);
-    }
-  }
-  return max_us;
+  const std::size_t i = util::percentile_bin(bins.data(), bins.size(), n, p);
+  if (i >= kFineBins + kCoarseBins) return max_us;  // the overflow bin, or beyond the bins
+  return std::min(bin_lower_us(static_cast<int>(i + 1)), max_us);  // the bin's upper edge
 }
 
 double TimingStats::lateness_percentile_us(double p) const { return percentile(bins_, samples_, p, lateness_max_us()); }

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include "spheres/util/histogram.hpp"
 #include "spheres/util/spsc_ring.hpp"
 
 namespace spheres::plant {
@@ -231,13 +232,8 @@ const ValveTiming& Plant::valve_timing(int id) const { return sphere(id).timing;
 
 double ValveTiming::on_time_error_percentile_ms(double p) const {
   if (pulses == 0) return 0.0;
-  const auto target = static_cast<std::uint64_t>(std::max(1.0, p / 100.0 * static_cast<double>(pulses) + 0.5));
-  std::uint64_t acc = 0;
-  for (std::size_t i = 0; i < on_time_error_ms.size(); ++i) {
-    acc += on_time_error_ms[i];
-    if (acc >= target) return static_cast<double>(i);
-  }
-  return static_cast<double>(max_on_time_error_ms);
+  const std::size_t i = util::percentile_bin(on_time_error_ms.data(), on_time_error_ms.size(), pulses, p);
+  return i < on_time_error_ms.size() - 1 ? static_cast<double>(i) : static_cast<double>(max_on_time_error_ms);
 }
 
 void ValveTiming::merge(const ValveTiming& o) {
