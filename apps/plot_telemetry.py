@@ -3,14 +3,16 @@
 
     python3 apps/plot_telemetry.py OUT_DIR [--output PLOTS_DIR]
 
-Reads every sphere<S>_test<T>_<n>.csv that `sphere_sim run` wrote in OUT_DIR and writes, per
-file, one PNG with four panels: position vs target, attitude error, estimation error (when the
-true state is logged, i.e. in simulation) and thruster firings. Uses only the standard library
-and matplotlib (Debian's python3-matplotlib).
+Reads the telemetry files OUT_DIR/summary.json lists (the sphere<S>_test<T>_<n>.csv this run of
+`sphere_sim run` or `sphere_hil run` wrote: never a stale or foreign file lying in the folder) and
+writes, per file, one PNG with four panels: position vs target, attitude error, estimation error
+(when the true state is logged, i.e. in simulation) and thruster firings. A problem is one line
+"error: ..." and exit code 2. Uses only the standard library and matplotlib (Debian's
+python3-matplotlib).
 """
 import argparse
 import csv
-import glob
+import json
 import math
 import os
 import sys
@@ -86,16 +88,32 @@ def main(argv):
     p.add_argument("run_dir", help="folder written by sphere_sim run --out")
     p.add_argument("--output", help="where to write the PNGs (default: RUN_DIR/plots)")
     a = p.parse_args(argv)
-    files = sorted(glob.glob(os.path.join(a.run_dir, "sphere*_test*.csv")))
+    summary_path = os.path.join(a.run_dir, "summary.json")
+    try:
+        with open(summary_path) as f:
+            listed = json.load(f).get("telemetry_files", [])
+    except OSError as e:
+        print(f"error: {summary_path}: {e.strerror} (no telemetry files: plot a folder written by "
+              f"sphere_sim run --out)", file=sys.stderr)
+        return 2
+    except ValueError as e:
+        print(f"error: {summary_path}: not a summary ({e})", file=sys.stderr)
+        return 2
+    # The run wrote them into this folder; it may have named it relative to another directory.
+    files = [os.path.join(a.run_dir, os.path.basename(f)) for f in listed]
     if not files:
-        print(f"error: no telemetry files (sphere*_test*.csv) in {a.run_dir}", file=sys.stderr)
+        print(f"error: {summary_path} lists no telemetry files", file=sys.stderr)
         return 2
     out = a.output or os.path.join(a.run_dir, "plots")
-    os.makedirs(out, exist_ok=True)
-    for f in files:
-        png = plot_file(f, out)
-        if png:
-            print(png)
+    try:
+        os.makedirs(out, exist_ok=True)
+        for f in files:
+            png = plot_file(f, out)
+            if png:
+                print(png)
+    except OSError as e:
+        print(f"error: {e.filename}: {e.strerror}", file=sys.stderr)
+        return 2
     return 0
 
 

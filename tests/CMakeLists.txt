@@ -99,6 +99,11 @@ add_test(NAME apps:run_sigint
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_sigint_test.sh $<TARGET_FILE:sphere_sim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(apps:run_sigint PROPERTIES TIMEOUT 60)
 
+# A running run's output folder is locked, and deleting it under the run is an error (issue 13).
+add_test(NAME apps:run_folder
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_folder_test.sh $<TARGET_FILE:sphere_sim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(apps:run_folder PROPERTIES TIMEOUT 60)
+
 # CTest splits test names at ';': a Catch test named with one would run nothing and pass. Guard it,
 # and show the guard catches a bad name.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -20,6 +21,7 @@
 #include "spheres/sci/plan.hpp"
 #include "spheres/sci/plugin.hpp"
 #include "spheres/sci/registry.hpp"
+#include "spheres/util/output_file.hpp"
 
 namespace spheres::sim {
 namespace {
@@ -53,10 +55,13 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   std::vector<std::unique_ptr<exec::MemorySink>> memory;
   std::unique_ptr<TruthHistory> truth = std::make_unique<TruthHistory>();  // joined into telemetry here
   std::vector<std::unique_ptr<TruthJoiningSink>> joined;
+  std::vector<std::unique_ptr<exec::DecimatingSink>> decimated;
   std::unique_ptr<exec::GroundStation> ground;
   std::vector<sci::ContractLog> contract_logs;
   std::atomic<bool> stop_requested{false};
+  std::atomic<int> stop_signal{0};
   std::unique_ptr<exec::LockstepScheduler> lockstep;  // kept across advance() and run()
+  std::unique_ptr<util::RunDirectory> out_folder, record_folder;  // locked while this simulation lives
   std::chrono::steady_clock::time_point wall_start{};
   bool wall_started = false;
 
@@ -81,6 +86,9 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     int seen_tests = 0;
     double final_pos = 0.0, final_att = 0.0;
     std::vector<SphereSummary::ManeuverTracking> tracking;  // reserved before flight
+    std::uint64_t tracking_dropped = 0;  // maneuvers flown past the reserve, not in `tracking`
+    int track_test = -1, track_maneuver = -1;  // the maneuver being tracked
+    bool track_listed = false;                 // … has an entry in `tracking`
     double track_sum = 0.0;
     std::uint64_t track_n = 0;
     bool left_volume = false;     // truth within a shell radius of a wall
@@ -110,16 +118,23 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
       }
       // Tracking: mean |target − truth| per test maneuver, sampled with the estimation figures.
       if (now % 100 == 0 && vs.phase == exec::Phase::Test) {
-        if (st.tracking.empty() || st.tracking.back().maneuver != vs.maneuver || st.tracking.back().test != vs.test) {
-          if (st.tracking.size() < st.tracking.capacity()) st.tracking.push_back({vs.test, vs.maneuver, 0.0, 0.0});
+        if (vs.maneuver != st.track_maneuver || vs.test != st.track_test) {
+          st.track_test = vs.test;
+          st.track_maneuver = vs.maneuver;
+          // Reserved before flight (no allocation while flying); maneuvers beyond it are counted.
+          st.track_listed = st.tracking.size() < st.tracking.capacity();
+          if (st.track_listed) st.tracking.push_back({vs.test, vs.maneuver, 0.0, 0.0});
+          else ++st.tracking_dropped;
           st.track_sum = 0.0;
           st.track_n = 0;
         }
         const Vec3 target(vs.target_position[0], vs.target_position[1], vs.target_position[2]);
         st.track_sum += (target - t.position).norm();
         ++st.track_n;
-        st.tracking.back().duration_s = 0.1 * static_cast<double>(st.track_n);
-        st.tracking.back().mean_position_error_m = st.track_sum / static_cast<double>(st.track_n);
+        if (st.track_listed) {
+          st.tracking.back().duration_s = 0.1 * static_cast<double>(st.track_n);
+          st.tracking.back().mean_position_error_m = st.track_sum / static_cast<double>(st.track_n);
+        }
       }
       // Judged with the truth: the true shell came within 1 mm of a wall (touched it). The flight
       // rule (4.2.4) acts on the estimate, 1 mm inside the same bound, and may never trip when the
@@ -181,8 +196,14 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
   m.ground = std::make_unique<exec::GroundStation>(exec::ground_schedule(plan), m, participants);
   m.plant->set_ground_listener(m.ground.get());
 
-  if (!options.out_dir.empty()) std::filesystem::create_directories(options.out_dir);
-  if (!options.record_dir.empty()) std::filesystem::create_directories(options.record_dir);
+  // The folders first (created, locked, checked or cleared): a bad --out stops here, before anything flies.
+  if (!options.out_dir.empty()) m.out_folder = std::make_unique<util::RunDirectory>(options.out_dir, options.out_reuse, "--out");
+  if (!options.record_dir.empty()) {
+    std::error_code ec;
+    const bool same = !options.out_dir.empty() && std::filesystem::equivalent(options.out_dir, options.record_dir, ec);
+    if (!same)
+      m.record_folder = std::make_unique<util::RunDirectory>(options.record_dir, options.out_reuse, "--record");
+  }
   // Lockstep is not real time: its logs lose nothing. Real time drops (and counts) rather than block.
   const exec::RecordPolicy policy = options.realtime ? exec::RecordPolicy::Realtime : exec::RecordPolicy::Lossless;
   m.contract_logs.resize(m.scenario.spheres.size());
@@ -213,7 +234,13 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
     }
     if (sink) {  // the truth joins the telemetry here, outside flight code
       m.joined.push_back(std::make_unique<TruthJoiningSink>(*m.truth, *sink));
-      m.vehicles.back()->set_telemetry_sink(m.joined.back().get());
+      sink = m.joined.back().get();
+      if (options.telemetry_rate_hz) {  // decimated before the join: no work for rows not written
+        m.decimated.push_back(std::make_unique<exec::DecimatingSink>(
+            std::max<hal::Millis>(1, static_cast<hal::Millis>(std::llround(1000.0 / *options.telemetry_rate_hz))), *sink));
+        sink = m.decimated.back().get();
+      }
+      m.vehicles.back()->set_telemetry_sink(sink);
     }
     m.expected.push_back(m.flight->tests_expected(ss.id));
   }
@@ -224,7 +251,22 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
 Simulation::~Simulation() = default;
 
 double Simulation::duration_limit() const { return impl_->duration_limit; }
-void Simulation::request_stop() { impl_->stop_requested.store(true); }
+
+double Simulation::telemetry_estimate_bytes() const {
+  const Impl& m = *impl_;
+  if (m.opt.out_dir.empty()) return 0.0;
+  double rows_per_s = 0.0;
+  for (const auto& v : m.vehicles) {
+    double hz = 1000.0 / static_cast<double>(std::max(1, v->control_period_ms()));
+    if (m.opt.telemetry_rate_hz) hz = std::min(hz, *m.opt.telemetry_rate_hz);
+    rows_per_s += hz;
+  }
+  return rows_per_s * m.duration_limit * kTelemetryRowBytes;
+}
+void Simulation::request_stop(int signal) {
+  if (signal != 0) impl_->stop_signal.store(signal);
+  impl_->stop_requested.store(true);
+}
 plant::Plant& Simulation::plant() { return *impl_->plant; }
 exec::Vehicle& Simulation::vehicle(int id) {
   for (auto& v : impl_->vehicles)
@@ -270,7 +312,19 @@ SimSummary Simulation::run() {
 
   SimSummary out;
   out.seed = m.scenario.seed;
-  std::string notice;
+  // An error during the flight (a module that throws, a telemetry file that cannot be written)
+  // ends it like a stop: what was written is flushed and closed, the summary says what happened,
+  // and the first error is the run's (SimSummary::error). The rest of the teardown goes on after
+  // a failure, so one error never hides behind another or leaves a file half-written.
+  auto attempt = [&](auto&& step) {
+    try {
+      step();
+    } catch (const std::exception& e) {
+      if (out.error.empty()) out.error = config::one_line(e.what());
+    } catch (...) {
+      if (out.error.empty()) out.error = "stopped by an exception that is not a std::exception";
+    }
+  };
   if (m.opt.realtime) {
     out.scheduler = "realtime";
     exec::Wakeup wakeup;
@@ -281,10 +335,12 @@ SimSummary Simulation::run() {
     exec::RealtimeScheduler rt(m, &m, tasks, wakeup);  // the plant is the hardware's clock
     if (m.opt.job_hook) rt.set_job_hook(m.opt.job_hook);
     rt.set_lateness_trace(m.opt.lateness_trace);
-    rt.run(limit_ms, [&] {
-      for (auto& v : m.vehicles) v->drain_telemetry();
-      progress(m.plant->tick());
-      return m.done();
+    attempt([&] {
+      rt.run(limit_ms, [&] {
+        for (auto& v : m.vehicles) v->drain_telemetry();
+        progress(m.plant->tick());
+        return m.done();
+      });
     });
     for (auto& v : m.vehicles) v->set_pads_wakeup(nullptr);
     out.realtime_notice = rt.report().notice;
@@ -293,14 +349,14 @@ SimSummary Simulation::run() {
     out.scheduler = "lockstep";
     exec::LockstepScheduler& ls = m.lockstep_scheduler();
     ls.set_after_tick(progress);
-    ls.run(limit_ms, [&] { return m.done(); });
+    attempt([&] { ls.run(limit_ms, [&] { return m.done(); }); });
     ls.set_after_tick(nullptr);
   }
   const auto wall1 = std::chrono::steady_clock::now();
   if (m.opt.progress) std::fprintf(stderr, "\n");
-  for (auto& v : m.vehicles) v->flush();
+  for (auto& v : m.vehicles) attempt([&] { v->flush(); });
   for (auto& c : m.csv) {
-    c->close();
+    attempt([&] { c->close(); });
     out.telemetry_files.insert(out.telemetry_files.end(), c->files().begin(), c->files().end());
   }
 
@@ -331,6 +387,7 @@ SimSummary Simulation::run() {
     s.telemetry_dropped = r.telemetry_dropped;
     s.valves = valve_figures(m.plant->valve_timing(s.id));
     s.tracking = st.tracking;
+    s.tracking_dropped = st.tracking_dropped;
     for (int k = 0; k < exec::kTaskCount; ++k) {
       const exec::TimingStats& t = v.timing(static_cast<exec::TaskId>(k));
       TaskTiming tt;
@@ -352,25 +409,23 @@ SimSummary Simulation::run() {
     out.spheres.push_back(s);
   }
   out.target_tolerance = m.target_tolerance;
-  judge(out);
-  // The raw logs: drained, trailed and closed now that no flight thread runs; a write error is
-  // reported after summary.json is written, naming the file and byte.
-  std::string log_error;
-  auto stop_log = [&](auto& recorder) {
-    try {
-      out.raw_logs.push_back(recorder->stop());
-    } catch (const std::exception& e) {
-      if (log_error.empty()) log_error = e.what();
-    }
-  };
+  // The raw logs: drained, trailed and closed now that no flight thread runs; a write error names
+  // the file and byte.
   for (std::size_t i = 0; i < m.recorders.size(); ++i) {
-    stop_log(m.recorders[i]);
-    stop_log(m.truth_logs[i]);
+    attempt([&] { out.raw_logs.push_back(m.recorders[i]->stop()); });
+    attempt([&] { out.raw_logs.push_back(m.truth_logs[i]->stop()); });
   }
+  out.interrupted_by_signal = m.stop_signal.load();
+  judge(out);
   if (!m.opt.out_dir.empty()) {
-    std::ofstream(m.opt.out_dir + "/summary.json") << to_json(out).dump(2) << "\n";
+    try {
+      write_summary(m.opt.out_dir + "/summary.json", out);
+    } catch (const std::exception& e) {
+      if (out.error.empty()) out.error = config::one_line(e.what());
+      else out.error += " (and " + config::one_line(e.what()) + ")";
+      out.exit_code = kExitError;
+    }
   }
-  if (!log_error.empty()) throw std::runtime_error(log_error);
   return out;
 }
 
@@ -406,14 +461,19 @@ RunLimits read_run_limits(const config::Node& root) {
 }
 
 void judge(SimSummary& out) {
-  out.completed = true;
+  out.completed = out.error.empty();  // the error itself is run.error, printed once as `error:`
   out.failures.clear();
+  if (out.interrupted_by_signal != 0) {
+    out.completed = false;
+    out.failures.push_back(std::string("interrupted by ") + signal_name(out.interrupted_by_signal));
+  }
   for (const SphereSummary& s : out.spheres) {
     const std::string who = "sphere " + std::to_string(s.id) + ": ";
     if (s.tests_completed < s.tests_expected) {
       out.completed = false;
+      const bool stopped = !out.error.empty() || out.interrupted_by_signal != 0;
       out.failures.push_back(who + std::to_string(s.tests_completed) + " of " + std::to_string(s.tests_expected) +
-                             " tests completed within the duration limit");
+                             (stopped ? " tests completed before the run was stopped" : " tests completed within the duration limit"));
     }
     if (s.estimator_diverged)
       out.failures.push_back(who + "estimator diverged (|estimate - truth| > 0.1 m for more than 5 s; worst " +
@@ -424,6 +484,8 @@ void judge(SimSummary& out) {
                              fmt_m(out.target_tolerance) + ")");
   }
   out.exit_code = out.failures.empty() ? 0 : 1;
+  if (out.interrupted_by_signal != 0) out.exit_code = 128 + out.interrupted_by_signal;
+  if (!out.error.empty()) out.exit_code = kExitError;
 }
 
 ValveFigures valve_figures(const plant::ValveTiming& v) {
@@ -435,13 +497,26 @@ ValveFigures valve_figures(const plant::ValveTiming& v) {
   return f;
 }
 
+std::string signal_name(int signal) {
+  if (signal == SIGINT) return "SIGINT";
+  if (signal == SIGTERM) return "SIGTERM";
+  return "signal " + std::to_string(signal);
+}
+
+void write_summary(const std::string& path, const SimSummary& s) {
+  util::write_file_atomically(path, to_json(s).dump(2) + "\n");
+}
+
 nlohmann::json to_json(const SimSummary& s) {
   nlohmann::json j;
   const bool realtime = s.scheduler == "realtime" || s.scheduler == "hil-realtime";
   j["run"] = {{"sim_seconds", s.sim_seconds}, {"wall_seconds", s.wall_seconds}, {"speedup", s.speedup},
               {"seed", s.seed}, {"scheduler", s.scheduler}, {"completed", s.completed},
               {"timing_clock", realtime ? "monotonic" : "thread_cpu"}, {"target_tolerance_m", s.target_tolerance},
-              {"exit_code", s.exit_code}, {"failures", s.failures}};
+              {"exit_code", s.exit_code}, {"failures", s.failures},
+              {"interrupted", s.interrupted_by_signal != 0}};
+  if (s.interrupted_by_signal != 0) j["run"]["interrupt_reason"] = signal_name(s.interrupted_by_signal);
+  if (!s.error.empty()) j["run"]["error"] = s.error;
   if (!s.realtime_notice.empty()) j["run"]["notice"] = s.realtime_notice;
   if (s.scheduler == "realtime")
     j["run"]["realtime"] = {{"fifo", s.realtime.fifo}, {"memory_locked", s.realtime.memory_locked},
@@ -474,8 +549,9 @@ nlohmann::json to_json(const SimSummary& s) {
                             {"tests_expected", x.tests_expected},
                             {"tests_completed", x.tests_completed},
                             {"maneuvers_run", x.maneuvers_run},
-                            {"final_position_error_m", x.final_position_error_m},
-                            {"final_attitude_error_deg", x.final_attitude_error_deg},
+                            // No test ended: there is no final error (null, not a 0 that looks measured).
+                            {"final_position_error_m", x.tests_completed > 0 ? nlohmann::json(x.final_position_error_m) : nlohmann::json()},
+                            {"final_attitude_error_deg", x.tests_completed > 0 ? nlohmann::json(x.final_attitude_error_deg) : nlohmann::json()},
                             {"estimation_position_rms_m", x.estimation_position_rms_m},
                             {"estimation_attitude_rms_deg", x.estimation_attitude_rms_deg},
                             {"propellant_thruster_seconds", x.propellant_thruster_seconds},
@@ -491,7 +567,8 @@ nlohmann::json to_json(const SimSummary& s) {
                             {"valves", {{"pulses", x.valves.pulses}, {"timer_closes", x.valves.timer_closes},
                                         {"on_time_error_p99_ms", x.valves.on_time_error_p99_ms},
                                         {"overstay_max_ms", x.valves.overstay_max_ms}}},
-                            {"tracking", tr}});
+                            {"tracking", tr},
+                            {"tracking_dropped", x.tracking_dropped}});
     if (x.major_faults_after_start >= 0)
       j["spheres"].back()["flight_threads_after_start"] = {{"major_faults", x.major_faults_after_start},
                                                           {"allocations", x.allocations_after_start}};

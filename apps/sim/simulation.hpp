@@ -19,6 +19,7 @@
 #include "spheres/executive/tasks.hpp"
 #include "spheres/executive/telemetry.hpp"
 #include "spheres/executive/vehicle.hpp"
+#include "spheres/util/run_directory.hpp"
 
 namespace spheres::plant {
 class Plant;
@@ -40,6 +41,11 @@ struct SimOptions {
   std::optional<std::uint64_t> seed;       ///< overrides simulation.seed
   bool realtime = false;                   ///< real-time scheduler instead of lockstep
   std::string out_dir;                     ///< telemetry CSVs and summary.json; empty: none
+  /// How an existing out_dir (and record_dir) is treated: the library's default clears an earlier
+  /// run's files; sphere_sim run --out DIR without --force refuses a non-empty folder.
+  util::RunDirectory::Reuse out_reuse = util::RunDirectory::Reuse::ReplaceOurs;
+  /// Telemetry records written per second at most (DecimatingSink); empty: every control job's.
+  std::optional<double> telemetry_rate_hz;
   /// Raw session logs (src/core/RAWLOG.md): per sphere sphereN.rawlog (sensors, through an
   /// exec::SessionRecorder) and sphereN.truth.rawlog (the plant's state every 10 ms); empty: none.
   std::string record_dir;
@@ -107,6 +113,8 @@ struct SphereSummary {
     double mean_position_error_m = 0.0;
   };
   std::vector<ManeuverTracking> tracking;
+  /// Maneuvers flown beyond the reserved `tracking` entries (4096 per sphere): counted, not listed.
+  std::uint64_t tracking_dropped = 0;
 };
 
 struct SimSummary {
@@ -120,8 +128,14 @@ struct SimSummary {
   bool completed = false;    ///< every expected test completed
   /// 0 success; 1 a test did not finish within the duration limit, or a sphere was lost: its
   /// estimator diverged, it left the volume, or it ended farther than simulation.target_tolerance
-  /// from its last target (judged with the plant's truth; reasons in `failures`).
+  /// from its last target (judged with the plant's truth; reasons in `failures`); 2 the run was
+  /// stopped by an error (`error`: a module that threw, a file that could not be written);
+  /// 128 + signal when interrupted.
   int exit_code = 0;
+  /// The error that stopped the run, one line, or empty. The files written until then are flushed
+  /// and closed, and this summary says so.
+  std::string error;
+  int interrupted_by_signal = 0;  ///< SIGINT/SIGTERM that stopped the run (0: not interrupted)
   std::vector<std::string> failures;
   double target_tolerance = 0.1;  ///< [m]
   std::vector<SphereSummary> spheres;
@@ -130,8 +144,15 @@ struct SimSummary {
   nlohmann::json extra = nlohmann::json::object();  ///< further top-level sections (sphere_plant: "hil")
 };
 
+/// Exit code of a run stopped by an error, and of bad input or a bad environment (sphere_sim).
+constexpr int kExitError = 2;
+
 ValveFigures valve_figures(const plant::ValveTiming& v);
 nlohmann::json to_json(const SimSummary& s);
+/// summary.json, written whole or not at all (util::write_file_atomically); throws naming the file.
+void write_summary(const std::string& path, const SimSummary& s);
+/// "SIGINT", "SIGTERM", or "signal N".
+std::string signal_name(int signal);
 
 /// The run's limits from a table's simulation section (simulation.duration_limit, .target_tolerance).
 struct RunLimits {
@@ -151,6 +172,12 @@ record::SessionInfo session_info(const exec::FlightSoftware& flight, const plant
                                  const plant::SphereSetup& s, const std::string& table, const std::string& kind,
                                  const std::string& recorder);
 
+/// A telemetry CSV row as written [bytes], rounded up from example 2's files (measured: 618 bytes
+/// a row): the estimate sphere_sim run warns with before a long run.
+constexpr double kTelemetryRowBytes = 650.0;
+/// sphere_sim run warns before a run whose telemetry may grow beyond this [bytes].
+constexpr double kTelemetryWarnBytes = 1e9;
+
 /// Truth every this many ms in a truth log.
 constexpr hal::Millis kTruthPeriodMs = 10;
 
@@ -166,11 +193,15 @@ class Simulation {
   /// Lockstep only: advances `ms` milliseconds (tests that look at every tick); run() afterwards
   /// continues from there.
   void advance(hal::Millis ms);
-  /// Asks a running simulation to stop at the next millisecond (SIGINT/SIGTERM handler).
-  void request_stop();
+  /// Asks a running simulation to stop at the next millisecond; `signal` (SIGINT, SIGTERM) says the
+  /// run was interrupted (summary.json run.interrupted, exit code 128 + signal). Any thread.
+  void request_stop(int signal = 0);
 
   plant::Plant& plant();
   exec::Vehicle& vehicle(int id);
+  /// The telemetry files' size if the run lasts its whole duration limit [bytes]: records per
+  /// second (the control rate, or --telemetry-rate if lower) × kTelemetryRowBytes per sphere.
+  double telemetry_estimate_bytes() const;
   const exec::MemorySink& memory(int id) const;  ///< with memory_telemetry
   double duration_limit() const;
 

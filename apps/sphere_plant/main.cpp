@@ -17,6 +17,7 @@
 #include "plant_node.hpp"
 #include "shm_cleanup.hpp"
 #include "spheres/config/yaml_node.hpp"
+#include "spheres/util/run_directory.hpp"
 
 int main(int argc, char** argv) {
   using namespace spheres;
@@ -59,8 +60,11 @@ int main(int argc, char** argv) {
   } catch (const config::ConfigError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;
+  } catch (const util::RunDirectoryError& e) {  // a bad --out: bad environment, nothing flew
+    fmt::print(stderr, "error: {}\n", config::one_line(e.what()));
+    return 2;
   } catch (const std::exception& e) {
-    fmt::print(stderr, "sphere_plant: error: {}\n", e.what());
+    fmt::print(stderr, "sphere_plant: error: {}\n", config::one_line(e.what()));
     if (hilnode::stop_signal() != 0) return 128 + hilnode::stop_signal();
     return 1;
   }

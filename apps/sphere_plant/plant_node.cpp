@@ -23,6 +23,7 @@
 #include "spheres/executive/tasks.hpp"
 #include "spheres/hil/convert.hpp"
 #include "spheres/plant/plant.hpp"
+#include "spheres/util/run_directory.hpp"
 #include "telemetry_wire.hpp"
 
 namespace spheres::hilnode {
@@ -525,8 +526,9 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
   ground.live = opt.realtime;
 
   std::vector<std::unique_ptr<exec::CsvSink>> csv;
+  std::unique_ptr<util::RunDirectory> out_folder;  // locked for the run; an earlier run's files removed
   if (!opt.out_dir.empty()) {
-    std::filesystem::create_directories(opt.out_dir);
+    out_folder = std::make_unique<util::RunDirectory>(opt.out_dir, util::RunDirectory::Reuse::ReplaceOurs);
     for (auto& s : spheres) {
       csv.push_back(std::make_unique<exec::CsvSink>(opt.out_dir));
       s->sink = csv.back().get();
@@ -858,7 +860,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     out.failures.push_back("stopped by a signal");
     out.exit_code = 1;
   }
-  if (!opt.out_dir.empty()) std::ofstream(opt.out_dir + "/summary.json") << sim::to_json(out).dump(2) << "\n";
+  if (!opt.out_dir.empty()) sim::write_summary(opt.out_dir + "/summary.json", out);  // whole or not at all, checked
   if (!log_error.empty()) throw std::runtime_error(log_error);
   return out;
 }

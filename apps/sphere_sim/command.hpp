@@ -1,6 +1,7 @@
 // Each sphere_sim subcommand lives in its own file and registers itself on the CLI11 tree with an
 // add_*_command function; the one the user picked leaves its action in `action`, which main runs.
-// Actions return the exit code: 0 success, 1 a run did not finish, 2 bad input.
+// Actions return the exit code: 0 success, 1 a run did not finish, 2 bad input or a bad
+// environment (also an error that stopped a run), 128 + signal when a run was interrupted.
 #pragma once
 
 #include <functional>

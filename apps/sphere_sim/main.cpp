@@ -2,8 +2,8 @@
 //   sphere_sim inspect vehicle <flight|prototype|PATH> [--thrust N] [--com X Y Z] [--json]
 //   sphere_sim bench plant [--spheres N] [--seconds S] [--json]
 //   sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--record DIR] [--quiet]
-// Exit codes: 0 success, 1 a run did not finish, 2 bad input (with a one-line message naming
-// file, line and key).
+// Exit codes: 0 success, 1 a run did not finish, 2 bad input or a bad environment (one line
+// "error: ..." naming file, line and key where there is one), 128 + signal when interrupted.
 #include <cstdio>
 #include <exception>
 
@@ -34,13 +34,16 @@ int main(int argc, char** argv) {
     return kExitBadInput;
   }
   if (!action) return kExitBadInput;
+  // Whatever stops a command is one escaped `error:` line and exit 2 (bad input or a bad
+  // environment); 1 is kept for "a test did not finish" (run.cpp).
   try {
     return action();
   } catch (const spheres::config::ConfigError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
-    return kExitBadInput;
   } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return 1;
+    fmt::print(stderr, "error: {}\n", spheres::config::one_line(e.what()));
+  } catch (...) {
+    fmt::print(stderr, "error: stopped by an exception that is not a std::exception\n");
   }
+  return kExitBadInput;
 }

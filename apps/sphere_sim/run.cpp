@@ -1,10 +1,14 @@
-// `sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--record DIR] [--quiet]`: flies a
-// maneuver table with the plant in lockstep (default) or real time; writes telemetry CSVs and
-// summary.json to DIR; with --record, raw session logs (src/core/RAWLOG.md) per sphere.
+// `sphere_sim run FILE [--out DIR] [--force] [--seed N] [--realtime] [--record DIR] [--quiet]`:
+// flies a maneuver table with the plant in lockstep (default) or real time; writes telemetry CSVs
+// and summary.json to DIR; with --record, raw session logs (src/core/RAWLOG.md) per sphere.
+// DIR must be empty or new unless --force (then an earlier run's files in it are removed first);
+// the default out/<table name> is reused that way. The folder is locked while the run writes it.
 // Exit 0 when every test completed and every sphere is judged fine by the truth; 1 when a test
 // did not finish within the duration limit or a sphere was lost (estimator diverged, left the
 // volume, ended farther than simulation.target_tolerance from its target: each reason printed);
-// 2 on bad input. SIGINT/SIGTERM stop the run cleanly: files are flushed and closed.
+// 2 on bad input or a bad environment, before anything flies, or when an error stopped the run
+// (a module that threw, a file that could not be written: one `error:` line, summary.json says
+// so); 128 + signal when SIGINT/SIGTERM stopped it (files flushed and closed, run.interrupted).
 #include <unistd.h>
 
 #include <atomic>
@@ -22,17 +26,43 @@ namespace {
 
 // A signal handler can only reach a flag of static storage; this is the one such object.
 volatile std::sig_atomic_t g_stop_signal = 0;
-extern "C" void on_stop_signal(int) { g_stop_signal = 1; }
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+// Polls the signal flag for the simulation; joined by its destructor on every path out of the
+// run, so that an exception never meets a joinable thread (which used to abort with exit 134).
+class SignalWatcher {
+ public:
+  explicit SignalWatcher(sim::Simulation& s)
+      : thread_([this, &s] {
+          while (!finished_.load()) {
+            if (g_stop_signal) s.request_stop(static_cast<int>(g_stop_signal));
+            usleep(20000);
+          }
+        }) {}
+  ~SignalWatcher() {
+    finished_.store(true);
+    thread_.join();
+  }
+  SignalWatcher(const SignalWatcher&) = delete;
+  SignalWatcher& operator=(const SignalWatcher&) = delete;
+
+ private:
+  std::atomic<bool> finished_{false};
+  std::thread thread_;  // last: starts once the flag exists
+};
 
 void print_summary(const sim::SimSummary& s) {
   fmt::print("{} s simulated in {:.2f} s ({:.0f}x real time, {} scheduler, seed {})\n", s.sim_seconds, s.wall_seconds,
              s.speedup, s.scheduler, s.seed);
   if (!s.realtime_notice.empty()) fmt::print("note: {}\n", s.realtime_notice);
   for (const auto& x : s.spheres) {
-    fmt::print("sphere {}: {}/{} tests, {} maneuvers, final error {:.4f} m {:.2f} deg, estimation RMS {:.4f} m {:.2f} deg, "
+    const std::string final_error = x.tests_completed > 0 ? fmt::format("{:.4f} m {:.2f} deg", x.final_position_error_m,
+                                                                        x.final_attitude_error_deg)
+                                                          : "none (no test ended)";
+    fmt::print("sphere {}: {}/{} tests, {} maneuvers, final error {}, estimation RMS {:.4f} m {:.2f} deg, "
                "{:.2f} thruster-s{}{}\n",
-               x.id, x.tests_completed, x.tests_expected, x.maneuvers_run, x.final_position_error_m,
-               x.final_attitude_error_deg, x.estimation_position_rms_m, x.estimation_attitude_rms_deg,
+               x.id, x.tests_completed, x.tests_expected, x.maneuvers_run, final_error,
+               x.estimation_position_rms_m, x.estimation_attitude_rms_deg,
                x.propellant_thruster_seconds, x.left_volume ? ", LEFT THE VOLUME" : "",
                x.velocity_nulled ? ", velocity nulled" : "");
     if (s.scheduler == "realtime") {
@@ -64,42 +94,53 @@ void add_run_command(CLI::App& app, Action& action) {
   auto opt = std::make_shared<sim::SimOptions>();
   auto seed = std::make_shared<long long>(0);
   auto quiet = std::make_shared<bool>(false);
+  auto force = std::make_shared<bool>(false);
   cmd->add_option("file", opt->table, "maneuver table (config/tests/*.yaml)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--out", opt->out_dir, "folder for telemetry CSVs and summary.json (default: out/<table name>)");
+  cmd->add_option("--out", opt->out_dir,
+                  "folder for telemetry CSVs and summary.json, new or empty (default: out/<table name>, reused)");
+  cmd->add_flag("--force", *force, "write into a non-empty --out (and --record): an earlier run's files there are removed first");
   auto* seed_opt = cmd->add_option("--seed", *seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
   cmd->add_flag("--realtime", opt->realtime, "real-time scheduler (threads, SCHED_FIFO) instead of lockstep");
   cmd->add_option("--record", opt->record_dir,
                   "folder for raw session logs: sphereN.rawlog (IMU, IR, ToF, valve commands) and sphereN.truth.rawlog");
   cmd->add_flag("--quiet", *quiet, "no live progress");
-  cmd->callback([&action, opt, seed, quiet, seed_opt] {
-    action = [opt, seed, quiet, seed_opt]() -> int {
+  auto rate = std::make_shared<double>(0.0);
+  auto* rate_opt = cmd->add_option("--telemetry-rate", *rate, "telemetry rows per second at most (default: one per control job)")
+                       ->check(CLI::Range(0.001, 1000.0));
+  cmd->callback([&action, opt, seed, quiet, seed_opt, force, rate, rate_opt] {
+    action = [opt, seed, quiet, seed_opt, force, rate, rate_opt]() -> int {
       if (*seed_opt) opt->seed = static_cast<std::uint64_t>(*seed);
-      if (opt->out_dir.empty()) {
+      if (*rate_opt) opt->telemetry_rate_hz = *rate;
+      opt->out_reuse = *force ? util::RunDirectory::Reuse::ReplaceOurs : util::RunDirectory::Reuse::RefuseNonEmpty;
+      if (opt->out_dir.empty()) {  // the default folder belongs to this table's runs: reused
         std::string stem = opt->table.substr(opt->table.find_last_of('/') + 1);
         stem = stem.substr(0, stem.find_last_of('.'));
         opt->out_dir = "out/" + stem;
+        opt->out_reuse = util::RunDirectory::Reuse::ReplaceOurs;
       }
       opt->progress = !*quiet && isatty(STDERR_FILENO);
-      sim::Simulation simulation(*opt);  // loads and checks everything before anything flies
+      // Loads and checks everything, and prepares the folders, before anything flies.
+      sim::Simulation simulation(*opt);
+      if (const double bytes = simulation.telemetry_estimate_bytes(); bytes > sim::kTelemetryWarnBytes)
+        fmt::print(stderr,
+                   "warning: the telemetry may grow to {:.1f} GB if the run lasts its duration limit of {} s; "
+                   "--telemetry-rate HZ writes fewer rows\n",
+                   bytes / 1e9, simulation.duration_limit());
       std::signal(SIGINT, on_stop_signal);
       std::signal(SIGTERM, on_stop_signal);
-      // The stop flag is polled through the simulation's own stop request.
-      std::thread watcher;
-      std::atomic<bool> finished{false};
-      watcher = std::thread([&] {
-        while (!finished.load()) {
-          if (g_stop_signal) simulation.request_stop();
-          usleep(20000);
-        }
-      });
-      const sim::SimSummary s = simulation.run();
-      finished.store(true);
-      watcher.join();
+      sim::SimSummary s;
+      {
+        const SignalWatcher watcher(simulation);  // the stop flag reaches the run through request_stop
+        s = simulation.run();
+      }
       print_summary(s);
       print_raw_logs(s);
       fmt::print("telemetry and summary.json in {}/ (plots: /usr/bin/python3 apps/plot_telemetry.py {})\n", opt->out_dir,
                  opt->out_dir);
-      if (g_stop_signal) return 1;
+      if (!s.error.empty()) fmt::print(stderr, "error: {}\n", s.error);
+      if (s.interrupted_by_signal != 0 && s.error.empty())
+        fmt::print(stderr, "sphere_sim: interrupted by {}; the files written so far are complete\n",
+                   sim::signal_name(s.interrupted_by_signal));
       return s.exit_code;
     };
   });

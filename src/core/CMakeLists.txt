@@ -1,12 +1,14 @@
 # spheres_core: the math, model types and located-YAML configuration that every other library
 # uses (quaternions of App. A, vehicle model of Tables 2.1/2.3), and the raw session log format
-# (rawlog.cpp, RAWLOG.md).
+# (rawlog.cpp, RAWLOG.md), and the safe creation of output files (output_file.cpp).
 add_library(spheres_core
   yaml_node.cpp
   vehicle_config.cpp
   config_paths.cpp
   testbed_config.cpp
-  rawlog.cpp)
+  rawlog.cpp
+  output_file.cpp
+  run_directory.cpp)
 add_library(spheres::core ALIAS spheres_core)
 target_include_directories(spheres_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

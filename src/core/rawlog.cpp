@@ -12,6 +12,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "spheres/util/output_file.hpp"
+
 namespace spheres::record {
 namespace {
 
@@ -169,8 +171,7 @@ RawLogWriter::RawLogWriter(const std::string& path, nlohmann::json header) : pat
   const std::string text = header.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   if (text.size() > std::numeric_limits<std::uint32_t>::max())
     throw std::invalid_argument(path + ": raw log header too long");
-  file_ = std::fopen(path.c_str(), "wb");
-  if (!file_) throw std::runtime_error(path + ": cannot create the raw log: " + std::strerror(errno));
+  file_ = util::open_replacing(path);  // never through a planted symlink
   std::setvbuf(file_, nullptr, _IOFBF, 1 << 16);
   std::vector<std::uint8_t> b(std::begin(kMagic), std::end(kMagic));
   put_u32(b, static_cast<std::uint32_t>(text.size()));

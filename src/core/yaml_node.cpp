@@ -1,8 +1,13 @@
 #include "spheres/config/yaml_node.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
-#include <fstream>
+#include <cstring>
 #include <set>
 #include <sstream>
 
@@ -63,9 +68,28 @@ std::string Location::str() const {
   return file + ":" + std::to_string(line) + ":" + std::to_string(column);
 }
 
+std::string one_line(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\n') out += "\\n";
+    else if (c == '\r') out += "\\r";
+    else if (c == '\t') out += "\\t";
+    else if (u < 0x20 || u == 0x7f) {
+      static const char* hex = "0123456789abcdef";
+      out += "\\x";
+      out += hex[u >> 4];
+      out += hex[u & 15];
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 ConfigError::ConfigError(Location where, std::string key_path, std::string message)
-    : std::runtime_error(where.str() + ": " + (key_path.empty() ? std::string() : key_path + ": ") +
-                         message),
+    : std::runtime_error(one_line(where.str() + ": " + (key_path.empty() ? std::string() : key_path + ": ") + message)),
       where_(std::move(where)),
       key_path_(std::move(key_path)),
       message_(std::move(message)) {}
@@ -86,11 +110,39 @@ Node::Node(YAML::Node node, std::shared_ptr<const std::string> file, std::string
     : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {}
 
 Node Node::load_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(Location{path, 0, 0}, "", "cannot open file");
-  std::stringstream text;
-  text << in.rdbuf();
-  return load_string(text.str(), path);
+  // Only a regular file of bounded size: `validate /dev/zero` once read until memory ran out, and
+  // a FIFO would block. The size is checked on the open descriptor (no race with a swap of the
+  // name) and the read stops at the cap whatever the file grows to meanwhile.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw ConfigError(Location{path, 0, 0}, "", std::string("cannot open file: ") + std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw ConfigError(Location{path, 0, 0}, "", std::string("cannot stat file: ") + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) throw ConfigError(Location{path, 0, 0}, "", "not a regular file");
+  if (st.st_size > static_cast<off_t>(kMaxFileBytes))
+    throw ConfigError(Location{path, 0, 0}, "", "file too large (" + std::to_string(st.st_size) + " bytes; the limit is " +
+                                                    std::to_string(kMaxFileBytes) + ")");
+  std::string text;
+  text.resize(static_cast<std::size_t>(st.st_size));
+  std::size_t got = 0;
+  for (;;) {
+    if (got == text.size()) {
+      if (text.size() >= kMaxFileBytes + 1) break;
+      text.resize(std::min<std::size_t>(kMaxFileBytes + 1, text.size() + 65536));
+    }
+    const ssize_t n = ::read(fd, text.data() + got, text.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw ConfigError(Location{path, 0, 0}, "", std::string("cannot read file: ") + std::strerror(errno));
+    if (n == 0) break;
+    got += static_cast<std::size_t>(n);
+  }
+  if (got > kMaxFileBytes)
+    throw ConfigError(Location{path, 0, 0}, "", "file too large (it grew past the limit of " + std::to_string(kMaxFileBytes) + " bytes)");
+  text.resize(got);
+  return load_string(text, path);
 }
 
 Node Node::load_string(const std::string& text, const std::string& name) {

@@ -139,12 +139,13 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
   for (auto& a : allocations_) a.store(0);
   if (trace_) trace_->size = 0;
   const std::uint64_t allocations_before = util::alloc_probe_linked() ? spheres_alloc_probe_watched() : 0;
+  error_ = nullptr;
   std::vector<std::thread> threads;
-  if (plant_) threads.emplace_back([this] { plant_loop(); });
-  threads.emplace_back([this] { propulsion_loop(); });
-  threads.emplace_back([this] { pads_loop(); });
-  threads.emplace_back([this] { control_loop(); });
-  threads.emplace_back([this] { background_loop(); });
+  if (plant_) threads.emplace_back([this] { guarded(&RealtimeScheduler::plant_loop); });
+  threads.emplace_back([this] { guarded(&RealtimeScheduler::propulsion_loop); });
+  threads.emplace_back([this] { guarded(&RealtimeScheduler::pads_loop); });
+  threads.emplace_back([this] { guarded(&RealtimeScheduler::control_loop); });
+  threads.emplace_back([this] { guarded(&RealtimeScheduler::background_loop); });
   // Time starts once every thread exists and has its priority: creating a thread under
   // mlockall(MCL_FUTURE) faults in its whole stack (milliseconds each), which would otherwise
   // count as the first jobs' lateness.
@@ -153,7 +154,11 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
   go_.store(true, std::memory_order_release);
 
   const std::int64_t t_end = epoch_ns_ + max_ms * 1000000LL;
-  while (mono_ns() < t_end && !(stop && stop())) sleep_until_ns(mono_ns() + 10000000LL);
+  try {
+    while (running_.load() && mono_ns() < t_end && !(stop && stop())) sleep_until_ns(mono_ns() + 10000000LL);
+  } catch (...) {  // e.g. a telemetry file that cannot be written: the threads must still be joined
+    fail(std::current_exception());
+  }
   running_.store(false);
   pads_wakeup_.post();
   for (auto& t : threads) t.join();
@@ -166,6 +171,24 @@ void RealtimeScheduler::run(hal::Millis max_ms, const std::function<bool()>& sto
   for (std::size_t k = 0; k < allocations_.size(); ++k) report_.allocations_by_task[k] = allocations_[k].load();
   if (!report_.fifo)
     report_.notice = "SCHED_FIFO not permitted here: tasks ran at nice levels (timing is not real-time grade)";
+  if (error_) std::rethrow_exception(error_);
+}
+
+void RealtimeScheduler::guarded(void (RealtimeScheduler::*loop)()) {
+  try {
+    (this->*loop)();
+  } catch (...) {
+    fail(std::current_exception());
+  }
+}
+
+void RealtimeScheduler::fail(std::exception_ptr e) {
+  {
+    const std::lock_guard<std::mutex> lock(error_mutex_);
+    if (!error_) error_ = std::move(e);
+  }
+  running_.store(false);
+  pads_wakeup_.post();
 }
 
 void RealtimeScheduler::plant_loop() {

@@ -1,7 +1,16 @@
 #include "spheres/executive/telemetry.hpp"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
+
+#include "spheres/util/output_file.hpp"
 
 namespace spheres::exec {
 namespace {
@@ -21,7 +30,9 @@ const char* phase_name(Phase p) {
 
 CsvSink::CsvSink(std::string directory) : dir_(std::move(directory)) { std::filesystem::create_directories(dir_); }
 
-CsvSink::~CsvSink() { close(); }
+CsvSink::~CsvSink() {
+  if (file_) std::fclose(file_);  // unchecked only here: a caller that cares has called close()
+}
 
 std::string CsvSink::header() {
   std::string h = "time,command_ms,sphere,test,maneuver,phase,test_time,maneuver_time,flags";
@@ -40,10 +51,45 @@ void CsvSink::begin_test(int sphere, int test) {
   close();
   const std::string path = dir_ + "/sphere" + std::to_string(sphere) + "_test" + std::to_string(test) + "_" +
                            std::to_string(++count_) + ".csv";
-  file_ = std::fopen(path.c_str(), "w");
-  if (!file_) throw std::runtime_error("cannot write telemetry file " + path);
+  file_ = util::create_new_file(path);  // a new file only: never a stale CSV or a planted symlink
+  path_ = path;
   files_.push_back(path);
   std::fprintf(file_, "%s\n", header().c_str());
+  check("write");
+}
+
+namespace {
+
+// After a failed write the file ends wherever the disk filled up, often mid-row. Cut it back to
+// its last complete row, so that what was written is still a well-formed CSV. Best effort: on a
+// disk that is also unreadable the file stays as it is.
+void cut_to_last_row(std::FILE* f) {
+  const int fd = ::fileno(f);
+  struct stat st {};
+  if (fd < 0 || ::fstat(fd, &st) != 0 || st.st_size <= 0) return;
+  std::array<char, 8192> tail{};  // rows are under 1 KB
+  const off_t from = std::max<off_t>(0, st.st_size - static_cast<off_t>(tail.size()));
+  const ssize_t n = ::pread(fd, tail.data(), static_cast<std::size_t>(st.st_size - from), from);
+  if (n <= 0) return;
+  for (ssize_t i = n - 1; i >= 0; --i)
+    if (tail[static_cast<std::size_t>(i)] == '\n') {
+      if (::ftruncate(fd, from + i + 1) != 0) return;
+      return;
+    }
+}
+
+}  // namespace
+
+// Every record is checked (ferror is a flag test): a full disk or a vanished folder stops the run
+// with the file named, instead of a CSV that silently ends mid-row.
+void CsvSink::check(const char* what) {
+  if (!file_ || !std::ferror(file_)) return;
+  const int err = errno;
+  cut_to_last_row(file_);
+  std::fclose(file_);
+  file_ = nullptr;
+  throw std::runtime_error("cannot " + std::string(what) + " telemetry file " + path_ + ": " +
+                           (err ? std::strerror(err) : "I/O error"));
 }
 
 void CsvSink::write(const TelemetryRecord& r) {
@@ -62,17 +108,25 @@ void CsvSink::write(const TelemetryRecord& r) {
     else std::fprintf(file_, ",");
   }
   std::fprintf(file_, "\n");
+  check("write");
 }
 
 void CsvSink::flush() {
-  if (file_) std::fflush(file_);
+  if (!file_) return;
+  std::fflush(file_);
+  check("write");
 }
 
 void CsvSink::close() {
-  if (file_) {
-    std::fclose(file_);
-    file_ = nullptr;
-  }
+  if (!file_) return;
+  std::FILE* f = file_;
+  file_ = nullptr;
+  errno = 0;
+  const bool ok = std::fflush(f) == 0 && !std::ferror(f);
+  const int err = errno;
+  if (!ok) cut_to_last_row(f);
+  if (std::fclose(f) != 0 || !ok)
+    throw std::runtime_error("cannot write telemetry file " + path_ + ": " + std::strerror(ok ? errno : err));
 }
 
 }  // namespace spheres::exec

@@ -180,6 +180,7 @@ struct RawSphere {
 
 class TableLoader {
  public:
+
   TableLoader(const Node& root, Registry& registry, PluginLoader& plugins)
       : root_(root), registry_(registry), plugins_(plugins) {}
 
@@ -310,6 +311,10 @@ class TableLoader {
           rep.fail("missing required key 'values' (or 'count')");
         }
         const Node body = item.at("maneuvers");
+        // An empty body is refused, so every pass through a repeat adds at least one maneuver and
+        // the 200-maneuver cap below bounds the expansion work itself (nested repeats of empty
+        // bodies once made 200^4 passes that added nothing).
+        if (!body.is_sequence() || body.size() == 0) body.fail("expected a non-empty list of maneuvers to repeat");
         for (double v : values) {
           Bindings inner = b;
           inner.emplace_back(name, v);

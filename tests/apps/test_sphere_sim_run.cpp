@@ -42,8 +42,11 @@ TEST_CASE("run: a completed test exits 0 and writes summary.json with the docume
   REQUIRE(s["tests_completed"] == 1);
   for (const char* task : {"propulsion", "pads", "control", "background"}) REQUIRE(s["timing"].contains(task));
   REQUIRE(std::filesystem::exists(dir / "sphere1_test1_1.csv"));
-  // --seed overrides the table's seed.
-  REQUIRE(run("run " + data("exec_hold.yaml") + " --quiet --seed 77 --out " + dir.string()) == 0);
+  // --out names a folder that is new or empty: a second run into it is refused before it flies …
+  REQUIRE(run("run " + data("exec_hold.yaml") + " --quiet --seed 77 --out " + dir.string()) == 2);
+  REQUIRE(nlohmann::json::parse(std::ifstream(dir / "summary.json"))["run"]["seed"] == 4);
+  // … unless --force, which replaces the earlier run's files. --seed overrides the table's seed.
+  REQUIRE(run("run " + data("exec_hold.yaml") + " --quiet --force --seed 77 --out " + dir.string()) == 0);
   REQUIRE(nlohmann::json::parse(std::ifstream(dir / "summary.json"))["run"]["seed"] == 77);
   std::filesystem::remove_all(dir);
 }

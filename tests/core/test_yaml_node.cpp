@@ -1,4 +1,7 @@
 // Located YAML reading: each error names file, 1-based line and column, and the key path.
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 
 #include "../support/config_error.hpp"
@@ -85,7 +88,7 @@ TEST_CASE("duplicate keys, syntax errors and missing files", "[config]") {
   e = spheres::test::expect_config_error([] { Node::load_string("- 1\n- 2\n", "l.yaml"); });
   REQUIRE_THAT(e.what(), Catch::Contains("top level"));
   e = spheres::test::expect_config_error([] { Node::load_file("/nonexistent/v.yaml"); });
-  REQUIRE(std::string(e.what()) == "/nonexistent/v.yaml: cannot open file");
+  REQUIRE(std::string(e.what()) == "/nonexistent/v.yaml: cannot open file: No such file or directory");
 }
 
 TEST_CASE("nearest names rank by edit distance", "[config]") {
@@ -93,4 +96,46 @@ TEST_CASE("nearest names rank by edit distance", "[config]") {
   REQUIRE(near.size() >= 1);
   REQUIRE(near[0] == "thrust");
   REQUIRE(spheres::config::nearest_names("zzzzzz", {"mass"}).empty());
+}
+
+TEST_CASE("only regular files of at most 16 MiB are read: devices, FIFOs, directories and huge files are refused", "[config]") {
+  // `validate /dev/zero` once grew to 6.6 GB in 8 s; a FIFO would block forever.
+  auto refused = [](const std::string& path) { return spheres::test::expect_config_error([&] { Node::load_file(path); }); };
+  for (const char* dev : {"/dev/zero", "/dev/null", "/dev/urandom"}) {
+    INFO(dev);
+    const ConfigError e = refused(dev);
+    REQUIRE(e.where().file == dev);
+    REQUIRE(e.message() == "not a regular file");
+  }
+  REQUIRE(refused("/tmp").message() == "not a regular file");
+  spheres::test::TempFile dir_probe("probe.yaml", "a: 1\n");
+  const std::string fifo = dir_probe.path() + ".fifo";
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  REQUIRE(refused(fifo).message() == "not a regular file");  // returns: the open does not wait for a writer
+  ::unlink(fifo.c_str());
+  REQUIRE(refused(dir_probe.path() + ".absent").message().find("cannot open file: No such file") == 0);
+  // At the limit a file is read; one byte more is refused with the sizes.
+  std::string big = "a: 1\n#";
+  big.resize(Node::kMaxFileBytes - 1, 'x');
+  big += "\n";
+  REQUIRE(big.size() == Node::kMaxFileBytes);
+  spheres::test::TempFile at_limit("big.yaml", big);
+  REQUIRE(Node::load_file(at_limit.path()).at("a").as_double() == 1.0);
+  big += "\n";
+  spheres::test::TempFile over("bigger.yaml", big);
+  const ConfigError e = refused(over.path());
+  REQUIRE(e.message() == "file too large (16777217 bytes; the limit is 16777216)");
+}
+
+TEST_CASE("an error stays one line and sends no control character to the terminal, whatever the table holds", "[config]") {
+  // A newline in a value once broke the one-line contract; an ESC reached the terminal raw.
+  const Node root = Node::load_string("a: \"x\\ny\\u001b[31mred\\tz\\u007f\"\n", "odd\nname.yaml");
+  const ConfigError e = spheres::test::expect_config_error([&] { root.at("a").as_double(); });
+  const std::string what = e.what();
+  INFO(what);
+  for (const char c : what) REQUIRE(static_cast<unsigned char>(c) >= 0x20);
+  REQUIRE(what.find(R"(odd\nname.yaml:1:4: a: )") == 0);
+  REQUIRE(what.find(R"(x\ny\x1b[31mred\tz\x7f)") != std::string::npos);
+  REQUIRE(e.message().find("x\ny") != std::string::npos);  // the raw text is still there for programs
+  REQUIRE(spheres::config::one_line("plain text / ü") == "plain text / ü");
 }

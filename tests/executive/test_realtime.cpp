@@ -185,3 +185,28 @@ TEST_CASE("40 ms propulsion stalls while valves are open: the valve driver ends 
           Approx(s.vehicle(1).timing(exec::TaskId::Propulsion).late_percent(1000.0)));
   REQUIRE(j["run"]["realtime"]["major_faults_after_start"].get<std::int64_t>() >= 0);
 }
+
+TEST_CASE("an exception in a flight thread ends the real-time run with that error, every thread joined", "[executive][realtime]") {
+  // Issue 13 item 1: an exception escaping a scheduler thread used to call std::terminate (exit
+  // 134). It now stops every thread and comes back from run() as the summary's error.
+  for (const exec::TaskId task : {exec::TaskId::Propulsion, exec::TaskId::Control, exec::TaskId::Background}) {
+    INFO(exec::task_name(task));
+    auto o = test::lockstep_options(test::data_table("exec_rt.yaml"));
+    o.realtime = true;
+    std::atomic<int> jobs{0};
+    o.job_hook = [&](exec::TaskId id, int) {
+      if (id == task && ++jobs == 5) throw std::runtime_error(std::string("module failed in ") + exec::task_name(id));
+    };
+    sim::Simulation s(o);
+    const auto t0 = std::chrono::steady_clock::now();
+    const sim::SimSummary sum = s.run();
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    REQUIRE(sum.error == std::string("module failed in ") + exec::task_name(task));
+    REQUIRE(sum.exit_code == sim::kExitError);
+    REQUIRE_FALSE(sum.completed);
+    REQUIRE(wall < 5.0);  // stopped at once, not at the table's 30 s limit
+    const nlohmann::json j = sim::to_json(sum);
+    REQUIRE(j["run"]["error"] == sum.error);
+    REQUIRE(j["run"]["exit_code"] == 2);
+  }
+}

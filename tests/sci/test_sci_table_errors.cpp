@@ -153,6 +153,10 @@ TEST_CASE("malformed tables: each problem names file, line, column and key path"
        "spheres[0].tests[1].test", "test 1 is defined twice for sphere 1", "1\n        maneuvers: [{name: x"},
       {"more than 200 maneuvers after expansion", {{"values: [0.1, 0.2]", "count: 200"}, {"radius: \"${k}\"", "radius: \"${k + 1}\""}},
        "spheres[0].tests[0].maneuvers", "more than 200 maneuvers in this test after repeat expansion", "- name: hold"},
+      {"repeat with an empty body",
+       {{"values: [0.1, 0.2]}\n            maneuvers:\n",
+         "values: [0.1, 0.2]}\n            maneuvers: []\n          - repeat: {for: j, count: 1}\n            maneuvers:\n"}},
+       "spheres[0].tests[0].maneuvers[1].maneuvers", "expected a non-empty list of maneuvers to repeat", "[]", 1},
       {"goto a maneuver that does not exist", {{"goto_maneuver: {maneuver: next}", "goto_maneuver: {maneuver: 9}"}},
        seq0 + "[5].goto_maneuver.maneuver", "maneuver 9 does not exist: test 1 of sphere 1 has 4 maneuvers", "9}"},
       {"goto an unknown name", {{"goto_maneuver: {maneuver: next}", "goto_maneuver: {maneuver: hodl}"}},
@@ -233,4 +237,37 @@ TEST_CASE("malformed tables: each problem names file, line, column and key path"
     CHECK(threw);
   }
   REQUIRE(distinct.size() == cases.size());
+}
+
+TEST_CASE("nested repeats of an empty body are refused at once, not expanded 200^4 times", "[sci][table][errors]") {
+  // Four levels of count 200 around an empty list used to make 1.6e9 passes that added no
+  // maneuver, so the 200-maneuver cap never fired (validate still ran after 120 s).
+  std::string text = "format: spheres/1\nname: nest\nspheres:\n  - id: 1\n    tests:\n      - test: 1\n        maneuvers:\n";
+  std::string indent = "          ";
+  for (int level = 0; level < 4; ++level) {
+    text += indent + "- repeat: {for: v" + std::to_string(level) + ", count: 200}\n" + indent + "  maneuvers:\n";
+    indent += "    ";
+  }
+  text += indent + "[]\n";
+  test::TempFile f("nested.yaml", text);
+  Builtins b;
+  sci::PluginLoader loader;
+  try {
+    sci::load_table(f.path(), b.registry, loader);
+    FAIL("the table loaded");
+  } catch (const config::ConfigError& e) {
+    INFO(e.what());
+    REQUIRE(e.message().find("expected a non-empty list of maneuvers to repeat") != std::string::npos);
+    REQUIRE(e.key_path() == "spheres[0].tests[0].maneuvers[0].maneuvers[0].maneuvers[0].maneuvers[0].maneuvers");
+  }
+  // The same nesting around one maneuver stops at the 201st maneuver.
+  text.replace(text.rfind("[]"), 2, "- {name: m, sequence: [terminate_nreps: {count: 1}]}");
+  test::TempFile g("nested_one.yaml", text);
+  try {
+    sci::load_table(g.path(), b.registry, loader);
+    FAIL("the table loaded");
+  } catch (const config::ConfigError& e) {
+    INFO(e.what());
+    REQUIRE(e.message().find("more than 200 maneuvers in this test after repeat expansion") != std::string::npos);
+  }
 }

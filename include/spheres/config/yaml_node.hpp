@@ -5,6 +5,7 @@
 // maneuver tables alike.
 #pragma once
 
+#include <cstddef>
 #include <initializer_list>
 #include <memory>
 #include <optional>
@@ -28,7 +29,13 @@ struct Location {
   std::string str() const;  ///< "file:line:column" (or "file" when the position is unknown)
 };
 
-/// A configuration problem. what() is the one-line message "file:line:col: key.path: message".
+/// `text` with every control character written as an escape (\n, \t, \x1b, ...): a file name,
+/// key or value from the user can neither break the one-line error contract nor send escape
+/// sequences to the terminal.
+std::string one_line(const std::string& text);
+
+/// A configuration problem. what() is the one-line message "file:line:col: key.path: message",
+/// escaped with one_line; message() and key_path() are the raw text.
 class ConfigError : public std::runtime_error {
  public:
   ConfigError(Location where, std::string key_path, std::string message);
@@ -59,7 +66,10 @@ struct Range {
 /// A YAML node together with its source file and key path. Cheap to copy.
 class Node {
  public:
-  /// Parses a file; a missing file or a YAML syntax error throws ConfigError with the location.
+  /// The largest input file accepted [bytes]: tables, vehicles and test beds are a few KB.
+  static constexpr std::size_t kMaxFileBytes = 16u << 20;
+  /// Parses a regular file of at most kMaxFileBytes; a missing file, anything else (a device, a
+  /// FIFO, a directory), a larger file or a YAML syntax error throws ConfigError with the location.
   static Node load_file(const std::string& path);
   /// Parses text; `name` stands for the file name in messages.
   static Node load_string(const std::string& text, const std::string& name);

@@ -8,7 +8,9 @@
 
 #include <array>
 #include <atomic>
+#include <exception>
 #include <functional>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -65,7 +67,9 @@ class RealtimeScheduler {
                     Wakeup& pads_wakeup);
   ~RealtimeScheduler();
   /// Starts the threads, returns once `stop()` is true (polled every 10 ms from the calling thread,
-  /// which stays at normal priority) or `max_ms` of wall time have passed, then joins them.
+  /// which stays at normal priority) or `max_ms` of wall time have passed, then joins them. An
+  /// exception in a job (a module that throws) or in `stop()` ends the run: every thread is
+  /// stopped and joined, then the first exception is rethrown from here.
   void run(hal::Millis max_ms, const std::function<bool()>& stop);
   const RealtimeReport& report() const { return report_; }
   /// Test hook: called at the start of every job of a task (e.g. to inject a stall).
@@ -85,6 +89,10 @@ class RealtimeScheduler {
   void control_loop();
   void background_loop();
   void set_priority(TaskId id, int fifo_priority, int nice);
+  /// Runs one thread's loop; an exception escaping it is kept (the first one) and stops the run
+  /// instead of terminating the process.
+  void guarded(void (RealtimeScheduler::*loop)());
+  void fail(std::exception_ptr e);
   class AfterStart;
   void wait_for_start();
   static void skipped(VehicleTasks& v, TaskId id, std::uint64_t periods);
@@ -105,6 +113,8 @@ class RealtimeScheduler {
   std::atomic<std::int64_t> major_faults_{0};
   std::array<std::atomic<std::int64_t>, kTaskCount> allocations_{};
   LatenessTrace* trace_ = nullptr;
+  std::mutex error_mutex_;  // the failure path only
+  std::exception_ptr error_;
 };
 
 }  // namespace spheres::exec

@@ -67,6 +67,32 @@ class TelemetrySink {
   virtual void close() = 0;
 };
 
+/// Passes on at most one record per `period_ms` of onboard time (--telemetry-rate): the first
+/// record of each period on the onboard clock's grid, and always the first after a test begins,
+/// so that a long run's files stay within a budget (the control rate writes about 6 KB/s per
+/// sphere). Decimates in front of the file, never the flight software's own ring.
+class DecimatingSink final : public TelemetrySink {
+ public:
+  DecimatingSink(std::int64_t period_ms, TelemetrySink& next) : period_ms_(period_ms), next_(next) {}
+  void begin_test(int sphere, int test) override {
+    last_bucket_ = -1;
+    next_.begin_test(sphere, test);
+  }
+  void write(const TelemetryRecord& r) override {
+    const std::int64_t bucket = r.onboard_ms / period_ms_;
+    if (bucket <= last_bucket_) return;
+    last_bucket_ = bucket;
+    next_.write(r);
+  }
+  void flush() override { next_.flush(); }
+  void close() override { next_.close(); }
+
+ private:
+  std::int64_t period_ms_;
+  TelemetrySink& next_;
+  std::int64_t last_bucket_ = -1;
+};
+
 /// Keeps everything in memory (tests).
 class MemorySink final : public TelemetrySink {
  public:
@@ -79,7 +105,9 @@ class MemorySink final : public TelemetrySink {
 };
 
 /// One CSV file per begin-test: <dir>/sphere<S>_test<T>_<n>.csv (n counts repeats of a test),
-/// header of named columns, flushed on flush() and closed on close() or destruction.
+/// header of named columns, flushed on flush() and closed on close() or destruction. Each file is
+/// new (util::create_new_file: an existing name or a symlink is refused), and a write, flush or
+/// close that fails throws std::runtime_error naming the file (a full disk, a removed folder).
 class CsvSink final : public TelemetrySink {
  public:
   explicit CsvSink(std::string directory);
@@ -94,7 +122,9 @@ class CsvSink final : public TelemetrySink {
   static std::string header();
 
  private:
+  void check(const char* what);
   std::string dir_;
+  std::string path_;  ///< the open file's
   std::FILE* file_ = nullptr;
   std::vector<std::string> files_;
   int count_ = 0;
