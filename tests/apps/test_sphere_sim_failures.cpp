@@ -190,3 +190,21 @@ TEST_CASE("a sphere that completed no test has no final error in summary.json: n
   REQUIRE(sp["final_attitude_error_deg"].is_null());
   REQUIRE_THAT(r.out, Catch::Contains("final error none (no test ended)"));
 }
+
+TEST_CASE("an output folder the user may not write is refused with exit 2, not an abort", "[apps][run][failures]") {
+  // `sphere_sim run example1 --out /usr` as an unprivileged user, or a read-only out folder,
+  // aborted with exit 134. Here: a folder of mode 0555. Run as root (CI containers), the program
+  // loses the capabilities that would let it write there anyway (util-linux's setpriv).
+  Scratch s("read_only");
+  const fs::path out = s.path / "read_only";
+  fs::create_directories(out);
+  fs::permissions(out, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read | fs::perms::group_exec |
+                           fs::perms::others_read | fs::perms::others_exec);
+  const std::string as_user = ::geteuid() == 0 ? "setpriv --bounding-set=-dac_override,-dac_read_search,-fowner " : "";
+  const auto r = spheres::test::run_command(as_user + SPHERE_SIM_EXE + " run " + example("example1_waypoints.yaml") +
+                                            " --quiet --out " + out.string());
+  fs::permissions(out, fs::perms::owner_all);
+  INFO(r.out);
+  REQUIRE(r.exit_code == 2);
+  REQUIRE(lines_starting(r.out, "error: --out " + out.string() + ": cannot write into the folder: Permission denied") == 1);
+}
