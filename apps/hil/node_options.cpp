@@ -3,6 +3,8 @@
 #include <csignal>
 #include <stdexcept>
 
+#include "finite_options.hpp"
+
 namespace spheres::hilnode {
 namespace {
 
@@ -65,6 +67,7 @@ void add_wire_options(CLI::App& app, WireOptions& o) {
 }
 
 std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv) {
+  cli::refuse_non_finite(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include "finite_options.hpp"
 #include "spheres/calibration/job.hpp"
 #include "spheres/config/yaml_node.hpp"
 
@@ -115,6 +116,7 @@ int main(int argc, char** argv) {
   app.add_option("--threads", job.options.threads, "solver threads")->check(CLI::Range(1, 64));
   app.add_flag("--no-imu", no_imu, "solve each flash's pose alone (no IMU ties)");
   app.add_flag("--quiet", quiet, "no progress lines");
+  spheres::cli::refuse_non_finite(app);
   try {
     app.parse(argc, argv);
     for (const std::string& d : distances) job.options.distances.push_back(parse_distance(d));

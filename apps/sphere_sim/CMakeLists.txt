@@ -2,7 +2,7 @@
 # Each subcommand is one file (see command.hpp); globbed so adding one needs no edit here.
 file(GLOB SPHERE_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(sphere_sim ${SPHERE_SIM_SOURCES})
-target_link_libraries(sphere_sim PRIVATE spheres_simulation spheres_calibration spheres_plant spheres_gnc spheres_core CLI11::CLI11 fmt::fmt
+target_link_libraries(sphere_sim PRIVATE spheres_simulation spheres_calibration spheres_plant spheres_gnc spheres_core spheres_app_cli fmt::fmt
                       nlohmann_json::nlohmann_json spheres_build_flags
                       spheres_alloc_probe)  # bench jitter reports the flight threads' allocations after start
 target_compile_definitions(sphere_sim PRIVATE SPHERES_PLOT_JITTER="${PROJECT_SOURCE_DIR}/apps/plot_jitter.py")

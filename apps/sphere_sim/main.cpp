@@ -11,6 +11,7 @@
 #include <fmt/core.h>
 
 #include "command.hpp"
+#include "finite_options.hpp"
 #include "spheres/config/yaml_node.hpp"
 
 int main(int argc, char** argv) {
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   add_validate_command(app, action);
   add_run_command(app, action);
 
+  spheres::cli::refuse_non_finite(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

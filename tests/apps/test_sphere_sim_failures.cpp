@@ -208,3 +208,19 @@ TEST_CASE("an output folder the user may not write is refused with exit 2, not a
   REQUIRE(r.exit_code == 2);
   REQUIRE(lines_starting(r.out, "error: --out " + out.string() + ": cannot write into the folder: Permission denied") == 1);
 }
+
+TEST_CASE("NaN on the command line is refused for every number option, exit 2", "[apps][failures]") {
+  // CLI11's range checks compare, and NaN fails no comparison: `bench plant --seconds nan` flew
+  // NaN seconds and `inspect vehicle --com nan 0 0` printed a NaN centre of mass.
+  const std::vector<std::string> commands = {"bench plant --seconds nan", "inspect vehicle flight --com nan 0 0",
+                                             "inspect vehicle flight --thrust NaN",
+                                             "run " + data("exec_hold.yaml") + " --telemetry-rate nan", "bench pads --seconds -nan"};
+  for (const std::string& args : commands) {
+    INFO(args);
+    const auto r = sim(args);
+    INFO(r.out);
+    REQUIRE(r.exit_code == 2);
+    REQUIRE_THAT(r.out, Catch::Contains("not a finite number") || Catch::Contains("out of range"));
+    REQUIRE_THAT(r.out, !Catch::Contains("simulated"));
+  }
+}
