@@ -29,6 +29,12 @@ namespace {
 constexpr double kDefaultDurationLimit = 600.0;  // [s] when simulation.duration_limit is absent
 constexpr double kPi = 3.14159265358979323846;
 
+std::string fmt_s(double seconds) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f s", seconds);
+  return buf;
+}
+
 std::string fmt_m(double metres) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3f m", metres);
@@ -377,6 +383,8 @@ SimSummary Simulation::run() {
     s.estimation_position_rms_m = st.n ? std::sqrt(st.pos_sq / static_cast<double>(st.n)) : 0.0;
     s.estimation_attitude_rms_deg = st.n ? std::sqrt(st.att_sq / static_cast<double>(st.n)) * 180.0 / kPi : 0.0;
     s.propellant_thruster_seconds = m.plant->thrusters(s.id).total_valve_open_seconds();
+    s.propellant_used_kg = m.plant->thrusters(s.id).propellant_used();
+    s.tank_empty_at_s = m.plant->thrusters(s.id).empty_at();
     s.left_volume = st.left_volume;
     s.volume_rule_tripped = r.left_volume;
     s.estimator_diverged = st.diverged;
@@ -479,6 +487,8 @@ void judge(SimSummary& out) {
       out.failures.push_back(who + "estimator diverged (|estimate - truth| > 0.1 m for more than 5 s; worst " +
                              fmt_m(s.estimation_error_max_m) + ")");
     if (s.left_volume) out.failures.push_back(who + "left the test volume (true position)");
+    if (s.tank_empty_at_s >= 0.0 && s.tests_completed < s.tests_expected)
+      out.failures.push_back(who + "ran out of propellant at t = " + fmt_s(s.tank_empty_at_s));
     if (s.tests_expected > 0 && s.tests_completed > 0 && s.final_position_error_m > out.target_tolerance)
       out.failures.push_back(who + "ended " + fmt_m(s.final_position_error_m) + " from its target (tolerance " +
                              fmt_m(out.target_tolerance) + ")");
@@ -555,6 +565,8 @@ nlohmann::json to_json(const SimSummary& s) {
                             {"estimation_position_rms_m", x.estimation_position_rms_m},
                             {"estimation_attitude_rms_deg", x.estimation_attitude_rms_deg},
                             {"propellant_thruster_seconds", x.propellant_thruster_seconds},
+                            {"propellant_used_kg", x.propellant_used_kg},
+                            {"tank_empty_at_s", x.tank_empty_at_s >= 0.0 ? nlohmann::json(x.tank_empty_at_s) : nlohmann::json()},
                             {"left_volume", x.left_volume},
                             {"volume_rule_tripped", x.volume_rule_tripped},
                             {"estimator_diverged", x.estimator_diverged},

@@ -91,7 +91,9 @@ struct SphereSummary {
   double final_attitude_error_deg = 0.0;
   double estimation_position_rms_m = 0.0;   ///< |estimate − truth| every 100 ms once PADS has a fix
   double estimation_attitude_rms_deg = 0.0;
-  double propellant_thruster_seconds = 0.0;
+  double propellant_thruster_seconds = 0.0;  ///< valve-open seconds while the tank had propellant
+  double propellant_used_kg = 0.0;
+  double tank_empty_at_s = -1.0;            ///< when the tank ran dry (no thrust after it); < 0: never
   bool left_volume = false;             ///< the TRUE shell came within 1 mm of a wall (touched it)
   bool volume_rule_tripped = false;     ///< the flight software's own rule (4.2.4) disabled the thrusters
   bool estimator_diverged = false;      ///< |estimate − truth| > kDivergedDistance for > kDivergedSeconds

@@ -800,6 +800,8 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     s.estimation_position_rms_m = j.n ? std::sqrt(j.pos_sq / static_cast<double>(j.n)) : 0.0;
     s.estimation_attitude_rms_deg = j.n ? std::sqrt(j.att_sq / static_cast<double>(j.n)) * 180.0 / kPi : 0.0;
     s.propellant_thruster_seconds = plant.thrusters(sp->id).total_valve_open_seconds();
+    s.propellant_used_kg = plant.thrusters(sp->id).propellant_used();
+    s.tank_empty_at_s = plant.thrusters(sp->id).empty_at();
     s.left_volume = sp->touched_wall;
     s.volume_rule_tripped = f.volume_rule_tripped();
     s.estimator_diverged = j.diverged;

@@ -96,6 +96,11 @@ double ThrusterBank::level_integral(int j, double t0, double t1) const {
 }
 
 void ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCount>& out) {
+  if (propellant_remaining() <= 0.0) {  // an empty tank: nothing flows, not even a closing valve's tail
+    if (valves_ != 0) apply_faults(t0);
+    out.fill(0.0);
+    return;
+  }
   if (!faults_.empty()) apply_faults(t0);
   const double dt = t1 - t0;
   double total = 0.0;
@@ -109,10 +114,24 @@ void ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCoun
     if (open) open_seconds_[jj] += dt;
     const double f = phi_[jj] * weak_factor_[jj] * level_integral(j, t0, t1) / dt;
     out[jj] = f;
-    impulse_[jj] += f * dt;
     total += f;
   }
-  propellant_used_ = std::min(vehicle_.propellant.initial_mass, propellant_used_ + total * dt * mass_flow_per_newton_);
+  // The propellant this step needs; in the step the tank runs dry, the forces get the fraction of
+  // it that is left (∫F dt = Isp g0 Δm, 2.1.1), so no impulse comes from propellant not there.
+  const double need = total * dt * mass_flow_per_newton_, left = propellant_remaining();
+  const bool runs_dry = need >= left && total > 0.0;
+  const double scale = runs_dry ? left / need : 1.0;
+  for (std::size_t jj = 0; jj < out.size(); ++jj) {
+    out[jj] *= scale;
+    impulse_[jj] += out[jj] * dt;
+  }
+  propellant_used_ = runs_dry ? vehicle_.propellant.initial_mass : propellant_used_ + need;
+  // The tank ran dry in this step: from now on no valve opens and none counts as firing (a pulse
+  // in progress ends here; apply_faults keeps every later command closed).
+  if (runs_dry && empty_at_ < 0.0) {
+    empty_at_ = t1;
+    apply_faults(t1);
+  }
 }
 
 double ThrusterBank::total_valve_open_seconds() const {

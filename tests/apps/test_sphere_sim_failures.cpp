@@ -224,3 +224,26 @@ TEST_CASE("NaN on the command line is refused for every number option, exit 2", 
     REQUIRE_THAT(r.out, !Catch::Contains("simulated"));
   }
 }
+
+TEST_CASE("a tank that runs dry is reported: when, how much, and why the test did not finish", "[apps][run][failures]") {
+  Scratch s("dry");
+  std::string table = spheres::test::read_text(example("example2_formation.yaml"));
+  table.replace(table.find("vehicle: flight"), 15, "vehicle: " + data("vehicle_nearly_empty.yaml"));
+  spheres::test::TempFile f("dry.yaml", table);
+  const auto r = sim("run " + f.path() + " --quiet --out " + (s.path / "run").string());
+  INFO(r.out);
+  REQUIRE(r.exit_code == 1);
+  const nlohmann::json j = summary(s.path / "run");
+  for (const auto& sp : j["spheres"]) {
+    REQUIRE(sp["tank_empty_at_s"].is_number());
+    REQUIRE(sp["tank_empty_at_s"].get<double>() < j["run"]["sim_seconds"].get<double>());
+    REQUIRE(sp["propellant_used_kg"].get<double>() == Approx(0.002).epsilon(1e-12));
+    REQUIRE_THAT(r.out, Catch::Contains("sphere " + std::to_string(sp["id"].get<int>()) + ": ran out of propellant at t = "));
+  }
+  // A full tank on the same table: no empty time, and less propellant than the tank holds.
+  const auto full = sim("run " + example("example2_formation.yaml") + " --quiet --out " + (s.path / "full").string());
+  for (const auto& sp : summary(s.path / "full")["spheres"]) {
+    REQUIRE(sp["tank_empty_at_s"].is_null());
+    REQUIRE(sp["propellant_used_kg"].get<double>() < 0.172);
+  }
+}

@@ -165,3 +165,32 @@ TEST_CASE("valves switch at their commanded millisecond and the plant logs it", 
   p.step();
   REQUIRE(p.valve_log(1).back().applied_ms == 50);
 }
+
+TEST_CASE("an empty tank pushes nothing, opens no valve and stops the firing count, from the step it ran dry", "[plant][thrusters]") {
+  // Issue 13 item 9: the count of firing seconds went on growing with an empty tank. A valve held
+  // open across the moment the tank runs dry must end its pulse there, with no thrust after it.
+  plant::Plant p(test::noise_free(test::scenario("plant_one_sphere.yaml")));
+  const plant::ThrusterBank& bank = p.thrusters(1);
+  const auto& v = p.scenario().spheres[0].vehicle;
+  const double phi = bank.thrust(1) + bank.thrust(2);
+  // Seconds at full force that empty the tank: m_prop Isp g0 / φ (2.1.1; ∫F dt = Isp g0 Δm).
+  const double dry_after = v.propellant.initial_mass * v.propellant.specific_impulse * kG0 / phi;
+  REQUIRE(bank.empty_at() < 0.0);
+  p.hardware(1).set_valves({p.tick(), 0b11});  // thrusters 1 and 2 held open, no further command
+  p.run_until(dry_after + 5.0);
+  INFO("full force would empty the tank after " << dry_after << " s; it ran dry at " << bank.empty_at() << " s");
+  REQUIRE(bank.propellant_remaining() <= 0.0);
+  // Held open, the force ramps up after τ − rise/2 and then stays at φ: dry at τ + ... ≈ dry_after.
+  REQUIRE(bank.empty_at() == Approx(dry_after + v.solenoid_delay).margin(0.01));
+  REQUIRE(bank.valve_mask() == 0);
+  const double open_at_dry = bank.valve_open_seconds(1);
+  const double impulse_at_dry = bank.impulse(1) + bank.impulse(3);
+  p.hardware(1).set_valves({p.tick(), 0b111111111111});  // every valve: nothing opens, nothing pushes
+  p.run_until(dry_after + 10.0);
+  REQUIRE(bank.valve_mask() == 0);
+  REQUIRE(bank.valve_open_seconds(1) == open_at_dry);
+  REQUIRE(bank.valve_open_seconds(1) == Approx(bank.empty_at()).margin(0.002));  // open from 0 until dry
+  // No force after it (the sphere itself has long met a wall: its velocity tells nothing here).
+  REQUIRE(bank.impulse(1) + bank.impulse(3) == impulse_at_dry);
+  REQUIRE(bank.impulse(1) == Approx(v.propellant.initial_mass * v.propellant.specific_impulse * kG0 * bank.thrust(1) / phi).epsilon(1e-9));
+}

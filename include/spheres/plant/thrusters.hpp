@@ -39,6 +39,9 @@ class ThrusterBank {
   double impulse(int id) const { return impulse_[static_cast<std::size_t>(id - 1)]; }   ///< [N s]
   double propellant_used() const { return propellant_used_; }                          ///< [kg]
   double propellant_remaining() const;                                                  ///< [kg]
+  /// When the tank ran dry [s]; negative while there is propellant. From then on no valve opens
+  /// (an empty tank pushes nothing) and valve-open time no longer grows.
+  double empty_at() const { return empty_at_; }
   double thrust(int id) const { return phi_[static_cast<std::size_t>(id - 1)]; }          ///< φ_j [N]
   /// Mass properties now. The propellant leaves from the tank (vehicle.propellant.tank, a cylinder
   /// it fills uniformly), not from the whole sphere: mass = dry + what is left, the centre of mass
@@ -58,6 +61,7 @@ class ThrusterBank {
 
   const VehicleModel& vehicle_;
   double valve_fall_time_ = 0.0;    // [s] (hardware model)
+  double empty_at_ = -1.0;          // [s] when the tank ran dry; < 0: not yet
   std::array<double, kThrusterCount> phi_{};
   std::vector<ThrusterFault> faults_;
   std::uint16_t commanded_ = 0;     // what the flight computer asked for
