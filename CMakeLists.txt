@@ -34,6 +34,11 @@ find_package(Ceres 2.1 REQUIRED)   # offline calibration only (src/estimation/ca
 # installed binaries look next to themselves first (see src/core/config_paths.cpp).
 set(SPHERES_SOURCE_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 
+# The install's plugin folder (cmake/SpheresInstall.cmake installs there; the plugin loader finds
+# it relative to the running program's bin folder).
+include(GNUInstallDirs)
+set(SPHERES_INSTALL_PLUGINDIR ${CMAKE_INSTALL_LIBDIR}/spheres/plugins)
+
 # One library per src/ folder; dependencies point one way (DESIGN.md §2):
 #   core <- gnc, estimation <- executive ;  core <- plant ;  apps use all.
 add_subdirectory(src/core)

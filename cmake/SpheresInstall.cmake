@@ -10,7 +10,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 set(SPHERES_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/spheres)
-set(SPHERES_INSTALL_PLUGINDIR ${CMAKE_INSTALL_LIBDIR}/spheres/plugins)
+# SPHERES_INSTALL_PLUGINDIR is set in the top-level CMakeLists.txt: the plugin loader needs it too.
 
 # Libraries (whichever exist; INTERFACE placeholders too). spheres_build_flags is exported because
 # the static libraries name it in their link interface ($<LINK_ONLY:...>: only its link part,

@@ -58,6 +58,11 @@ endif()
 if(TARGET test_apps)
   target_compile_definitions(test_apps PRIVATE SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
   add_dependencies(test_apps sphere_sim)
+  if(TARGET spheres_test_plugin_misbehaving)  # a plugin module that throws or crashes in flight
+    set_source_files_properties(apps/test_sphere_sim_plugin_failures.cpp PROPERTIES COMPILE_DEFINITIONS
+      "SPHERES_TEST_PLUGIN_MISBEHAVING=\"$<TARGET_FILE:spheres_test_plugin_misbehaving>\"")
+    add_dependencies(test_apps spheres_test_plugin_misbehaving)
+  endif()
 endif()
 
 # --- test_sci settings (SCI issue) ---------------------------------------------------------------
@@ -65,7 +70,9 @@ endif()
 # src/gnc/plugins/; test_sci runs `sphere_sim validate`; the module authoring kit is checked by
 # installing into a temporary prefix and building cmake/plugin_template against it out of tree.
 if(TARGET test_sci)
-  set(_sci_plugins spheres_mix_com spheres_test_plugin_no_entry spheres_test_plugin_abi spheres_test_plugin_failing)
+  set(_sci_plugins spheres_mix_com spheres_test_plugin_no_entry spheres_test_plugin_abi spheres_test_plugin_failing
+                   spheres_test_plugin_throw_int spheres_test_plugin_throw_std spheres_test_plugin_misbehaving
+                   spheres_test_plugin_constructor)
   add_dependencies(test_sci ${_sci_plugins} sphere_sim)
   target_link_libraries(test_sci PRIVATE spheres_plant)  # only to compare the table key lists
   target_compile_definitions(test_sci PRIVATE
@@ -73,6 +80,10 @@ if(TARGET test_sci)
     SPHERES_TEST_PLUGIN_NO_ENTRY="$<TARGET_FILE:spheres_test_plugin_no_entry>"
     SPHERES_TEST_PLUGIN_ABI="$<TARGET_FILE:spheres_test_plugin_abi>"
     SPHERES_TEST_PLUGIN_FAILING="$<TARGET_FILE:spheres_test_plugin_failing>"
+    SPHERES_TEST_PLUGIN_THROW_INT="$<TARGET_FILE:spheres_test_plugin_throw_int>"
+    SPHERES_TEST_PLUGIN_THROW_STD="$<TARGET_FILE:spheres_test_plugin_throw_std>"
+    SPHERES_TEST_PLUGIN_MISBEHAVING="$<TARGET_FILE:spheres_test_plugin_misbehaving>"
+    SPHERES_TEST_PLUGIN_CONSTRUCTOR="$<TARGET_FILE:spheres_test_plugin_constructor>"
     SPHERE_SIM_EXE="$<TARGET_FILE:sphere_sim>")
   add_test(NAME sci_authoring_kit
            COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}

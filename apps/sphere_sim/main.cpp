@@ -1,9 +1,10 @@
 // sphere_sim: command-line front end of the spheres simulation.
 //   sphere_sim inspect vehicle <flight|prototype|PATH> [--thrust N] [--com X Y Z] [--json]
 //   sphere_sim bench plant [--spheres N] [--seconds S] [--json]
+//   sphere_sim validate FILE [--load-plugins]
 //   sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--record DIR] [--quiet]
 // Exit codes: 0 success, 1 a run did not finish, 2 bad input (with a one-line message naming
-// file, line and key).
+// file, line and key), also when a table's module threw while flying (sci::ModuleError).
 #include <cstdio>
 #include <exception>
 
@@ -12,6 +13,7 @@
 
 #include "command.hpp"
 #include "spheres/config/yaml_node.hpp"
+#include "spheres/sci/plugin_boundary.hpp"
 
 int main(int argc, char** argv) {
   using namespace spheres::app;
@@ -37,6 +39,9 @@ int main(int argc, char** argv) {
   try {
     return action();
   } catch (const spheres::config::ConfigError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return kExitBadInput;
+  } catch (const spheres::sci::ModuleError& e) {  // a module of the table failed in flight: located
     fmt::print(stderr, "error: {}\n", e.what());
     return kExitBadInput;
   } catch (const std::exception& e) {

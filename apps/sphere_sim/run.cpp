@@ -92,6 +92,15 @@ void add_run_command(CLI::App& app, Action& action) {
           usleep(20000);
         }
       });
+      // run() ends with sci::ModuleError when a module throws: the watcher is joined either way.
+      struct JoinWatcher {
+        std::atomic<bool>& done;
+        std::thread& thread;
+        ~JoinWatcher() {
+          done.store(true);
+          if (thread.joinable()) thread.join();
+        }
+      } join_watcher{finished, watcher};
       const sim::SimSummary s = simulation.run();
       finished.store(true);
       watcher.join();

@@ -54,7 +54,15 @@ spheres:
               - mix_simple: {min_pulse_ms: 15}
               - terminate_hold_pos: {threshold: 0.03, hold_time: 3.0}
 ]=])
-run("validate with the installed sphere_sim" ${prefix}/bin/sphere_sim validate ${WORK_DIR}/table.yaml)
+# Plain validate checks the plugin as a file without running it; --load-plugins loads it.
+run("validate (plugin not loaded) with the installed sphere_sim" ${prefix}/bin/sphere_sim validate ${WORK_DIR}/table.yaml)
+foreach(needle "libmy_spheres_plugin.so" "1 module from plugins not checked: run with --load-plugins")
+  string(FIND "${run_output}" "${needle}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "validate output lacks '${needle}':\n${run_output}")
+  endif()
+endforeach()
+run("validate with the installed sphere_sim" ${prefix}/bin/sphere_sim validate --load-plugins ${WORK_DIR}/table.yaml)
 foreach(needle "libmy_spheres_plugin.so" "bang_off_bang_position (controller)  force_fraction=0.5  deadband=0.01 m"
                "ok: ${WORK_DIR}/table.yaml is valid")
   string(FIND "${run_output}" "${needle}" at)
@@ -62,4 +70,30 @@ foreach(needle "libmy_spheres_plugin.so" "bang_off_bang_position (controller)  f
     message(FATAL_ERROR "validate output lacks '${needle}':\n${run_output}")
   endif()
 endforeach()
+
+# The install's plugin folder is trusted by the installed program (plugin_policy.hpp): a table
+# elsewhere may name the example plugin installed there.
+file(WRITE ${WORK_DIR}/elsewhere/installed_plugin.yaml "format: spheres/1
+name: kit-installed-plugin
+testbed: iss
+vehicle: flight
+plugins: [${prefix}/lib/spheres/plugins/libspheres_mix_com.so]
+spheres:
+  - id: 1
+    tests:
+      - test: 1
+        maneuvers:
+          - name: hold
+            sequence:
+              - regulate
+              - control_position_pd: {gain_pos: 1.0, gain_vel: 3.0}
+              - mix_com: {min_pulse_ms: 10}
+              - terminate_elapsed: {time: 1.0}
+")
+run("validate a table naming the installed plugin" ${prefix}/bin/sphere_sim validate --load-plugins
+    ${WORK_DIR}/elsewhere/installed_plugin.yaml)
+string(FIND "${run_output}" "mix_com (mixer)" at)
+if(at EQUAL -1)
+  message(FATAL_ERROR "validate output lacks 'mix_com (mixer)':\n${run_output}")
+endif()
 message(STATUS "authoring kit: installed, template built out of tree, plugin loaded by the installed sphere_sim")

@@ -12,8 +12,19 @@ add_library(spheres_gnc
   sci_modules_flow.cpp
   sci_expression.cpp
   sci_table.cpp
-  sci_runner.cpp)
+  sci_runner.cpp
+  plugin_boundary.cpp
+  plugin_policy.cpp
+  plugin_elf.cpp)
 add_library(spheres::gnc ALIAS spheres_gnc)
+# Where plugins may come from (spheres/sci/plugin_policy.hpp): the install's plugin folder relative
+# to its bin folder, and the build tree's plugin folder, trusted only by programs run from the build
+# tree. Only plugin_policy.cpp sees these.
+include(GNUInstallDirs)
+file(RELATIVE_PATH _spheres_plugins_from_bin "${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}"
+     "${CMAKE_INSTALL_PREFIX}/${SPHERES_INSTALL_PLUGINDIR}")
+set_source_files_properties(plugin_policy.cpp PROPERTIES COMPILE_DEFINITIONS
+  "SPHERES_PLUGIN_DIR_FROM_BIN=\"${_spheres_plugins_from_bin}\";SPHERES_BUILD_TREE_DIR=\"${CMAKE_BINARY_DIR}\";SPHERES_BUILD_PLUGIN_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/plugins\"")
 target_link_libraries(spheres_gnc PUBLIC spheres_core PRIVATE PkgConfig::MUPARSER ${CMAKE_DL_LIBS} spheres_build_flags)
 # Plugins link this archive; GCC's STB_GNU_UNIQUE statics (from Eigen's inline code) would make
 # every such plugin impossible to unload (see plugins/CMakeLists.txt).

@@ -10,6 +10,7 @@
 
 #include "sci_builtins.hpp"
 #include "spheres/sci/plugin.hpp"
+#include "spheres/sci/plugin_boundary.hpp"
 #include "spheres/sci/registry.hpp"
 #include "spheres/sci/types.hpp"
 
@@ -186,7 +187,7 @@ std::vector<std::string> PluginLoader::loaded() const {
   return out;
 }
 
-void PluginLoader::load(const std::string& path, Registry& registry) {
+void PluginLoader::load(const std::string& path, Registry& registry, const std::string& listed_at) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::is_regular_file(path, ec))
@@ -198,8 +199,14 @@ void PluginLoader::load(const std::string& path, Registry& registry) {
     if (l.path == canonical) lib = &l;
   if (std::find(registry.plugin_paths_.begin(), registry.plugin_paths_.end(), canonical) != registry.plugin_paths_.end())
     return;
+  // What the crash handler names if the library's constructors or its entry point crash.
+  const std::string listed = listed_at.empty() ? "" : " listed at " + listed_at;
+  const std::string site = "entry point of plugin '" + canonical + "'" + listed;
+  install_plugin_crash_handler();
   if (!lib) {
     dlerror();
+    const std::string loading = "constructors of plugin '" + canonical + "'" + listed;
+    PluginCallScope running(loading.c_str());  // dlopen runs the library's constructors
     void* h = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
     if (!h) {
       const char* why = dlerror();
@@ -222,10 +229,14 @@ void PluginLoader::load(const std::string& path, Registry& registry) {
   registry.staging_ = Registry::Staging{true, lib->handle, canonical, {}, {}};
   int rc = 0;
   try {
+    PluginCallScope running(site.c_str());
     rc = lib->entry(&registry, kAbiVersion);
   } catch (...) {
+    // A hand-written entry point (SPHERES_SCI_PLUGIN catches everything itself) may throw
+    // anything: all or nothing is registered, and the caller gets a PluginError to locate.
     registry.staging_ = {};
-    throw;
+    throw PluginError(PluginError::Code::EntryThrew,
+                      "plugin '" + path + "': its entry point threw: " + current_exception_text());
   }
   Registry::Staging staged = std::move(registry.staging_);
   registry.staging_ = {};

@@ -2,6 +2,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "spheres/sci/plugin_boundary.hpp"
 #include "spheres/sci/runner.hpp"
 
 namespace spheres::sci {
@@ -51,6 +52,12 @@ const char* forbidden_rule(ModuleKind kind, unsigned bad) {
   return "wrote outside its kind's contract";
 }
 
+/// "file:line:col: module 'x' of plugin '/p.so' threw in step: what" (the location only when known).
+[[noreturn]] void throw_module_error(const std::string& who, const config::Location& where, const char* phase) {
+  const std::string at = where.file.empty() ? "" : where.str() + ": ";
+  throw ModuleError(at + who + " threw in " + phase + ": " + current_exception_text());
+}
+
 }  // namespace
 
 unsigned step_module(Module& module, const ControlInputs& in, ControlOutputs& out) {
@@ -61,28 +68,44 @@ unsigned step_module(Module& module, const ControlInputs& in, ControlOutputs& ou
 
 Maneuver::Maneuver(int test, const ManeuverPlan& plan) : test_(test), number_(plan.number), name_(plan.name) {
   slots_.reserve(plan.modules.size());
-  for (const ModuleSpec& spec : plan.modules) add(spec.info, spec.params);
+  for (const ModuleSpec& spec : plan.modules) add(spec.info, spec.params, spec.location);
 }
 
 Maneuver::Maneuver(int test, int number, std::string name,
                    const std::vector<std::pair<std::shared_ptr<const ModuleInfo>, ParamValues>>& modules)
     : test_(test), number_(number), name_(std::move(name)) {
   slots_.reserve(modules.size());
-  for (const auto& [info, params] : modules) add(info, params);
+  for (const auto& [info, params] : modules) add(info, params, {});
 }
 
-void Maneuver::add(std::shared_ptr<const ModuleInfo> info, const ParamValues& params) {
+void Maneuver::add(std::shared_ptr<const ModuleInfo> info, const ParamValues& params, const config::Location& where) {
   if (!info) throw std::invalid_argument("maneuver '" + name_ + "': module without a registry entry");
   Slot s;
   s.name = info->name;
   s.kind = info->kind;
   s.allowed = info->effective_writes();
-  s.instance = instantiate(std::move(info), params);
+  s.from_plugin = info->library != nullptr;
+  s.who = "module '" + s.name + "'" + (s.from_plugin ? " of plugin '" + info->origin + "'" : std::string(" (built-in)"));
+  s.site = s.who + (where.file.empty() ? "" : " at " + where.str());
+  s.where = where;
+  try {
+    PluginCallScope running(s.from_plugin ? s.site.c_str() : nullptr);
+    s.instance = instantiate(std::move(info), params);
+  } catch (...) {
+    throw_module_error(s.who, where, "its factory");
+  }
   slots_.push_back(std::move(s));
 }
 
 void Maneuver::reset() {
-  for (Slot& s : slots_) s.instance->reset();
+  for (Slot& s : slots_) {
+    try {
+      PluginCallScope running(s.from_plugin ? s.site.c_str() : nullptr);
+      s.instance->reset();
+    } catch (...) {
+      throw_module_error(s.who, s.where, "reset");
+    }
+  }
   first_step_ = true;
 }
 
@@ -103,16 +126,25 @@ void Maneuver::step(const ControlInputs& in, ControlOutputs& out, ContractLog* l
   out.consumed_command = false;
   out.outbox.clear();
 
+  // One module's step. Plugin modules are marked for the crash handler (a pointer store); whatever
+  // any module throws ends the maneuver as a located ModuleError (no cost unless thrown).
+  auto run = [](Slot& s, detail::StepFrame& frame) {
+    try {
+      PluginCallScope running(s.from_plugin ? s.site.c_str() : nullptr);
+      s.instance.module->run(frame);
+    } catch (...) {
+      throw_module_error(s.who, s.where, "step");
+    }
+  };
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     Slot& s = slots_[i];
     detail::StepFrame frame{&in, &out, 0};
-    Module& module = *s.instance;
     if (!log) {
-      module.run(frame);
+      run(s, frame);
       continue;
     }
     const ControlOutputs before = out;
-    module.run(frame);
+    run(s, frame);
     const unsigned wrote = frame.written | changes(before, out);
     auto report = [&](const char* rule) {
       log->record(ContractViolation{test_, number_, static_cast<int>(i), s.name.c_str(), s.kind, rule});
@@ -139,6 +171,8 @@ void Maneuver::step(const ControlInputs& in, ControlOutputs& out, ContractLog* l
 ManeuverRunner::ManeuverRunner(const Plan& plan, int sphere_id) : sphere_id_(sphere_id) {
   const SpherePlan* sp = plan.sphere(sphere_id);
   if (!sp) throw std::invalid_argument("plan '" + plan.name() + "' has no sphere " + std::to_string(sphere_id));
+  if (plan.unchecked_modules() > 0)
+    throw std::invalid_argument("plan '" + plan.name() + "' was read without loading its plugins: it cannot fly");
   for (const TestPlan& t : sp->tests) {
     TestSet set;
     set.number = t.number;

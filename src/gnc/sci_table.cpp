@@ -9,6 +9,8 @@
 #include "sci_expression.hpp"
 #include "spheres/sci/plan.hpp"
 #include "spheres/sci/plugin.hpp"
+#include "spheres/sci/plugin_boundary.hpp"
+#include "spheres/sci/plugin_policy.hpp"
 
 namespace spheres::sci {
 
@@ -180,8 +182,8 @@ struct RawSphere {
 
 class TableLoader {
  public:
-  TableLoader(const Node& root, Registry& registry, PluginLoader& plugins)
-      : root_(root), registry_(registry), plugins_(plugins) {}
+  TableLoader(const Node& root, Registry& registry, PluginLoader& plugins, PluginMode mode)
+      : root_(root), registry_(registry), plugins_(plugins), mode_(mode) {}
 
   Plan run() {
     root_.expect_keys(table_keys());
@@ -205,20 +207,26 @@ class TableLoader {
     const auto list = root_.find("plugins");
     if (!list || list->is_null()) return;
     if (!list->is_sequence()) list->fail("expected a list of plugin library paths");
+    // Only from the allowed directories (plugin_policy.hpp), checked before anything is opened.
+    const PluginPolicy policy = PluginPolicy::for_table(root_.file());
     std::set<std::string> seen;
     for (const Node& item : list->elements()) {
       const std::string given = item.as_string();
       std::filesystem::path p(given);
       if (p.is_relative()) p = std::filesystem::path(root_.file()).parent_path() / p;
       const std::string path = p.lexically_normal().string();
-      if (!seen.insert(path).second) item.fail("plugin '" + given + "' is listed twice");
+      std::string resolved;
       try {
-        plugins_.load(path, registry_);
+        resolved = check_plugin_path(path, policy);
+        if (!seen.insert(resolved).second) item.fail("plugin '" + given + "' is listed twice");
+        if (mode_ == PluginMode::Load) plugins_.load(resolved, registry_, item.location().str());
+        else inspect_plugin_file(resolved);  // no code of the library runs
       } catch (const PluginError& e) {
         item.fail(e.what());
       }
-      plan_.plugins_.push_back(path);
+      plan_.plugins_.push_back(resolved);
     }
+    plugins_listed_ = !plan_.plugins_.empty();
   }
 
   // --- spheres, tests, repeat expansion -------------------------------------------------------
@@ -366,6 +374,14 @@ class TableLoader {
     bool have_terminator = false, have_command = false, have_control = false;
     for (const Node& item : seq.elements()) {
       ModuleSpec spec = read_module(self, rt, rm, item);
+      if (!spec.info) {
+        // A plugin's module, plugins not loaded: it could be of any kind, so the rules that
+        // depend on what came before are taken as met (validate says these are unchecked).
+        have_terminator = have_command = have_control = true;
+        ++plan_.unchecked_modules_;
+        mp.modules.push_back(std::move(spec));
+        continue;
+      }
       const ModuleInfo& info = *spec.info;
       const unsigned w = info.effective_writes();
       auto rule = [&](const std::string& what) {
@@ -414,6 +430,7 @@ class TableLoader {
     spec.name = name;
     spec.location = where;
     spec.info = registry_.find(name);
+    if (!spec.info && mode_ == PluginMode::Inspect && plugins_listed_) return spec;  // maybe a plugin's
     if (!spec.info) throw ConfigError(where, path, "unknown module '" + name + "'" + hint(name, registry_.names()));
     spec.kind = spec.info->kind;
     spec.params = read_params(self, rt, rm, *spec.info, params, item, where, path);
@@ -630,10 +647,15 @@ class TableLoader {
       for (const TestPlan& t : s.tests)
         for (const ManeuverPlan& m : t.maneuvers)
           for (const ModuleSpec& spec : m.modules) {
+            if (!spec.info) continue;  // not loaded (PluginMode::Inspect)
+            const std::string from = spec.info->library ? " of plugin '" + spec.info->origin + "'" : "";
+            // For the crash handler: which factory runs (and the destructor of what it made).
+            const std::string site = "factory of module '" + spec.name + "'" + from + " at " + spec.location.str();
             try {
+              PluginCallScope running(spec.info->library ? site.c_str() : nullptr);
               instantiate(spec.info, spec.params);
-            } catch (const std::exception& e) {
-              throw ConfigError(spec.location, "", "module '" + spec.name + "': " + e.what());
+            } catch (...) {
+              throw ConfigError(spec.location, "", "module '" + spec.name + "'" + from + ": " + current_exception_text());
             }
           }
   }
@@ -641,16 +663,18 @@ class TableLoader {
   const Node root_;
   Registry& registry_;
   PluginLoader& plugins_;
+  const PluginMode mode_;
+  bool plugins_listed_ = false;
   Plan plan_;
   std::vector<RawSphere> raw_;
 };
 
-Plan parse_table(const config::Node& root, Registry& registry, PluginLoader& plugins) {
-  return TableLoader(root, registry, plugins).run();
+Plan parse_table(const config::Node& root, Registry& registry, PluginLoader& plugins, PluginMode mode) {
+  return TableLoader(root, registry, plugins, mode).run();
 }
 
-Plan load_table(const std::string& path, Registry& registry, PluginLoader& plugins) {
-  return parse_table(config::Node::load_file(path), registry, plugins);
+Plan load_table(const std::string& path, Registry& registry, PluginLoader& plugins, PluginMode mode) {
+  return parse_table(config::Node::load_file(path), registry, plugins, mode);
 }
 
 // --- building parameters in code ------------------------------------------------------------------
@@ -773,6 +797,10 @@ std::string describe(const Plan& plan) {
         o << "    maneuver " << m.number << " '" << m.name << "'" << bindings_note(m.bindings) << "  ["
           << m.location.str() << "]\n";
         for (const ModuleSpec& spec : m.modules) {
+          if (!spec.info) {
+            o << "      " << spec.name << " (from a plugin, not loaded: not checked)\n";
+            continue;
+          }
           o << "      " << spec.name << " (" << kind_name(spec.kind) << ")";
           for (const ParamValue& v : spec.params.values()) {
             const ParamDecl* d = nullptr;

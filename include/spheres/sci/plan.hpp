@@ -4,8 +4,9 @@
 // anywhere is an error), `repeat` expansion, ${...} expressions (evaluated at load time with
 // muparser), module names and parameters against the registry's declarations, maneuver
 // references (number, name or `next`), sphere references, the sequence rules of 4.3, and the
-// plugins named under `plugins:` (loaded through the PluginLoader). Every module is instantiated
-// once to let its factory reject bad combinations. Every problem is a config::ConfigError
+// plugins named under `plugins:` (only from the allowed directories of plugin_policy.hpp; loaded
+// through the PluginLoader, or with PluginMode::Inspect only read as files). Every module is
+// instantiated once to let its factory reject bad combinations. Every problem is a config::ConfigError
 // "file:line:column: key.path: message".
 //
 // Keys owned by other loaders pass through untouched: testbed, vehicle, simulation, pads at the
@@ -39,7 +40,9 @@ struct ModuleSpec {
   ModuleKind kind = ModuleKind::Command;
   ParamValues params;
   config::Location location;
-  std::shared_ptr<const ModuleInfo> info;  ///< the registry entry (keeps a plugin loaded)
+  /// The registry entry (keeps a plugin loaded). Null only in a plan read with
+  /// PluginMode::Inspect, for a name no loaded registry entry has: a plugin's module, unchecked.
+  std::shared_ptr<const ModuleInfo> info;
 };
 
 struct ManeuverPlan {
@@ -106,6 +109,10 @@ class Plan {
   }
   std::uint8_t participants() const;  ///< bit k: sphere k is in the table
   int pads_master() const;            ///< id of the sphere with pads_master
+  /// Sequence entries naming a module no registry entry has, in a plan read with
+  /// PluginMode::Inspect (presumably a plugin's; their parameters are not checked). Such a plan
+  /// cannot fly: a ManeuverRunner refuses it.
+  int unchecked_modules() const { return unchecked_modules_; }
 
  private:
   friend class TableLoader;
@@ -113,12 +120,23 @@ class Plan {
   std::vector<std::string> plugins_;
   std::vector<GroundCommand> ground_;
   std::vector<SpherePlan> spheres_;
+  int unchecked_modules_ = 0;
 };
 
-/// Loads and checks a maneuver table; throws config::ConfigError.
-Plan load_table(const std::string& path, Registry& registry, PluginLoader& plugins);
+/// What the table loader does with the plugins a table names (after checking their paths).
+enum class PluginMode {
+  Load,     ///< open them (their code runs) and check their modules like built-ins
+  Inspect,  ///< only read the files (ELF, entry symbol): no plugin code runs, and a module name
+            ///< the registry does not know is taken as a plugin's, unchecked (`sphere_sim validate`)
+};
+
+/// Loads and checks a maneuver table; throws config::ConfigError (also for whatever a plugin's
+/// entry point or a module factory throws, located at its table entry).
+Plan load_table(const std::string& path, Registry& registry, PluginLoader& plugins,
+                PluginMode mode = PluginMode::Load);
 /// The same on an already parsed document (its file name is used for plugin paths).
-Plan parse_table(const config::Node& root, Registry& registry, PluginLoader& plugins);
+Plan parse_table(const config::Node& root, Registry& registry, PluginLoader& plugins,
+                 PluginMode mode = PluginMode::Load);
 
 /// Checks `numbers` (or `text` for Choice/Maneuver) against a declaration; "" when fine, else
 /// what is wrong. Shared by the table loader and code that builds modules directly.

@@ -6,7 +6,13 @@
 // program's ABI version equals the one the plugin was compiled against (returning the plugin's
 // version when not) and turns exceptions into an error report. See src/gnc/MODULES.md.
 //
-// The PluginLoader opens libraries with dlopen and owns the handles. Every ModuleInfo registered
+// The PluginLoader opens libraries with dlopen and owns the handles. It trusts the path it is
+// given: a table's plugins are first resolved and checked against the allowed directories
+// (plugin_policy.hpp), which is what the table loader does. Whatever the entry point throws, std
+// exception or not, becomes a PluginError; a crash in it is named by the crash handler
+// (plugin_boundary.hpp), which the loader installs before it opens the first library.
+//
+// Every ModuleInfo registered
 // by a plugin, and every module instance made from one, holds a reference to its library, so the
 // code stays mapped for as long as anything made from it exists — whatever order the loader,
 // registry and plans are destroyed in. There are no static loader objects.
@@ -35,7 +41,15 @@ using PluginEntry = int (*)(Registry*, int);
 
 class PluginError : public std::runtime_error {
  public:
-  enum class Code { NotFound, NotLoadable, MissingEntry, AbiMismatch, RegistrationFailed };
+  enum class Code {
+    NotFound,
+    NotLoadable,
+    MissingEntry,
+    AbiMismatch,
+    RegistrationFailed,
+    EntryThrew,  ///< the entry point let an exception out (any type)
+    NotAllowed,  ///< outside the allowed directories, or group/world-writable (plugin_policy.hpp)
+  };
   PluginError(Code code, const std::string& message) : std::runtime_error(message), code_(code) {}
   Code code() const { return code_; }
 
@@ -52,8 +66,9 @@ class PluginLoader {
 
   /// Opens `path`, checks the entry symbol and the ABI version and registers the plugin's
   /// modules into `registry` (all or none). Loading the same file into the same registry again
-  /// does nothing. Throws PluginError.
-  void load(const std::string& path, Registry& registry);
+  /// does nothing. Throws PluginError. `listed_at` (e.g. "table.yaml:5:11") goes into the crash
+  /// handler's line if the entry point crashes.
+  void load(const std::string& path, Registry& registry, const std::string& listed_at = {});
   /// Canonical paths of the libraries opened, in load order.
   std::vector<std::string> loaded() const;
 

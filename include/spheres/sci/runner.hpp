@@ -10,6 +10,10 @@
 // a command must write target and error, a controller the control array, a mixer the on-times,
 // and no module may change what its kind may not write (compared against a snapshot, so a module
 // that bypasses its context is caught too).
+//
+// A module that throws (anything) in its reset or step ends the maneuver with a ModuleError
+// (plugin_boundary.hpp) naming the module, its plugin and its table location; while a plugin
+// module's code runs, the crash handler knows which one it is.
 #pragma once
 
 #include <array>
@@ -73,11 +77,12 @@ class Maneuver {
   const std::string& module_name(std::size_t i) const { return slots_[i].name; }
   ModuleKind module_kind(std::size_t i) const { return slots_[i].kind; }
 
-  /// Resets every module; the next step is the maneuver's first.
+  /// Resets every module; the next step is the maneuver's first. Throws ModuleError.
   void reset();
   /// Runs the sequence once. Clears the per-step outputs first (control, on-times, flag, next
   /// maneuver, frequency request, outbox); target and error persist within the maneuver and
-  /// start as the estimate (zero velocity and rate) and zero error.
+  /// start as the estimate (zero velocity and rate) and zero error. Throws ModuleError when a
+  /// module throws.
   void step(const ControlInputs& in, ControlOutputs& out, ContractLog* log = nullptr);
 
  private:
@@ -86,8 +91,14 @@ class Maneuver {
     std::string name;
     ModuleKind kind = ModuleKind::Command;
     unsigned allowed = 0;
+    /// Formatted before flight: "module 'name' of plugin '/path.so'" (or "(built-in)") for a
+    /// ModuleError, and that "at table.yaml:12:17" for the crash handler (plugin modules).
+    std::string who;
+    std::string site;
+    config::Location where;  ///< the module's entry in the table (unknown for housekeeping)
+    bool from_plugin = false;
   };
-  void add(std::shared_ptr<const ModuleInfo> info, const ParamValues& params);
+  void add(std::shared_ptr<const ModuleInfo> info, const ParamValues& params, const config::Location& where);
   int test_ = 0;
   int number_ = 0;
   std::string name_;
@@ -99,7 +110,7 @@ class Maneuver {
 class ManeuverRunner {
  public:
   /// Instantiates every module of sphere `sphere_id`'s tests. Throws std::invalid_argument if
-  /// the plan has no such sphere.
+  /// the plan has no such sphere or was read without loading its plugins (unchecked modules).
   ManeuverRunner(const Plan& plan, int sphere_id);
 
   int sphere_id() const { return sphere_id_; }

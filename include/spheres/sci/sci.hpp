@@ -5,6 +5,8 @@
 #include "spheres/sci/params.hpp"
 #include "spheres/sci/plan.hpp"
 #include "spheres/sci/plugin.hpp"
+#include "spheres/sci/plugin_boundary.hpp"
+#include "spheres/sci/plugin_policy.hpp"
 #include "spheres/sci/registry.hpp"
 #include "spheres/sci/runner.hpp"
 #include "spheres/sci/types.hpp"

@@ -1,7 +1,8 @@
 # SCI plugins built with the project.
 #   mix_com/  — the example plugin: a centre-of-mass-aware, direction-preserving mixer (Section 2.3.3)
 #   testing/  — deliberately broken plugins for the loader tests (no entry symbol, ABI mismatch,
-#               failing registration); built only with the tests.
+#               failing registration, an entry point that throws, modules that throw or crash, a
+#               library constructor with a visible effect); built only with the tests.
 function(spheres_sci_plugin target)
   add_library(${target} MODULE ${ARGN})
   target_link_libraries(${target} PRIVATE spheres_gnc spheres_build_flags)
@@ -21,4 +22,10 @@ if(SPHERES_BUILD_TESTS)
   spheres_sci_plugin(spheres_test_plugin_abi testing/abi_mismatch.cpp)
   target_compile_definitions(spheres_test_plugin_abi PRIVATE SPHERES_SCI_ABI_VERSION=999)
   spheres_sci_plugin(spheres_test_plugin_failing testing/failing.cpp)
+  spheres_sci_plugin(spheres_test_plugin_throw_int testing/throwing_entry.cpp)
+  target_compile_definitions(spheres_test_plugin_throw_int PRIVATE SPHERES_TEST_THROW_STD=0)
+  spheres_sci_plugin(spheres_test_plugin_throw_std testing/throwing_entry.cpp)
+  target_compile_definitions(spheres_test_plugin_throw_std PRIVATE SPHERES_TEST_THROW_STD=1)
+  spheres_sci_plugin(spheres_test_plugin_misbehaving testing/misbehaving.cpp)
+  spheres_sci_plugin(spheres_test_plugin_constructor testing/constructor_marker.cpp)
 endif()
