@@ -80,6 +80,7 @@ vehicle: flight
 plugins: [${prefix}/lib/spheres/plugins/libspheres_mix_com.so]
 spheres:
   - id: 1
+    true_initial_state: {position: [1.0, 1.0, 1.0]}
     tests:
       - test: 1
         maneuvers:

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cerrno>
 #include <exception>
+#include <mutex>
 
 namespace spheres::sci {
 namespace {
@@ -19,7 +20,7 @@ thread_local const char* t_running_site __attribute__((tls_model("initial-exec")
 
 constexpr int kFatalSignals[] = {SIGSEGV, SIGBUS, SIGFPE, SIGILL};
 
-// The dispositions the handler replaced, filled once before it is installed.
+// The dispositions the handler replaced, saved when it is installed.
 struct sigaction g_previous[4];
 
 const char* signal_name(int sig) {
@@ -32,27 +33,36 @@ const char* signal_name(int sig) {
   }
 }
 
-// write(2) until done; async-signal-safe (no strlen, no stdio).
-void write_text(const char* s) {
-  std::size_t n = 0;
-  while (s[n] != '\0') ++n;
-  while (n > 0) {
-    const ssize_t w = ::write(STDERR_FILENO, s, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return;
-    s += w;
-    n -= static_cast<std::size_t>(w);
+// The handler's line, built on its stack: async-signal-safe (no strlen, no stdio, no heap), and
+// written with one write(2) so that other threads' output cannot split it.
+struct Line {
+  char text[2048];
+  std::size_t size = 0;
+  void add(const char* s) {
+    for (; *s != '\0' && size + 1 < sizeof text; ++s) text[size++] = *s;  // keeps room for '\n'
   }
-}
+  void write_out() {
+    text[size++] = '\n';
+    const char* p = text;
+    while (size > 0) {
+      const ssize_t w = ::write(STDERR_FILENO, p, size);
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) return;
+      p += w;
+      size -= static_cast<std::size_t>(w);
+    }
+  }
+};
 
 extern "C" void on_fatal_signal(int sig, siginfo_t* info, void*) {
   const int saved_errno = errno;
   if (const char* site = t_running_site) {
-    write_text("fatal: ");
-    write_text(signal_name(sig));
-    write_text(" in plugin code: ");
-    write_text(site);
-    write_text("\n");
+    Line line;
+    line.add("fatal: ");
+    line.add(signal_name(sig));
+    line.add(" in plugin code: ");
+    line.add(site);
+    line.write_out();
   }
   // Hand the signal on to what was there before (by default: die of it, with a core).
   for (std::size_t i = 0; i < 4; ++i)
@@ -63,15 +73,7 @@ extern "C" void on_fatal_signal(int sig, siginfo_t* info, void*) {
   if (info == nullptr || info->si_code <= 0) raise(sig);
 }
 
-bool install_once() {
-  struct sigaction sa {};
-  sa.sa_sigaction = on_fatal_signal;
-  sa.sa_flags = SA_SIGINFO;
-  sigemptyset(&sa.sa_mask);
-  for (std::size_t i = 0; i < 4; ++i) sigaction(kFatalSignals[i], nullptr, &g_previous[i]);
-  for (std::size_t i = 0; i < 4; ++i) sigaction(kFatalSignals[i], &sa, nullptr);
-  return true;
-}
+std::mutex g_install_mutex;  // loads happen at start-up; this only orders concurrent ones
 
 }  // namespace
 
@@ -86,8 +88,21 @@ std::string current_exception_text() {
 }
 
 void install_plugin_crash_handler() {
-  static const bool installed = install_once();  // thread-safe, once per process
-  (void)installed;
+  // Per signal: install unless ours is already there. Someone may have replaced it since (a test
+  // framework restores its predecessors after each test), so this is checked on every call.
+  const std::lock_guard<std::mutex> lock(g_install_mutex);
+  struct sigaction sa {};
+  sa.sa_sigaction = on_fatal_signal;
+  sa.sa_flags = SA_SIGINFO;
+  sigemptyset(&sa.sa_mask);
+  for (std::size_t i = 0; i < 4; ++i) {
+    struct sigaction current {};
+    sigaction(kFatalSignals[i], nullptr, &current);
+    const bool ours = (current.sa_flags & SA_SIGINFO) && current.sa_sigaction == on_fatal_signal;
+    if (ours) continue;
+    g_previous[i] = current;
+    sigaction(kFatalSignals[i], &sa, nullptr);
+  }
 }
 
 PluginCallScope::PluginCallScope(const char* site) noexcept : previous_(t_running_site) {

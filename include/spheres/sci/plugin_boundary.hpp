@@ -32,9 +32,10 @@ class ModuleError : public std::runtime_error {
 /// std::exception, else a sentence saying it was of another type.
 std::string current_exception_text();
 
-/// Installs the process-wide crash handler for SIGSEGV, SIGBUS, SIGFPE and SIGILL (once; later
-/// calls do nothing). The PluginLoader calls it before it opens the first plugin. Outside plugin
-/// code the handler passes the signal straight on to the disposition it replaced.
+/// Installs the process-wide crash handler for SIGSEGV, SIGBUS, SIGFPE and SIGILL where it is not
+/// installed already (it may have been replaced since the last call). The PluginLoader calls it
+/// before it opens a plugin. Outside plugin code the handler passes the signal straight on to the
+/// disposition it replaced.
 void install_plugin_crash_handler();
 
 /// Marks the calling thread as running the plugin code `site` describes until destruction (the
