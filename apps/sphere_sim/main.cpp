@@ -1,9 +1,11 @@
 // sphere_sim: command-line front end of the spheres simulation.
 //   sphere_sim inspect vehicle <flight|prototype|PATH> [--thrust N] [--com X Y Z] [--json]
 //   sphere_sim bench plant [--spheres N] [--seconds S] [--json]
+//   sphere_sim validate FILE [--load-plugins]
 //   sphere_sim run FILE [--out DIR] [--seed N] [--realtime] [--record DIR] [--quiet]
 // Exit codes: 0 success, 1 a run did not finish, 2 bad input or a bad environment (one line
-// "error: ..." naming file, line and key where there is one), 128 + signal when interrupted.
+// "error: ..." naming file, line and key where there is one; also a module that threw in flight,
+// sci::ModuleError, reported by run.cpp from the summary), 128 + signal when interrupted.
 #include <cstdio>
 #include <exception>
 
