@@ -3,6 +3,8 @@
 #   cmake/spheres.sh main    install missing Debian packages, build, fly example 2 and plot it
 #   cmake/spheres.sh test    install missing Debian packages, build, run every test (CTest)
 #   cmake/spheres.sh asan    the same suite built with AddressSanitizer + UBSan (build-asan/)
+#   cmake/spheres.sh fuzz [SECONDS]  build the libFuzzer targets (build-fuzz/) and run each for
+#                            SECONDS (default 60), two at a time (tests/fuzz/README.md)
 #   cmake/spheres.sh deps    only install missing packages
 # Package installation is idempotent and silent when nothing is missing.
 set -euo pipefail
@@ -20,6 +22,10 @@ PACKAGES=(
   python3 python3-matplotlib
   iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
   stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates, issue 12)
+  # cmake/spheres.sh fuzz (tests/fuzz): clang 14 and its compiler-rt runtimes. libFuzzer and the
+  # clang sanitizer runtimes are in libclang-rt-14-dev, which clang only recommends (not installed
+  # with --no-install-recommends below).
+  clang libclang-rt-14-dev
 )
 
 install_deps() {
@@ -53,6 +59,81 @@ run_tests() {  # run_tests DIR [ctest args...]
   ctest --test-dir "$dir" --output-on-failure -j "$JOBS" "$@"
 }
 
+# ---- fuzzing (tests/fuzz/README.md) ----------------------------------------------------------
+FUZZ_TARGETS=(fuzz_table fuzz_vehicle fuzz_testbed fuzz_expression fuzz_radio fuzz_dds_samples fuzz_rawlog)
+
+fuzz_one() {  # fuzz_one TARGET SECONDS: one libFuzzer run on a scratch copy of the target's corpus
+  local target="$1" seconds="$2" name="${1#fuzz_}"
+  local dir="$ROOT/build-fuzz/fuzz-run/$name"
+  rm -rf "$dir"
+  mkdir -p "$dir/corpus" "$dir/artifacts"
+  cp "$ROOT/tests/fuzz/corpus/$name/"* "$dir/corpus/"  # the repo's corpus is never written
+  local dict=()
+  case "$name" in table|vehicle|testbed) dict=("-dict=$ROOT/tests/fuzz/yaml.dict") ;; esac
+  local rc=0
+  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    "$ROOT/build-fuzz/tests/fuzz/$target" "${dict[@]}" -max_total_time="$seconds" -timeout=10 \
+    -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$dir/artifacts/" "$dir/corpus" \
+    >"$dir/log" 2>&1 || rc=$?
+  echo "$rc" >"$dir/rc"
+}
+
+fuzz_stat() {  # fuzz_stat LOG NAME: a libFuzzer -print_final_stats figure
+  sed -n "s/^stat::$2: *//p" "$1" | tail -n 1
+}
+
+run_fuzz() {  # run_fuzz SECONDS
+  local seconds="$1"
+  if ! [[ "$seconds" =~ ^[1-9][0-9]*$ ]]; then
+    echo "usage: cmake/spheres.sh fuzz [SECONDS]  (a whole number of seconds per target)" >&2
+    exit 2
+  fi
+  local start=$SECONDS
+  # Only the fuzz targets and the libraries they link (target `fuzz`), with the -O1 -g1 of asan.
+  CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHERES_FUZZ=ON \
+    -DSPHERES_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" >/dev/null
+  cmake --build build-fuzz -j "$JOBS" --target fuzz
+  local built=$SECONDS
+  echo "spheres: fuzzing ${#FUZZ_TARGETS[@]} targets for ${seconds} s each, two at a time"
+  local running=0
+  for t in "${FUZZ_TARGETS[@]}"; do
+    if [ "$running" -ge 2 ]; then
+      wait -n
+      running=$((running - 1))
+    fi
+    fuzz_one "$t" "$seconds" &
+    running=$((running + 1))
+  done
+  wait
+  local failed=0 findings="$ROOT/build-fuzz/findings"
+  mkdir -p "$findings"
+  printf '%-18s %12s %8s %15s  %s\n' target executions exec/s corpus findings
+  for t in "${FUZZ_TARGETS[@]}"; do
+    local name="${t#fuzz_}" dir="$ROOT/build-fuzz/fuzz-run/${t#fuzz_}"
+    local rc seeds corpus found=()
+    rc="$(cat "$dir/rc")"
+    seeds="$(find "$ROOT/tests/fuzz/corpus/$name" -type f | wc -l)"
+    corpus="$(find "$dir/corpus" -type f | wc -l)"
+    for f in "$dir/artifacts/"*; do
+      [ -e "$f" ] || continue
+      cp "$f" "$findings/$t-$(basename "$f")"  # crash-*, leak-*, timeout-*, oom-*, slow-unit-*
+      found+=("$(basename "$f")")
+    done
+    local what="none"
+    if [ "$rc" != 0 ] || [ ${#found[@]} -gt 0 ]; then
+      failed=1
+      what="exit $rc ${found[*]:-} (log: build-fuzz/fuzz-run/$name/log)"
+    fi
+    printf '%-18s %12s %8s %15s  %s\n' "$t" "$(fuzz_stat "$dir/log" number_of_executed_units)" \
+      "$(fuzz_stat "$dir/log" average_exec_per_sec)" "$seeds -> $corpus" "$what"
+  done
+  echo "spheres: fuzz stage $((SECONDS - start)) s (build $((built - start)) s)"
+  if [ "$failed" -ne 0 ]; then
+    echo "spheres: fuzzing found problems; inputs kept in build-fuzz/findings/ (reproduce: build-fuzz/tests/fuzz/TARGET FILE)" >&2
+    exit 1
+  fi
+}
+
 case "${1:-}" in
   deps) install_deps ;;
   main)
@@ -84,8 +165,12 @@ case "${1:-}" in
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       run_tests build-asan -E "realtime flies example 1" -LE stress
     ;;
+  fuzz)
+    install_deps
+    run_fuzz "${2:-60}"
+    ;;
   *)
-    echo "usage: cmake/spheres.sh main|test|stress|asan|deps" >&2
+    echo "usage: cmake/spheres.sh main|test|stress|asan|fuzz [SECONDS]|deps" >&2
     exit 2
     ;;
 esac

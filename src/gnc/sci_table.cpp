@@ -310,6 +310,12 @@ class TableLoader {
           rep.fail("missing required key 'values' (or 'count')");
         }
         const Node body = item.at("maneuvers");
+        // An empty body would expand to nothing however often it is repeated, so nested repeats
+        // of one (200^4 expansions for four levels) ran for hours without a maneuver to stop them
+        // at kMaxManeuvers (found by tests/fuzz/fuzz_table). With every body non-empty, each
+        // expansion adds a maneuver and the limit below bounds the work.
+        if (body.is_sequence() && body.size() == 0)
+          body.fail("a repeat block needs at least one maneuver (an empty list repeats nothing)");
         for (double v : values) {
           Bindings inner = b;
           inner.emplace_back(name, v);

@@ -43,6 +43,7 @@
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 
 #include "spheres/hil/spheres_hilPubSubTypes.h"  // generated
+#include "spheres/hil/type_support.hpp"
 
 #if defined(__SANITIZE_ADDRESS__)
 // Under AddressSanitizer (SPHERES_SANITIZE): Debian's libfastrtps 2.9.1 itself allocates its
@@ -148,17 +149,9 @@ void append_external(std::vector<Locator>& out, const eprosima::fastdds::rtps::E
       for (const auto& l : by_cost.second) out.push_back(l);
 }
 
-// Every wire type, registered on each participant.
+// Every wire type, registered on each participant (checked deserialize: type_support.hpp).
 void register_types(dds::DomainParticipant* p) {
-  const dds::TypeSupport types[] = {
-      dds::TypeSupport(new wire::ImuSamplePubSubType()),  dds::TypeSupport(new wire::IrEventPubSubType()),
-      dds::TypeSupport(new wire::TofFramePubSubType()),   dds::TypeSupport(new wire::RadioPacketPubSubType()),
-      dds::TypeSupport(new wire::ValveCommandPubSubType()), dds::TypeSupport(new wire::IrFlashRequestPubSubType()),
-      dds::TypeSupport(new wire::HeartbeatPubSubType()),  dds::TypeSupport(new wire::StatusPubSubType()),
-      dds::TypeSupport(new wire::TelemetryPubSubType()),  dds::TypeSupport(new wire::TruthPubSubType()),
-      dds::TypeSupport(new wire::GrantPubSubType()),      dds::TypeSupport(new wire::ReportPubSubType()),
-      dds::TypeSupport(new wire::SummaryPubSubType()),
-  };
+  const std::vector<dds::TypeSupport> types = wire_type_supports();
   for (const auto& t : types)
     if (t.register_type(p) != ReturnCode::RETCODE_OK)
       throw std::runtime_error("spheres::hil: cannot register DDS type " + t.get_type_name());
