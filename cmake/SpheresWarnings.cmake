@@ -22,7 +22,9 @@ if(SPHERES_FUZZ)
   # Global for the same reason: every library a fuzz target links carries the coverage
   # instrumentation (fuzzer-no-link) and the sanitizers; only the fuzz targets themselves link
   # libFuzzer's main (-fsanitize=fuzzer, tests/fuzz/CMakeLists.txt). UBSan must not recover: a
-  # report has to stop the run so that libFuzzer keeps the input.
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  # report has to stop the run so that libFuzzer keeps the input. _GLIBCXX_ASSERTIONS: libstdc++'s
+  # bounds checks (operator[] of vector, string, array) report what ASan cannot see inside an object.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+                      -D_GLIBCXX_ASSERTIONS)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -89,9 +89,10 @@ run_fuzz() {  # run_fuzz SECONDS
     exit 2
   fi
   local start=$SECONDS
-  # Only the fuzz targets and the libraries they link (target `fuzz`), with the -O1 -g1 of asan.
+  # Only the fuzz targets and the libraries they link (target `fuzz`), at asan's -O1 -g1 but
+  # without NDEBUG: a failed Eigen or libstdc++ assertion is a finding too.
   CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHERES_FUZZ=ON \
-    -DSPHERES_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" >/dev/null
+    -DSPHERES_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1" >/dev/null
   cmake --build build-fuzz -j "$JOBS" --target fuzz
   local built=$SECONDS
   echo "spheres: fuzzing ${#FUZZ_TARGETS[@]} targets for ${seconds} s each, two at a time"
