@@ -310,10 +310,11 @@ class TableLoader {
           rep.fail("missing required key 'values' (or 'count')");
         }
         const Node body = item.at("maneuvers");
-        // An empty body would expand to nothing however often it is repeated, so nested repeats
-        // of one (200^4 expansions for four levels) ran for hours without a maneuver to stop them
-        // at kMaxManeuvers (found by tests/fuzz/fuzz_table). With every body non-empty, each
-        // expansion adds a maneuver and the limit below bounds the work.
+        // An empty body expands to nothing however often it is repeated, so nested repeats of one
+        // (200^4 expansions for four levels) ran for hours without a maneuver to stop them at
+        // kMaxManeuvers (seen while writing tests/fuzz/fuzz_table, which times out on such a
+        // table). With every body non-empty, each expansion adds a maneuver and the limit below
+        // bounds the work.
         if (body.is_sequence() && body.size() == 0)
           body.fail("a repeat block needs at least one maneuver (an empty list repeats nothing)");
         for (double v : values) {
@@ -697,9 +698,11 @@ std::string check_param(const ParamDecl& d, const std::vector<double>& x) {
 }
 
 ParamValues make_params(const ModuleInfo& info, const std::vector<std::pair<std::string, std::vector<double>>>& given) {
-  for (const auto& [name, x] : given)
+  for (const auto& entry : given) {
+    const std::string& name = entry.first;  // not a structured binding: C++17 lambdas cannot capture one
     if (std::none_of(info.params.begin(), info.params.end(), [&](const ParamDecl& d) { return d.name == name; }))
       throw std::invalid_argument(info.name + ": unknown parameter '" + name + "'");
+  }
   std::vector<ParamValue> values;
   for (const ParamDecl& d : info.params) {
     ParamValue v;

@@ -1,6 +1,7 @@
 // Repeat expansion stays bounded: a repeat block with an empty maneuver list is an error, so that
 // nested repeats cannot multiply into work that adds no maneuver (and so never reaches the
-// 200-maneuver limit). Regression for a hang found by tests/fuzz/fuzz_table.
+// 200-maneuver limit). Regression for a hang of the table loader (tests/fuzz/fuzz_table times out
+// on the nested table below without the check).
 #include <chrono>
 #include <string>
 

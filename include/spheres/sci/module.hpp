@@ -153,13 +153,13 @@ class Context : public ContextBase {
   /// Force in the global frame (FORCE_X..Z of Table B.2) [N].
   void set_force(const Vec3& f) {
     static_assert(Allowed & kWriteControl, "only controller and multi-type modules write the control array (4.3.3)");
-    out().control.head<3>() = f;
+    out().control.template head<3>() = f;  // `template`: out() depends on the context type
     mark(kWriteControl);
   }
   /// Torque in the body frame (TORQUE_X..Z) [N m].
   void set_torque(const Vec3& m) {
     static_assert(Allowed & kWriteControl, "only controller and multi-type modules write the control array (4.3.3)");
-    out().control.tail<3>() = m;
+    out().control.template tail<3>() = m;
     mark(kWriteControl);
   }
   void set_control(const Vec6& c) {
