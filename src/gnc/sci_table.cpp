@@ -719,9 +719,11 @@ std::string check_param(const ParamDecl& d, const std::vector<double>& x) {
 }
 
 ParamValues make_params(const ModuleInfo& info, const std::vector<std::pair<std::string, std::vector<double>>>& given) {
-  for (const auto& [name, x] : given)
+  for (const auto& entry : given) {
+    const std::string& name = entry.first;  // not a structured binding: C++17 lambdas cannot capture one
     if (std::none_of(info.params.begin(), info.params.end(), [&](const ParamDecl& d) { return d.name == name; }))
       throw std::invalid_argument(info.name + ": unknown parameter '" + name + "'");
+  }
   std::vector<ParamValue> values;
   for (const ParamDecl& d : info.params) {
     ParamValue v;
