@@ -5,6 +5,8 @@
 #   cmake/spheres.sh asan    the same suite built with AddressSanitizer + UBSan (build-asan/)
 #   cmake/spheres.sh fuzz [SECONDS]  build the libFuzzer targets (build-fuzz/) and run each for
 #                            SECONDS (default 60), two at a time (tests/fuzz/README.md)
+#   cmake/spheres.sh soak [HOURS]  three spheres for HOURS simulated hours (default 24): memory,
+#                            counters and telemetry size (tests/soak)
 #   cmake/spheres.sh deps    only install missing packages
 # Package installation is idempotent and silent when nothing is missing.
 set -euo pipefail
@@ -146,7 +148,7 @@ case "${1:-}" in
   test)
     install_deps
     build build
-    run_tests build -LE stress
+    run_tests build -LE 'stress|soak'
     ;;
   stress)
     # Timing gates under CPU, memory, I/O and network load (tests/stress), one at a time:
@@ -156,6 +158,12 @@ case "${1:-}" in
     sync  # the build's writeback would otherwise land in the first timing runs as an I/O load
     SPHERES_STRESS_SECONDS="${SPHERES_STRESS_SECONDS:-30}" ctest --test-dir build --output-on-failure -L stress
     ;;
+  soak)
+    # Three spheres for HOURS simulated hours (default 24) in lockstep (tests/soak).
+    install_deps
+    build build
+    SPHERES_SOAK_HOURS="${2:-24}" ctest --test-dir build --output-on-failure -L soak
+    ;;
   asan)
     install_deps
     # -O1 -g1 (line tables: the sanitizers' stack traces keep file:line) halves the compile time of
@@ -164,7 +172,7 @@ case "${1:-}" in
     # The 31 s real-time HIL flight runs in the normal suite only: under the sanitizers it shows
     # nothing the other HIL process tests do not, and CI must stay under 20 minutes.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      run_tests build-asan -E "realtime flies example 1" -LE stress
+      run_tests build-asan -E "realtime flies example 1" -LE 'stress|soak'
     ;;
   fuzz)
     install_deps

@@ -3,7 +3,11 @@
 #include <csignal>
 #include <stdexcept>
 
+#include <fmt/core.h>
+
 #include "finite_options.hpp"
+#include "spheres/config/yaml_node.hpp"
+#include "spheres/util/run_directory.hpp"
 
 namespace spheres::hilnode {
 namespace {
@@ -87,5 +91,26 @@ const std::atomic<bool>& install_stop_signals() {
 }
 
 int stop_signal() { return stop_number().load(); }
+
+int bad_environment(const std::string& program, const std::string& message) {
+  fmt::print(stderr, "error: {}: {}\n", config::one_line(program), config::one_line(message));
+  return kExitBadInput;
+}
+
+int guarded_main(const char* program, const std::function<int()>& body) {
+  int rc = kExitBadInput;
+  try {
+    return body();
+  } catch (const config::ConfigError& e) {  // already "file:line:column: key: message", escaped
+    fmt::print(stderr, "error: {}\n", e.what());
+  } catch (const util::RunDirectoryError& e) {  // names its option: "--out DIR: ..."
+    fmt::print(stderr, "error: {}\n", config::one_line(e.what()));
+  } catch (const std::exception& e) {
+    rc = bad_environment(program, e.what());
+  } catch (...) {
+    rc = bad_environment(program, "stopped by an exception that is not a std::exception");
+  }
+  return stop_signal() != 0 ? 128 + stop_signal() : rc;
+}
 
 }  // namespace spheres::hilnode

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,5 +43,16 @@ std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv);
 const std::atomic<bool>& install_stop_signals();
 /// The signal that set the flag (0: none).
 int stop_signal();
+
+/// The exit codes of every spheres program (README, "Exit codes").
+inline constexpr int kExitCompleted = 0;
+inline constexpr int kExitNotFinished = 1;  ///< a test did not finish (or a peer vanished mid-run)
+inline constexpr int kExitBadInput = 2;     ///< bad input or a bad environment; nothing half-ran
+
+/// Runs a node's body under that contract: whatever it throws ends as one escaped line
+/// "error: ..." and exit 2 (128 + N once signal N asked it to stop).
+int guarded_main(const char* program, const std::function<int()>& body);
+/// Prints "error: PROGRAM: message" (escaped, one line) and returns kExitBadInput.
+int bad_environment(const std::string& program, const std::string& message);
 
 }  // namespace spheres::hilnode

@@ -19,6 +19,7 @@
 #include "spheres/executive/sci_program.hpp"
 #include "spheres/plant/plant.hpp"
 #include "spheres/sci/plan.hpp"
+#include "spheres/sci/plan_checks.hpp"
 #include "spheres/sci/plugin.hpp"
 #include "spheres/sci/registry.hpp"
 #include "spheres/util/output_file.hpp"
@@ -193,6 +194,7 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
   const sci::Plan& plan = m.flight->plan();
   const RunLimits limits = read_run_limits(root);
   m.duration_limit = options.duration_limit.value_or(limits.duration_limit);
+  sci::check_ground_script(plan, m.duration_limit);  // a script that begins no test would fly nothing
   m.target_tolerance = limits.target_tolerance;
   if (options.seed) m.scenario.seed = *options.seed;
   if (options.filter) m.flight->pads().filter = *options.filter;
@@ -391,6 +393,12 @@ SimSummary Simulation::run() {
     s.estimation_error_max_m = st.est_err_max;
     s.reacquisitions = r.reacquisitions;
     s.gyro_saturated_samples = r.gyro_saturated_samples;
+    s.fault_residual_peak = r.fault_residual_peak;
+    if (r.thruster_fault.thruster != 0) {
+      s.thruster_fault = r.thruster_fault.thruster;
+      s.thruster_fault_kind = exec::thruster_fault_name(r.thruster_fault.kind);
+      s.thruster_fault_at_s = static_cast<double>(r.thruster_fault.detected_us) * 1e-6;
+    }
     s.velocity_nulled = r.velocity_nulled;
     s.telemetry_dropped = r.telemetry_dropped;
     s.valves = valve_figures(m.plant->valve_timing(s.id));
@@ -487,6 +495,9 @@ void judge(SimSummary& out) {
       out.failures.push_back(who + "estimator diverged (|estimate - truth| > 0.1 m for more than 5 s; worst " +
                              fmt_m(s.estimation_error_max_m) + ")");
     if (s.left_volume) out.failures.push_back(who + "left the test volume (true position)");
+    if (s.thruster_fault != 0)
+      out.failures.push_back(who + "thruster " + std::to_string(s.thruster_fault) + " " + s.thruster_fault_kind +
+                             " (detected at t = " + fmt_s(s.thruster_fault_at_s) + "): the test was aborted");
     if (s.tank_empty_at_s >= 0.0 && s.tests_completed < s.tests_expected)
       out.failures.push_back(who + "ran out of propellant at t = " + fmt_s(s.tank_empty_at_s));
     if (s.tests_expected > 0 && s.tests_completed > 0 && s.final_position_error_m > out.target_tolerance)
@@ -573,6 +584,11 @@ nlohmann::json to_json(const SimSummary& s) {
                             {"estimation_error_max_m", x.estimation_error_max_m},
                             {"reacquisitions", x.reacquisitions},
                             {"gyro_saturated_samples", x.gyro_saturated_samples},
+                            {"thruster_fault", x.thruster_fault == 0 ? nlohmann::json()
+                                                                    : nlohmann::json{{"thruster", x.thruster_fault},
+                                                                                     {"kind", x.thruster_fault_kind},
+                                                                                     {"detected_at_s", x.thruster_fault_at_s}}},
+                            {"fault_residual_peak", x.fault_residual_peak},
                             {"velocity_nulled", x.velocity_nulled},
                             {"telemetry_dropped", x.telemetry_dropped},
                             {"timing", t},

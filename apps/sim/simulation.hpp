@@ -100,6 +100,11 @@ struct SphereSummary {
   double estimation_error_max_m = 0.0;  ///< worst |estimate − truth| once powered (100 ms samples)
   std::uint64_t reacquisitions = 0;     ///< PADS restarts from its memoryless fix
   std::uint64_t gyro_saturated_samples = 0;  ///< IMU samples PADS saw with a gyro at its range
+  /// The thruster fault the executive detected (it aborted the test): 0 none.
+  int thruster_fault = 0;
+  std::string thruster_fault_kind;     ///< "stuck open" | "stuck closed"
+  double thruster_fault_at_s = -1.0;   ///< onboard time of the detection
+  double fault_residual_peak = 0.0;    ///< the detector's largest match, in thrusters (threshold 0.5)
   bool velocity_nulled = false;
   std::uint64_t telemetry_dropped = 0;
   std::vector<TaskTiming> timing;

@@ -14,6 +14,8 @@
 #include <iostream>
 
 #include "ground_link.hpp"
+#include "simulation.hpp"
+#include "spheres/sci/plan_checks.hpp"
 #include "panel.hpp"
 #include "node_options.hpp"
 #include "spheres/config/yaml_node.hpp"
@@ -36,7 +38,7 @@ int main(int argc, char** argv) {
   hilnode::add_wire_options(app, wires);
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
-  try {
+  return hilnode::guarded_main("sphere_ctl", [&] {
     if (script.empty()) {
       hil::Participant participant(wires.participant("sphere_ctl panel"));
       const int rc = hilnode::run_panel(participant, std::cin, stop, wait_peers);
@@ -44,13 +46,13 @@ int main(int argc, char** argv) {
     }
     const config::Node root = config::Node::load_file(script);
     exec::FlightSoftware flight(root);
+    sci::check_ground_script(flight.plan(), sim::read_run_limits(root).duration_limit);  // as sphere_sim run checks it
     hil::Participant participant(wires.participant("sphere_ctl"));
     hilnode::GroundLink link(participant, realtime);
     link.set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
     exec::GroundStation station(exec::ground_schedule(flight.plan()), link, flight.plan().participants());
     if (!link.wait_plant(std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0)))) {
-      fmt::print(stderr, "sphere_ctl: no sphere_plant on domain {} within {} s\n", wires.domain, wait_peers);
-      return 1;
+      return hilnode::bad_environment("sphere_ctl", fmt::format("no sphere_plant on domain {} within {} s", wires.domain, wait_peers));
     }
     std::string error;
     if (!(realtime ? link.play_realtime(station, stop, error) : link.play(station, stop, error))) {
@@ -60,11 +62,5 @@ int main(int argc, char** argv) {
     }
     link.wait_plant_gone(std::chrono::seconds(10));
     return 0;
-  } catch (const config::ConfigError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "sphere_ctl: error: {}\n", e.what());
-    return 1;
-  }
+  });
 }

@@ -177,14 +177,14 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   StatusPublisher status(participant, sphere, vehicle, expected, flight.plan().participants());
   const bool ok_link = link.wait_plant(peers);
   if (!ok_link || !telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
-    fmt::print(stderr, "sphere_exec {}: no sphere_plant (with its recorder) within {} s\n", sphere, peers.count() / 1000);
-    return 1;
+    return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
+                                    fmt::format("no sphere_plant (with its recorder) within {} s", peers.count() / 1000));
   }
   const std::int64_t epoch = link.wait_start(stop, peers);
   if (epoch == 0) {
     if (stop.load()) return 128 + hilnode::stop_signal();
-    fmt::print(stderr, "sphere_exec {}: the plant did not start the run within {} s\n", sphere, peers.count() / 1000);
-    return 1;
+    return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
+                                    fmt::format("the plant did not start the run within {} s", peers.count() / 1000));
   }
   exec::Wakeup wakeup;
   vehicle.set_pads_wakeup(&wakeup);
@@ -260,14 +260,14 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   hilnode::HeartbeatThread heartbeat(participant, sphere);
 
   if (!link.wait_plant(peers)) {
-    fmt::print(stderr, "sphere_exec {}: no sphere_plant on domain {} within {} s\n", sphere, wires.domain, wait_peers);
-    return 1;
+    return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
+                                    fmt::format("no sphere_plant on domain {} within {} s", wires.domain, wait_peers));
   }
   // The plant records the telemetry: wait for its reader too, so the first rows are not lost.
   if (!telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
-    fmt::print(stderr, "sphere_exec {}: the plant's recorder did not appear within {} s (telemetry {}, summary {})\n",
-               sphere, wait_peers, telemetry.writer().matched(), summary.writer().matched());
-    return 1;
+    return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
+                                    fmt::format("the plant's recorder did not appear within {} s (telemetry {}, summary {})",
+                                                wait_peers, telemetry.writer().matched(), summary.writer().matched()));
   }
   auto done = [&] {
     const exec::VehicleStatus s = vehicle.status();
@@ -327,13 +327,6 @@ int main(int argc, char** argv) {
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*air_opt) rec.air_temperature_c = air_temperature;
   if (*seed_opt) rec.seed = static_cast<std::uint64_t>(seed);
-  try {
-    return run(table, sphere, wires, wait_peers, node_timeout, realtime, rec);
-  } catch (const config::ConfigError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "sphere_exec {}: error: {}\n", sphere, e.what());
-    return 1;
-  }
+  const std::string name = "sphere_exec " + std::to_string(sphere);
+  return hilnode::guarded_main(name.c_str(), [&] { return run(table, sphere, wires, wait_peers, node_timeout, realtime, rec); });
 }

@@ -138,7 +138,7 @@ int run(RunOptions o) {
   std::ifstream in(o.out_dir + "/summary.json");
   if (!in) {
     fmt::print(stderr, "sphere_hil: the run failed ({}); no summary.json\n", failure.empty() ? "unknown" : failure);
-    return 1;
+    return failed_child == hilnode::kExitBadInput ? hilnode::kExitBadInput : hilnode::kExitNotFinished;
   }
   const nlohmann::json j = nlohmann::json::parse(in);
   print_summary(j);
@@ -175,13 +175,5 @@ int main(int argc, char** argv) {
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) o.seed = seed;
   if (*timeout_opt) o.node_timeout = node_timeout;
-  try {
-    return run(o);
-  } catch (const config::ConfigError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "sphere_hil: error: {}\n", e.what());
-    return 1;
-  }
+  return hilnode::guarded_main("sphere_hil", [&] { return run(o); });
 }

@@ -16,8 +16,6 @@
 #include "node_options.hpp"
 #include "plant_node.hpp"
 #include "shm_cleanup.hpp"
-#include "spheres/config/yaml_node.hpp"
-#include "spheres/util/run_directory.hpp"
 
 int main(int argc, char** argv) {
   using namespace spheres;
@@ -41,7 +39,7 @@ int main(int argc, char** argv) {
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) opt.seed = seed;
   opt.stop = &hilnode::install_stop_signals();
-  try {
+  return hilnode::guarded_main("sphere_plant", [&] {
     if (clean_shm) {  // what a run killed hard left (shm_cleanup.hpp); sphere_hil does it before it starts anyone
       const hilnode::ShmCleanup cleaned = hilnode::clean_stale_shm();
       if (!cleaned.removed.empty())
@@ -57,15 +55,5 @@ int main(int argc, char** argv) {
       fmt::print(stderr, "sphere_plant: raw log {}: {} truth records, {} dropped\n", r.path, r.written, r.dropped);
     if (hilnode::stop_signal() != 0) return 128 + hilnode::stop_signal();
     return s.exit_code;
-  } catch (const config::ConfigError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return 2;
-  } catch (const util::RunDirectoryError& e) {  // a bad --out: bad environment, nothing flew
-    fmt::print(stderr, "error: {}\n", config::one_line(e.what()));
-    return 2;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "sphere_plant: error: {}\n", config::one_line(e.what()));
-    if (hilnode::stop_signal() != 0) return 128 + hilnode::stop_signal();
-    return 1;
-  }
+  });
 }

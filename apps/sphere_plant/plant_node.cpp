@@ -495,6 +495,9 @@ sim::TaskTiming timing_of(const char* name, const hil::wire::TaskFigures& f) {
 
 sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions& opt) {
   const config::Node root = config::Node::load_file(opt.table);
+  // The whole table is checked here, the flight side too: a table its executives would refuse
+  // starts nothing (they would never join, and the plant would wait for them).
+  const exec::FlightSoftware flight(root);
   plant::PlantScenario scenario = plant::parse_plant_scenario(root);
   if (opt.seed) scenario.seed = *opt.seed;
   const sim::RunLimits limits = sim::read_run_limits(root);
@@ -504,7 +507,6 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
   // nominal side as the flight software reads it (FlightSoftware: vehicle, test bed, PADS).
   std::vector<std::unique_ptr<exec::TruthRecorder>> truth_logs;  // index = sphere index
   if (!opt.record_dir.empty()) {
-    const exec::FlightSoftware flight(root);
     std::filesystem::create_directories(opt.record_dir);
     const auto policy = opt.realtime ? exec::RecordPolicy::Realtime : exec::RecordPolicy::Lossless;
     for (const plant::SphereSetup& s : scenario.spheres)

@@ -20,6 +20,7 @@ void add_bench_plant_command(CLI::App& bench, Action& action);  // bench_plant.c
 void add_bench_pads_command(CLI::App& bench, Action& action);   // bench_pads.cpp
 void add_bench_calibration_command(CLI::App& bench, Action& action);  // bench_calibration.cpp
 void add_bench_jitter_command(CLI::App& bench, Action& action);  // bench_jitter.cpp
+void add_bench_soak_command(CLI::App& bench, Action& action);    // bench_soak.cpp
 void add_validate_command(CLI::App& app, Action& action);     // validate.cpp: check a maneuver table, print the plan
 void add_run_command(CLI::App& app, Action& action);          // run.cpp
 

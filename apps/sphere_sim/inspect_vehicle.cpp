@@ -146,7 +146,15 @@ void add_inspect_command(CLI::App& app, Action& action) {
         }
         opt->thrust = *thrust;
       }
-      if (*com_opt) opt->center_of_mass = Vec3((*com)[0], (*com)[1], (*com)[2]);
+      if (*com_opt) {
+        for (const double c : *com)
+          if (!(std::fabs(c) <= kCenterOfMassLimit)) {
+            fmt::print(stderr, "error: --com: {} is out of range [-{}, {}] m (the range of a vehicle file's center_of_mass)\n",
+                       c, kCenterOfMassLimit, kCenterOfMassLimit);
+            return kExitBadInput;
+          }
+        opt->center_of_mass = Vec3((*com)[0], (*com)[1], (*com)[2]);
+      }
       return inspect_vehicle(*opt);
     };
   });

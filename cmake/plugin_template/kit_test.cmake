@@ -41,6 +41,9 @@ name: kit-test
 testbed: iss
 vehicle: flight
 plugins: [build/libmy_spheres_plugin.so]
+ground:
+  - {at: 0.0, cmd: power_on}
+  - {at: 2.0, cmd: begin_test, test: 1}
 spheres:
   - id: 1
     true_initial_state: {position: [1.0, 1.0, 1.0]}
@@ -78,6 +81,9 @@ name: kit-installed-plugin
 testbed: iss
 vehicle: flight
 plugins: [${prefix}/lib/spheres/plugins/libspheres_mix_com.so]
+ground:
+  - {at: 0.0, cmd: power_on}
+  - {at: 2.0, cmd: begin_test, test: 1}
 spheres:
   - id: 1
     true_initial_state: {position: [1.0, 1.0, 1.0]}

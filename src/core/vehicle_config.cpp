@@ -16,11 +16,26 @@ using config::Range;
 
 constexpr double kGeomTol = 1e-6;  // [m] or unitless: tolerance of geometric consistency checks
 
+// Physical floors, about three orders of magnitude below a SPHERES vehicle's figures (3.6 kg,
+// 0.098 N per thruster, 0.17 kg of CO2, J ~ 0.02 kg m^2, a 0.873 rad/s gyro; reference Ch. 2):
+// below them a value is a unit slip, and the dynamics divide by mass, inertia and thrust, so a
+// zero or a denormal would fly as infinities.
+constexpr double kMinMass = 1e-3;              // [kg]
+constexpr double kMinThrust = 1e-4;            // [N]
+constexpr double kMinPropellant = 1e-4;        // [kg]
+constexpr double kMinSpecificImpulse = 1.0;    // [s]
+constexpr double kMinPrincipalInertia = 1e-6;  // [kg m^2]
+constexpr double kMinGyroRange = 1e-3;         // [rad/s]
+constexpr double kMinSampleRate = 1.0;         // [Hz]
+
 Mat3 read_inertia(const Node& n) {
   const Mat3 inertia = n.as_matrix(3, 3);
   if ((inertia - inertia.transpose()).cwiseAbs().maxCoeff() > 1e-12) n.fail("inertia matrix must be symmetric");
   const Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
   if (eig.eigenvalues().minCoeff() <= 0.0) n.fail("inertia matrix must be positive definite");
+  if (eig.eigenvalues().minCoeff() < kMinPrincipalInertia)
+    n.fail("the smallest principal moment of inertia is " + std::to_string(eig.eigenvalues().minCoeff()) +
+           " kg m^2, below " + std::to_string(kMinPrincipalInertia) + " (a unit slip?)");
   const Vec3 p = eig.eigenvalues();  // principal moments must satisfy the triangle inequality
   if (p[0] + p[1] < p[2] * (1.0 - 1e-9)) n.fail("principal moments violate the triangle inequality");
   return inertia;
@@ -47,7 +62,7 @@ void read_tank(const Node& n, VehicleModel& v) {
 
 void read_thrusters(const Node& n, VehicleModel& v) {
   n.expect_keys({"thrust", "solenoid_delay", "rise_time", "table", "pairs"});
-  v.thrust = n.at("thrust").as_double(Range{0.0, 10.0, false, true});
+  v.thrust = n.at("thrust").as_double(Range::closed(kMinThrust, 10.0));
   v.solenoid_delay = n.at("solenoid_delay").as_double(Range::closed(0.0, 0.05));
   v.rise_time = n.at("rise_time").as_double(Range::closed(0.0, 0.01));
 
@@ -146,8 +161,8 @@ void read_sensor_triad(const Node& n, std::array<InertialSensor, 3>& out) {
 
 void read_imu(const Node& n, VehicleModel& v) {
   n.expect_keys({"max_sample_rate", "gyro_range", "accelerometers", "gyros"});
-  v.imu.max_sample_rate = n.at("max_sample_rate").as_double(Range{0.0, 1000.0, false, true});
-  v.imu.gyro_range = n.at("gyro_range").as_double(Range{0.0, 50.0, false, true});
+  v.imu.max_sample_rate = n.at("max_sample_rate").as_double(Range::closed(kMinSampleRate, 1000.0));
+  v.imu.gyro_range = n.at("gyro_range").as_double(Range::closed(kMinGyroRange, 50.0));
   read_sensor_triad(n.at("accelerometers"), v.imu.accelerometers);
   read_sensor_triad(n.at("gyros"), v.imu.gyros);
 }
@@ -198,16 +213,16 @@ VehicleModel parse_vehicle(const Node& root) {
   v.source = root.file();
   v.name = root.at("name").as_string();
   v.geometry = root.at("geometry").as_enum({"flight", "prototype", "custom"});
-  v.mass = root.at("mass").as_double(Range{0.0, 100.0, false, true});
+  v.mass = root.at("mass").as_double(Range::closed(kMinMass, 100.0));
   v.inertia = read_inertia(root.at("inertia"));
-  v.center_of_mass = root.at("center_of_mass").as_vec3(Range::closed(-0.1, 0.1));
+  v.center_of_mass = root.at("center_of_mass").as_vec3(Range::closed(-kCenterOfMassLimit, kCenterOfMassLimit));
   v.shell_diameter = root.at("shell_diameter").as_double(Range{0.0, 2.0, false, true});
 
   const Node prop = root.at("propellant");
   prop.expect_keys({"initial_mass", "specific_impulse", "tank"});
-  v.propellant.initial_mass = prop.at("initial_mass").as_double(Range::non_negative());
+  v.propellant.initial_mass = prop.at("initial_mass").as_double(Range{kMinPropellant, 1e300, true, true});
   if (v.propellant.initial_mass >= v.mass) prop.at("initial_mass").fail("propellant must weigh less than the wet mass");
-  v.propellant.specific_impulse = prop.at("specific_impulse").as_double(Range{0.0, 1000.0, false, true});
+  v.propellant.specific_impulse = prop.at("specific_impulse").as_double(Range::closed(kMinSpecificImpulse, 1000.0));
   read_tank(prop.at("tank"), v);
   {  // the dry vehicle (full minus the propellant cylinder) must still be a rigid body
     const Mat3 dry = mass_properties(v, 0.0).inertia;

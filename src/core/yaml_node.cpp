@@ -174,6 +174,16 @@ void Node::expect_sequence() const {
 void Node::expect_scalar(const char* what) const {
   if (!node_.IsScalar()) fail(std::string("expected ") + what + ", got " + describe(node_));
 }
+// A number, an integer or a boolean is written plain: yaml-cpp converts "0.8" (quoted) like 0.8,
+// so without this a string would fly as a gain. A quoted scalar carries the non-specific tag "!",
+// an explicit !!str the string tag.
+void Node::expect_plain_scalar(const char* what) const {
+  expect_scalar(what);
+  const std::string& tag = node_.Tag();
+  const bool str_tag = tag.size() >= 4 && tag.compare(tag.size() - 4, 4, ":str") == 0;
+  if (tag == "!" || str_tag)
+    fail(std::string("expected ") + what + ", got the string " + describe(node_) + " (write it without quotes)");
+}
 
 std::optional<Node> Node::find(const std::string& key) const {
   expect_map();
@@ -239,7 +249,7 @@ std::vector<Node> Node::elements() const {
 }
 
 double Node::as_double(const Range& range) const {
-  expect_scalar("a number");
+  expect_plain_scalar("a number");
   double x = 0.0;
   try {
     x = node_.as<double>();
@@ -247,12 +257,14 @@ double Node::as_double(const Range& range) const {
     fail("expected a number, got " + describe(node_));
   }
   if (!std::isfinite(x)) fail("expected a finite number, got " + describe(node_));
+  // Below 2.2e-308 a double loses precision (and divisions by it overflow): never a physical value.
+  if (std::fpclassify(x) == FP_SUBNORMAL) fail("expected a number, got the denormal " + describe(node_));
   if (!range.contains(x)) fail("value " + format_number(x) + " is out of range " + range.str());
   return x;
 }
 
 int Node::as_int(int min, int max) const {
-  expect_scalar("an integer");
+  expect_plain_scalar("an integer");
   long long x = 0;
   try {
     x = node_.as<long long>();
@@ -266,7 +278,7 @@ int Node::as_int(int min, int max) const {
 }
 
 bool Node::as_bool() const {
-  expect_scalar("true or false");
+  expect_plain_scalar("true or false");
   try {
     return node_.as<bool>();
   } catch (const YAML::BadConversion&) {

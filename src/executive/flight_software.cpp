@@ -13,7 +13,22 @@ Testbed load_nominal_testbed(const config::Node& ref) {
   return parse_testbed(config::Node::load_file(config::resolve_reference(ref, "testbeds")));
 }
 
+sci::SphereWorld world_of(const Testbed& tb, const VehicleModel& v) {
+  return {tb.volume_min, tb.volume_max, 0.5 * v.shell_diameter, tb.gravity == GravityMode::Lab};
+}
+
 }  // namespace
+
+std::map<int, sci::SphereWorld> flight_worlds(const config::Node& table) {
+  const Testbed tb = load_nominal_testbed(table.at("testbed"));
+  const VehicleModel nominal = load_vehicle(config::resolve_reference(table.at("vehicle"), "vehicles"));
+  std::map<int, sci::SphereWorld> worlds;
+  for (const config::Node& s : table.at("spheres").elements()) {
+    const auto v = s.find("vehicle");
+    worlds[s.at("id").as_int(1, 3)] = world_of(tb, v ? load_vehicle(config::resolve_reference(*v, "vehicles")) : nominal);
+  }
+  return worlds;
+}
 
 FlightSoftware::FlightSoftware(const config::Node& table) {
   sci::register_builtin_modules(registry_);
@@ -26,6 +41,9 @@ FlightSoftware::FlightSoftware(const config::Node& table) {
     const auto v = s.find("vehicle");
     vehicles_.emplace(id, v ? load_vehicle(config::resolve_reference(*v, "vehicles")) : nominal);
   }
+  std::map<int, sci::SphereWorld> worlds;
+  for (const auto& [id, v] : vehicles_) worlds[id] = world_of(testbed_, v);
+  sci::check_plan(*plan_, worlds);
 }
 
 const sci::SpherePlan& FlightSoftware::sphere(int id) const {

@@ -1,6 +1,9 @@
 #include "spheres/executive/vehicle.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <optional>
 
 #include "spheres/executive/realtime_scheduler.hpp"
 #include "spheres/gnc/thruster_mixing.hpp"
@@ -10,6 +13,16 @@ namespace {
 
 constexpr std::int64_t kNextIrLeadMs = 20;  // tstampNextIR goes out this long before the flash
 constexpr double kAliveTimeout = 3.0;       // [s] a sphere not heard for this long is not alive
+
+FaultDetectorConfig fault_config(const Testbed& tb) {
+  FaultDetectorConfig c;
+  c.planar = tb.gravity == GravityMode::Lab;
+  if (c.planar) {
+    c.extra_mass = tb.table.carriage_mass;
+    c.extra_inertia_z = tb.table.carriage_inertia_z;
+  }
+  return c;
+}
 
 sci::SciMessage to_sci(const Message& m) {
   sci::SciMessage s;
@@ -35,7 +48,8 @@ Vehicle::Vehicle(const VehicleSetup& setup, hal::Hardware& hardware, ManeuverPro
     : setup_(setup),
       hw_(hardware),
       program_(program),
-      estimator_(estimation::make_estimator(setup.pads, *setup.model, *setup.testbed, setup.id)) {
+      estimator_(estimation::make_estimator(setup.pads, *setup.model, *setup.testbed, setup.id)),
+      fault_detector_(*setup.model, fault_config(*setup.testbed)) {
   sys_.id = setup.id;
   sys_.pads_master = setup.pads_master;
   ctrl_.control_frequency = setup.control_frequency;
@@ -98,6 +112,11 @@ void Vehicle::propulsion_task(hal::Millis now) {
   const std::array<int, hal::kThrusters> used = prop_.take_used();  // open ms charged by this tick
   for (std::size_t j = 0; j < used.size(); ++j)
     if (used[j] != 0) thruster_open_ms_[j].fetch_add(used[j], std::memory_order_relaxed);
+  const std::uint16_t mask = prop_.mask();
+  const auto opened = static_cast<std::uint16_t>(mask & ~prop_last_mask_);
+  prop_last_mask_ = mask;
+  for (std::size_t j = 0; j < used.size(); ++j)
+    if ((opened >> j) & 1U) thruster_openings_[j].fetch_add(1, std::memory_order_relaxed);
   const hal::ValveCommand vc = valve_command(prop_, now);
   if (valve_command_changes(vc, sent_valves_) || prop_.stats().ticks == 1) {  // every change, at its tick
     hw_.set_valves(vc);
@@ -224,6 +243,8 @@ void Vehicle::pads_task(hal::Millis now) {
   while (imu_ring_.pop(s)) {
     estimator_->propagate(s);
     if (estimator_->gyro_saturated()) gyro_saturated_samples_.fetch_add(1, std::memory_order_relaxed);
+    fault_detector_.add_imu(s);
+    if (fault_detector_.window_ready()) detect_thruster_fault();
   }
   gyro_saturated_.store(estimator_->gyro_saturated(), std::memory_order_relaxed);
   reacquisitions_.store(estimator_->reacquisitions(), std::memory_order_relaxed);
@@ -238,6 +259,27 @@ void Vehicle::pads_task(hal::Millis now) {
   }
   published_state_.store(estimator_->state());
   acquired_.store(estimator_->acquired(), std::memory_order_release);
+}
+
+// Closes a fault-detection window with each thruster's thrust time since the last one: valve-open
+// time less the solenoid delay τ per opening (Eq. 2.3), from the propulsion task's counters.
+void Vehicle::detect_thruster_fault() {
+  std::array<double, kThrusterCount> thrust_s{};
+  const double tau_ms = setup_.model->solenoid_delay * 1e3;
+  for (std::size_t j = 0; j < thrust_s.size(); ++j) {
+    const std::int64_t open = thruster_open_ms_[j].load(std::memory_order_relaxed);
+    const std::int64_t openings = thruster_openings_[j].load(std::memory_order_relaxed);
+    const double ms = static_cast<double>(open - fd_seen_open_ms_[j]) - tau_ms * static_cast<double>(openings - fd_seen_openings_[j]);
+    thrust_s[j] = std::max(0.0, ms) * 1e-3;
+    fd_seen_open_ms_[j] = open;
+    fd_seen_openings_[j] = openings;
+  }
+  const std::optional<ThrusterFault> f = fault_detector_.end_window(thrust_s);
+  fault_peak_.store(fault_detector_.peak_score(), std::memory_order_relaxed);
+  if (f && fault_thruster_.load(std::memory_order_relaxed) == 0) {
+    fault_us_.store(f->detected_us, std::memory_order_relaxed);
+    fault_thruster_.store(f->kind == ThrusterFaultKind::StuckOpen ? f->thruster : -f->thruster, std::memory_order_release);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -400,6 +442,13 @@ void Vehicle::control_task(hal::Millis now) {
   while (control_events_.pop(e)) handle_event(e, now);
   const State est = published_state_.load();
   if (left_volume_.load() && ctrl_.do_control) disable_control(now);
+  // A confirmed thruster fault ends the test as an abort does: thrusters off, drift, PADS goes on.
+  if (!fault_handled_ && fault_thruster_.load(std::memory_order_acquire) != 0) {
+    fault_handled_ = true;
+    aborted_.store(true);
+    ctrl_.test = 0;
+    if (ctrl_.do_control) disable_control(now);
+  }
   if (!ctrl_.do_control) {
     push_telemetry(now, est);
     publish_status(est);
@@ -623,6 +672,12 @@ VehicleReport Vehicle::report() const {
   r.telemetry_dropped = telemetry_dropped_.load();
   r.reacquisitions = reacquisitions_.load();
   r.gyro_saturated_samples = gyro_saturated_samples_.load();
+  r.fault_residual_peak = fault_peak_.load(std::memory_order_relaxed);
+  if (const int f = fault_thruster_.load(std::memory_order_acquire); f != 0) {
+    r.thruster_fault.thruster = std::abs(f);
+    r.thruster_fault.kind = f > 0 ? ThrusterFaultKind::StuckOpen : ThrusterFaultKind::StuckClosed;
+    r.thruster_fault.detected_us = fault_us_.load(std::memory_order_relaxed);
+  }
   return r;
 }
 

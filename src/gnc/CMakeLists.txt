@@ -12,6 +12,7 @@ add_library(spheres_gnc
   sci_modules_flow.cpp
   sci_expression.cpp
   sci_table.cpp
+  plan_checks.cpp
   sci_runner.cpp
   plugin_boundary.cpp
   plugin_policy.cpp

@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace spheres::sci::detail {
 namespace {
@@ -26,7 +27,15 @@ double evaluate(const std::string& expr, const Bindings& bindings) {
       p.DefineVar(name, &values.back());
     }
     p.SetExpr(expr);
-    const double x = p.Eval();
+    // muparser evaluates "a, b" as two results and Eval() returns the last: "${1,5}" would fly a
+    // gain of 5. A parameter is one number, so a top-level comma is an error (commas inside a
+    // function call, min(1, 5), are arguments and give one result).
+    int results = 0;
+    const double* all = p.Eval(results);
+    if (results != 1)
+      throw std::invalid_argument("gives " + std::to_string(results) +
+                                  " values separated by commas: an expression must give one number");
+    const double x = all[0];
     if (!std::isfinite(x)) throw std::invalid_argument("the value is not a finite number");
     return x;
   } catch (const mu::Parser::exception_type& e) {

@@ -397,10 +397,19 @@ void register_flow_modules(Registry& r) {
        ParamDecl::real("on_time", "s", 0.0, 600.0, "thrust duration", true)});
   timed.writes = kWriteOnTimes;
   r.add(std::move(timed));
-  r.add(module_info<Telemetry>(
+  ModuleInfo telemetry = module_info<Telemetry>(
       "telemetry", "share this sphere's state estimate with other spheres",
       {ParamDecl::sphere_list("to", "recipient spheres"),
-       ParamDecl::real("period", "s", 0.0, 600.0, "seconds between messages; 0 = every control step").with_default(0.0)}));
+       ParamDecl::real("period", "s", 0.0, 600.0, "seconds between messages; 0 = every control step").with_default(0.0)});
+  telemetry.shares_state = true;
+  telemetry.check = [](const ParamValues& p, const PlanCheckContext& c) {
+    const double period = p.real("period");
+    if (period > 0.0 && period < c.control_period)
+      return "period " + std::to_string(period) + " s is shorter than the control period (" + std::to_string(c.control_period) +
+             " s): messages go at most once per step (0 means every step)";
+    return std::string();
+  };
+  r.add(std::move(telemetry));
 }
 
 }  // namespace spheres::sci::builtin

@@ -1,6 +1,8 @@
 // Built-in command, controller and mixer modules (4.3.2–4.3.4, B.3.1–B.3.2).
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
 
 #include "sci_builtins.hpp"
 #include "spheres/gnc/pulse_modulation.hpp"
@@ -255,33 +257,76 @@ class MixSimple final : public MixerModule {
   std::array<bool, kThrusterCount> held_open_{};
 };
 
+// --- plan checks (plan_checks.hpp): what each module's parameters must satisfy in this room ----
+
+std::string target_check(const char* what, const Vec3& p, const PlanCheckContext& c) {
+  const std::string why = c.outside(p);
+  return why.empty() ? why : std::string(what) + ": " + why;
+}
+
+// A circle in the plane z = center.z: its extreme points on x and y must fit the volume.
+std::string circle_check(const ParamValues& p, const PlanCheckContext& c) {
+  const Vec3 center = p.vec3("center");
+  const double r = p.real("radius");
+  for (const Vec3& d : {Vec3(r, 0, 0), Vec3(-r, 0, 0), Vec3(0, r, 0), Vec3(0, -r, 0)})
+    if (std::string why = target_check("the circle (radius and center)", center + d, c); !why.empty()) return why;
+  return "";
+}
+
+ModuleInfo with_check(ModuleInfo info, PlanCheck check) {
+  info.check = std::move(check);
+  return info;
+}
+
 }  // namespace
 
 void register_motion_modules(Registry& r) {
   const double L = kPositionLimit;
   r.add(module_info<Regulate>("regulate", "hold the position and attitude captured at the maneuver's start", {}));
-  r.add(module_info<RegulateSpecified>(
-      "regulate_specified", "hold a given position and attitude",
-      {ParamDecl::vector("position", 3, "m", -L, L, "desired position, global frame"),
-       ParamDecl::quaternion("quaternion", "desired attitude, scalar last")}));
-  r.add(module_info<RegulatePolar>(
+  r.add(with_check(module_info<RegulateSpecified>(
+                        "regulate_specified", "hold a given position and attitude",
+                        {ParamDecl::vector("position", 3, "m", -L, L, "desired position, global frame"),
+                         ParamDecl::quaternion("quaternion", "desired attitude, scalar last")}),
+                    [](const ParamValues& p, const PlanCheckContext& c) {
+                      return target_check("position", p.vec3("position"), c);
+                    }));
+  r.add(with_check(module_info<RegulatePolar>(
       "regulate_polar", "hold the polar point (radius, angle, 0) about a centre and an attitude",
       {ParamDecl::real("radius", "m", 0.0, 10.0, "distance from the centre in the x-y plane"),
        ParamDecl::real("angle", "rad", -2 * kTwoPi, 2 * kTwoPi, "polar angle from the global x axis"),
        ParamDecl::vector("center", 3, "m", -L, L, "origin of the polar frame, global"),
-       ParamDecl::quaternion("quaternion", "desired attitude, scalar last")}));
-  r.add(module_info<CircleZ>(
+       ParamDecl::quaternion("quaternion", "desired attitude, scalar last")}),
+      [](const ParamValues& p, const PlanCheckContext& c) {
+        return target_check("the polar point (radius, angle, center)",
+                            on_circle(p.vec3("center"), p.real("radius"), p.real("angle")), c);
+      }));
+  r.add(with_check(module_info<CircleZ>(
       "circle_z", "circle in the x-y plane, body x towards the centre, body z on global z",
       {ParamDecl::real("radius", "m", 0.0, 10.0, "circle radius", true),
        ParamDecl::vector("center", 3, "m", -L, L, "circle centre, global"),
        ParamDecl::real("start_angle", "rad", -2 * kTwoPi, 2 * kTwoPi, "polar angle at maneuver time 0, from global x"),
-       ParamDecl::real("period", "s", 0.0, 3600.0, "time for one revolution (counter-clockwise about +z)", true)}));
-  r.add(module_info<CircleZLag>(
+       ParamDecl::real("period", "s", 0.0, 3600.0, "time for one revolution (counter-clockwise about +z)", true)}),
+      [](const ParamValues& p, const PlanCheckContext& c) {
+        // Sampled less than twice per revolution the target jumps around the circle (Nyquist).
+        if (p.real("period") < 2.0 * c.control_period)
+          return "period " + std::to_string(p.real("period")) + " s is shorter than two control periods (" +
+                 std::to_string(2.0 * c.control_period) + " s): the target would jump around the circle";
+        return circle_check(p, c);
+      }));
+  r.add(with_check(module_info<CircleZLag>(
       "circle_z_lag", "circle point at the leader's polar angle plus an offset (from its shared state)",
       {ParamDecl::real("radius", "m", 0.0, 10.0, "circle radius", true),
        ParamDecl::vector("center", 3, "m", -L, L, "circle centre, global"),
        ParamDecl::real("lag_angle", "rad", -2 * kTwoPi, 2 * kTwoPi, "polar angle added to the leader's"),
-       ParamDecl::sphere("leader", "sphere whose shared state is tracked (it must send telemetry)")}));
+       ParamDecl::sphere("leader", "sphere whose shared state is tracked (it must send telemetry)")}),
+      [](const ParamValues& p, const PlanCheckContext& c) {
+        const int leader = p.integer("leader");
+        if (leader == c.sphere) return std::string("sphere ") + std::to_string(leader) + " cannot follow itself";
+        if (!c.hears_state_from(leader))
+          return "leader sphere " + std::to_string(leader) + " never sends its state to sphere " + std::to_string(c.sphere) +
+                 " (give the leader a telemetry module with to: [" + std::to_string(c.sphere) + "])";
+        return circle_check(p, c);
+      }));
   r.add(module_info<ControlPositionPD>(
       "control_position_pd", "PD position/velocity law, force in the global frame",
       {ParamDecl::real("gain_pos", "N/m", 0.0, 100.0, "position gain"),
@@ -298,9 +343,17 @@ void register_motion_modules(Registry& r) {
                        "largest rate the angle term demands (kp/kd·θ clamped); default inside the 0.873 rad/s gyro range",
                        true)
            .with_default(0.6)}));
-  r.add(module_info<MixSimple>(
+  r.add(with_check(module_info<MixSimple>(
       "mix_simple", "global force -> body, mixing matrix M, pulse modulation with a minimum pulse",
-      {ParamDecl::integer("min_pulse_ms", "ms", 0, 1000, "on-times shorter than this are not fired (deadband)")}));
+      {ParamDecl::integer("min_pulse_ms", "ms", 0, 1000, "on-times shorter than this are not fired (deadband)")}),
+      [](const ParamValues& p, const PlanCheckContext& c) {
+        // On-times are at most one control period (2.4.1): a larger minimum fires nothing.
+        const double period_ms = 1000.0 * c.control_period;
+        if (p.integer("min_pulse_ms") > period_ms)
+          return "min_pulse_ms " + std::to_string(p.integer("min_pulse_ms")) + " is longer than the control period (" +
+                 std::to_string(static_cast<int>(std::lround(period_ms))) + " ms): no thruster would ever fire";
+        return std::string();
+      }));
 }
 
 }  // namespace spheres::sci::builtin

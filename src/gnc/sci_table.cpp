@@ -615,6 +615,7 @@ class TableLoader {
   // --- ground commands ---------------------------------------------------------------------------
   void read_ground() {
     const auto list = root_.find("ground");
+    plan_.ground_location_ = list ? list->location() : root_.location();
     if (!list || list->is_null()) return;
     if (!list->is_sequence()) list->fail("expected a list of ground commands {at, cmd[, test]}");
     double last = 0.0;

@@ -22,7 +22,7 @@ HardwareModel parse_hardware_model(const Node& root, const VehicleModel& nominal
   h.thrust_scatter = n.at("thrust_scatter").as_double(Range::closed(0.0, 0.5));
   h.valve_fall_time = n.at("valve_fall_time").as_double(Range::closed(0.0, 0.01));
   const Node rate = n.at("imu_sample_rate");
-  h.imu_sample_rate = rate.as_double(Range{0.0, 1000.0, false, true});
+  h.imu_sample_rate = rate.as_double(Range::closed(1.0, 1000.0));  // below 1 Hz no estimator propagates
   if (h.imu_sample_rate > nominal.imu.max_sample_rate)
     rate.fail("exceeds imu.max_sample_rate (" + std::to_string(nominal.imu.max_sample_rate) + " Hz)");
   h.accel_noise = n.at("accel_noise").as_double(Range::closed(0.0, 1.0));

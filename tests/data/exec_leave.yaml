@@ -1,5 +1,7 @@
-# Executive scenario: a target so close to the +x wall that the sphere leaves the test volume
-# (its centre comes within a shell radius of the wall): the thrusters must be disabled at once.
+# Executive scenario: an open-loop push towards the +x wall (thrusters 1 and 2, +x, for 6 s) takes
+# the sphere out of the test volume (its centre comes within a shell radius of the wall) while the
+# valves are open: the thrusters must be disabled at once. (A target that close to the wall is
+# refused before flight: the plan checks.)
 format: spheres/1
 name: exec-leave
 testbed: iss
@@ -19,8 +21,5 @@ spheres:
         maneuvers:
           - name: into the wall
             sequence:
-              - regulate_specified: {position: [1.98, 1.0, 1.0], quaternion: [0, 0, 0, 1]}
-              - control_attitude_nlpd: {gain_angle: 0.03, gain_rate: 0.06}
-              - control_position_pd: {gain_pos: 1.2, gain_vel: 3.0}
-              - mix_simple: {min_pulse_ms: 15}
+              - thrusters_timed: {thrusters: [1, 2], on_time: 6.0}
               - terminate_elapsed: {time: 30.0}

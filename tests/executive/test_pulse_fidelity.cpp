@@ -57,8 +57,13 @@ void check_pulses(sim::Simulation& s, bool realtime) {
                   << (realtime ? " (real time)" : " (lockstep)") << (stalled ? ", a valve switched late" : ""));
     // The valves are open u + τ (thrusters_timed, B.3.5); Eq. 2.3 gives u of thrust. The rise is
     // centred on τ (its area is exact) and the 0.1 ms linear fall adds 0.05 ms.
+    // A pulse longer than the 100 ms control period is handed over in pieces, one per control
+    // job (on-times are at most a period, 4.3.4); in real time a control job that wakes a tick
+    // late (the host's load) opens the next piece a tick late: up to 1 ms less thrust, as on
+    // the real vehicle. Within one period the pulse is exact.
+    const double bound = realtime && pulses[k] + 0.005 > 0.100 ? 1.2e-3 : 0.2e-3;
     if (!stalled) {
-      REQUIRE(std::abs(thrust_time - pulses[k]) < 0.2e-3);
+      REQUIRE(std::abs(thrust_time - pulses[k]) < bound);
       ++judged;
     } else {
       WARN("pulse of " << pulses[k] * 1000 << " ms: a valve switched late in real time (host stall); thrust time "

@@ -118,7 +118,7 @@ TEST_CASE("plugin loader errors: not found, not a library, no entry, ABI mismatc
   {
     const auto e = plugin_error(SPHERES_TEST_PLUGIN_ABI, b.registry);
     REQUIRE(e.code() == sci::PluginError::Code::AbiMismatch);
-    REQUIRE(std::string(e.what()).find("built for SCI ABI version 999, this program has version 1") != std::string::npos);
+    REQUIRE(std::string(e.what()).find("built for SCI ABI version 999, this program has version 2") != std::string::npos);
   }
   {
     // Registers one good module, then clashes with mix_simple: all or nothing.

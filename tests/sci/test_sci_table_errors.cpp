@@ -144,6 +144,15 @@ TEST_CASE("malformed tables: each problem names file, line, column and key path"
        "bad expression '${kk}'", "\"${kk}\""},
       {"expression out of range", {{"radius: \"${k}\"", "radius: \"${k - 1}\""}}, rep + "[0].regulate_polar.radius",
        "value -0.9 of '${k - 1}' is out of range [0, 10] (with k = 0.1)", "\"${k - 1}\""},
+      // muparser reads "1,5" as two results and returns the last: a gain of 5 would fly.
+      {"comma in an expression", {{"gain_pos: 2.0", "gain_pos: \"${1,5}\""}}, seq0 + "[2].control_position_pd.gain_pos",
+       "bad expression '${1,5}': gives 2 values separated by commas", "\"${1,5}\""},
+      {"a quoted number", {{"gain_pos: 2.0", "gain_pos: \"2.0\""}}, seq0 + "[2].control_position_pd.gain_pos",
+       "expected a number, got the string '2.0' (write it without quotes)", "\"2.0\""},
+      {"a quoted integer", {{"min_pulse_ms: 15", "min_pulse_ms: '15'"}}, seq0 + "[3].mix_simple.min_pulse_ms",
+       "got the string '15'", "'15'"},
+      {"a denormal number", {{"hold_time: 3.0", "hold_time: 1e-310"}}, seq0 + "[4].terminate_hold_pos.hold_time",
+       "expected a number, got the denormal '1e-310'", "1e-310"},
       {"bad repeat variable", {{"for: k", "for: 2k"}}, "spheres[0].tests[0].maneuvers[1].repeat.for",
        "'2k' is not a variable name", "2k"},
       {"test number out of range", {{"      - test: 1\n        maneuvers:\n          - name: hold", "      - test: 201\n        maneuvers:\n          - name: hold"}},
@@ -202,7 +211,7 @@ TEST_CASE("malformed tables: each problem names file, line, column and key path"
       {"plugin without the entry symbol", {{"plugins: []", std::string("plugins: [") + SPHERES_TEST_PLUGIN_NO_ENTRY + "]"}},
        "plugins[0]", "does not export spheres_register_modules", SPHERES_TEST_PLUGIN_NO_ENTRY},
       {"plugin ABI mismatch", {{"plugins: []", std::string("plugins: [") + SPHERES_TEST_PLUGIN_ABI + "]"}}, "plugins[0]",
-       "built for SCI ABI version 999, this program has version 1", SPHERES_TEST_PLUGIN_ABI},
+       "built for SCI ABI version 999, this program has version 2", SPHERES_TEST_PLUGIN_ABI},
   };
   REQUIRE(cases.size() >= 25);
   std::set<std::string> distinct;
@@ -270,4 +279,14 @@ TEST_CASE("nested repeats of an empty body are refused at once, not expanded 200
     INFO(e.what());
     REQUIRE(e.message().find("more than 200 maneuvers in this test after repeat expansion") != std::string::npos);
   }
+}
+
+TEST_CASE("commas inside a function call are arguments: ${min(1, 5)} is one number", "[sci][table][errors]") {
+  Builtins b;
+  sci::PluginLoader loader;
+  test::TempFile f("min.yaml", apply(kBase, {{"gain_pos: 2.0", "gain_pos: \"${min(1, 5)}\""}}));
+  const sci::Plan plan = sci::load_table(f.path(), b.registry, loader);
+  const sci::ModuleSpec& pd = plan.sphere(1)->test(1)->maneuvers[0].modules[2];
+  REQUIRE(pd.name == "control_position_pd");
+  REQUIRE(pd.params.real("gain_pos") == 1.0);
 }

@@ -51,7 +51,8 @@ TEST_CASE("validate does not run a plugin's code unless given --load-plugins", "
   const std::string marker = dir / "constructor-ran";
   const std::string text = std::string("format: spheres/1\nname: marker\ntestbed: iss\nvehicle: flight\nplugins: [") +
                            SPHERES_TEST_PLUGIN_CONSTRUCTOR +
-                           "]\nspheres:\n  - id: 1\n    true_initial_state: {position: [1.0, 1.0, 1.0]}\n"
+                           "]\nground:\n  - {at: 0.0, cmd: power_on}\n  - {at: 1.0, cmd: begin_test, test: 1}\n"
+                           "spheres:\n  - id: 1\n    true_initial_state: {position: [1.0, 1.0, 1.0]}\n"
                            "    tests:\n      - test: 1\n        maneuvers:\n"
                            "          - name: only\n            sequence:\n"
                            "              - fixture_marker\n"
@@ -88,7 +89,8 @@ TEST_CASE("validate without loading still refuses a file that is no plugin, at i
                         Case{SPHERES_TEST_PLUGIN_NO_ENTRY, "does not export spheres_register_modules"}}) {
     INFO(c.plugin);
     const std::string text = "format: spheres/1\nname: bad\ntestbed: iss\nvehicle: flight\nplugins: [" + c.plugin +
-                             "]\nspheres:\n  - id: 1\n    true_initial_state: {position: [1.0, 1.0, 1.0]}\n"
+                             "]\nground:\n  - {at: 0.0, cmd: power_on}\n  - {at: 1.0, cmd: begin_test, test: 1}\n"
+                           "spheres:\n  - id: 1\n    true_initial_state: {position: [1.0, 1.0, 1.0]}\n"
                              "    tests:\n      - test: 1\n        maneuvers:\n"
                              "          - name: only\n            sequence:\n"
                              "              - terminate_elapsed: {time: 1.0}\n";

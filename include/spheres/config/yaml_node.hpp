@@ -102,7 +102,8 @@ class Node {
   std::vector<Node> elements() const;
 
   // --- scalars --------------------------------------------------------------------------------
-  double as_double(const Range& range = Range::any()) const;  ///< finite, within range
+  /// A plain (unquoted) scalar: finite, not denormal, within range.
+  double as_double(const Range& range = Range::any()) const;
   int as_int(int min, int max) const;
   bool as_bool() const;
   std::string as_string() const;
@@ -124,6 +125,7 @@ class Node {
   void expect_map() const;
   void expect_sequence() const;
   void expect_scalar(const char* what) const;
+  void expect_plain_scalar(const char* what) const;  ///< a scalar, not quoted (numbers, booleans)
 
   YAML::Node node_;
   std::shared_ptr<const std::string> file_;

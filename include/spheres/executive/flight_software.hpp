@@ -20,14 +20,20 @@
 #include "spheres/model/testbed.hpp"
 #include "spheres/model/vehicle.hpp"
 #include "spheres/sci/plan.hpp"
+#include "spheres/sci/plan_checks.hpp"
 #include "spheres/sci/plugin.hpp"
 #include "spheres/sci/registry.hpp"
 
 namespace spheres::exec {
 
+/// The room and vehicle of every sphere of `table` as its flight software knows them (the
+/// nominal test bed and vehicles), for sci::check_plan.
+std::map<int, sci::SphereWorld> flight_worlds(const config::Node& table);
+
 class FlightSoftware {
  public:
-  /// Loads and checks the flight side of `table` (throws config::ConfigError, sci::PluginError).
+  /// Loads and checks the flight side of `table`, the plan against the room and the vehicles too
+  /// (sci::check_plan); throws config::ConfigError, sci::PluginError.
   explicit FlightSoftware(const config::Node& table);
   FlightSoftware(const FlightSoftware&) = delete;
   FlightSoftware& operator=(const FlightSoftware&) = delete;

@@ -17,6 +17,7 @@
 #include "spheres/executive/radio_protocol.hpp"
 #include "spheres/executive/tasks.hpp"
 #include "spheres/executive/telemetry.hpp"
+#include "spheres/executive/thruster_fault_detector.hpp"
 #include "spheres/hal/hardware.hpp"
 #include "spheres/model/testbed.hpp"
 #include "spheres/model/vehicle.hpp"
@@ -107,6 +108,10 @@ struct VehicleReport {
   std::uint64_t imu_dropped = 0;
   std::uint64_t reacquisitions = 0;  ///< PADS restarts from its memoryless fix (lost lock)
   std::uint64_t gyro_saturated_samples = 0;  ///< IMU samples with a gyro at its range
+  /// The thruster fault the detector confirmed (thruster_fault_detector.hpp); thruster 0: none.
+  /// A fault ends the test as an abort does (thrusters off, control off).
+  ThrusterFault thruster_fault;
+  double fault_residual_peak = 0.0;  ///< the detector's peak_score(): 1 = a whole thruster
 };
 
 class Vehicle final : public VehicleTasks, public hal::HardwareListener {
@@ -210,6 +215,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void send(hal::Channel ch, std::uint8_t to, const Message& m);
   void transmit(const OutgoingMessage& o);
   void push_telemetry(hal::Millis now, const State& est);
+  void detect_thruster_fault();
   void publish_status(const State& est);
   Phase phase() const;  ///< control task: the housekeeping phase now
   void send_sci(const sci::SciMessage& m);
@@ -285,6 +291,16 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   std::atomic<std::uint64_t> gyro_saturated_samples_{0};
   std::atomic<std::uint64_t> reacquisitions_{0};
   std::atomic<bool> reinit_estimator_{false};
+  // Thruster fault detection (PADS task): openings per thruster (propulsion task) beside the open
+  // ms, so that the thrust time is open time less τ per opening (Eq. 2.3).
+  std::array<std::atomic<std::int64_t>, hal::kThrusters> thruster_openings_{};
+  std::uint16_t prop_last_mask_ = 0;                         // propulsion task
+  ThrusterFaultDetector fault_detector_;                      // PADS task
+  std::array<std::int64_t, hal::kThrusters> fd_seen_open_ms_{}, fd_seen_openings_{};  // PADS task
+  std::atomic<int> fault_thruster_{0};  // PADS → control: ±id confirmed (+ stuck open, − stuck closed)
+  std::atomic<hal::Micros> fault_us_{0};
+  std::atomic<double> fault_peak_{0.0};  // PADS → report
+  bool fault_handled_ = false;          // control task
 
   // Background task's own state.
   std::int64_t next_flash_ms_ = -1;

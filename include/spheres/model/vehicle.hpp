@@ -80,6 +80,10 @@ struct MassProperties {
   Mat3 inertia = Mat3::Identity();
 };
 
+/// The largest |component| of a centre of mass a vehicle file (and `inspect vehicle --com`)
+/// accepts [m]: 0.1 m is half the flight vehicle's shell radius, past any ballast configuration.
+constexpr double kCenterOfMassLimit = 0.1;
+
 struct VehicleModel {
   std::string name;        ///< e.g. "flight"
   std::string geometry;    ///< "flight" or "prototype" (which mixing matrix the reference prints)

@@ -101,6 +101,7 @@ class Plan {
   const std::string& source() const { return source_; }  ///< the table file
   const std::vector<std::string>& plugins() const { return plugins_; }  ///< resolved paths
   const std::vector<GroundCommand>& ground() const { return ground_; }
+  const config::Location& ground_location() const { return ground_location_; }  ///< `ground:` (or the file)
   const std::vector<SpherePlan>& spheres() const { return spheres_; }
   const SpherePlan* sphere(int id) const {
     for (const SpherePlan& s : spheres_)
@@ -119,6 +120,7 @@ class Plan {
   std::string name_, source_;
   std::vector<std::string> plugins_;
   std::vector<GroundCommand> ground_;
+  config::Location ground_location_;
   std::vector<SpherePlan> spheres_;
   int unchecked_modules_ = 0;
 };

@@ -30,7 +30,8 @@
 /// Bumped whenever a type a plugin sees (module.hpp, params.hpp, registry.hpp, types.hpp)
 /// changes layout or meaning.
 #ifndef SPHERES_SCI_ABI_VERSION
-#define SPHERES_SCI_ABI_VERSION 1
+// 2: ModuleInfo::check and ModuleInfo::shares_state (plan checks against the room).
+#define SPHERES_SCI_ABI_VERSION 2
 #endif
 
 namespace spheres::sci {

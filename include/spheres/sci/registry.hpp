@@ -4,6 +4,7 @@
 // registry explicitly, so two registries (e.g. three spheres in one process) never interfere.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -16,6 +17,35 @@
 namespace spheres::sci {
 
 using ModuleFactory = std::function<std::unique_ptr<Module>(const ParamValues&)>;
+
+/// What a module's plan check knows besides its parameters: the room, the vehicle and the
+/// sphere's control period. Filled by sci::check_plan (plan_checks.hpp) before anything flies.
+struct PlanCheckContext {
+  int sphere = 0;               ///< the sphere flying the module
+  double control_period = 0.0;  ///< [s] the sphere's control period (init control_frequency)
+  Vec3 volume_min = Vec3::Constant(-1e300);  ///< the test volume, global frame [m]
+  Vec3 volume_max = Vec3::Constant(1e300);
+  double radius = 0.0;          ///< the sphere's shell radius [m]: its centre keeps this off a wall
+  bool planar = false;          ///< on the lab table: z is the air bearing's, not flown
+  std::uint8_t state_senders = 0;  ///< bit k: sphere k sends its state to this one somewhere in its plan
+
+  /// "" when a sphere centred at `p` fits in the test volume, else why not.
+  std::string outside(const Vec3& p) const {
+    static const char* const kAxis[] = {"x", "y", "z"};
+    for (int k = 0; k < 3; ++k) {
+      if (planar && k == 2) continue;
+      const double lo = volume_min[k] + radius, hi = volume_max[k] - radius;
+      if (!(p[k] >= lo && p[k] <= hi))
+        return std::string(kAxis[k]) + " = " + std::to_string(p[k]) + " m is outside the test volume (the centre of a sphere of radius " +
+               std::to_string(radius) + " m stays within [" + std::to_string(lo) + ", " + std::to_string(hi) + "] m)";
+    }
+    return "";
+  }
+  bool hears_state_from(int other) const { return other >= 0 && other < 8 && ((state_senders >> other) & 1u) != 0; }
+};
+/// A module's checks against the world: "" when fine, else what is wrong (the loader adds the
+/// module's table location). For parameters that are each in range but cannot be flown here.
+using PlanCheck = std::function<std::string(const ParamValues&, const PlanCheckContext&)>;
 
 struct ModuleInfo {
   /// The plugin library this came from (null for built-ins). Declared first so it is destroyed
@@ -35,6 +65,12 @@ struct ModuleInfo {
   /// Must follow a module that can terminate (goto_maneuver, delay_termination, wait_for_all:
   /// "must appear in the module sequence after the terminator module", 4.3.6).
   bool after_terminator = false;
+  /// Optional: refuses parameters this room, vehicle or control period cannot fly (a target
+  /// outside the volume, a period shorter than a control step). Built-ins have them; plugins may.
+  PlanCheck check;
+  /// Sends this sphere's state to the spheres of its sphere_list parameter "to" (the reference's
+  /// telemetry data sharing, 4.4.2): what a follower's leader must have.
+  bool shares_state = false;
   std::string origin;  ///< "built-in" or the plugin file (filled by the registry)
 
   unsigned effective_writes() const { return writes ? (writes & allowed_writes(kind)) : allowed_writes(kind); }

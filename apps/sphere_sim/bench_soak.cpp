@@ -1,0 +1,197 @@
+// `sphere_sim bench soak [--hours H] [--spheres N] [--telemetry-rate HZ] [--out DIR] [--json]`:
+// N spheres (default 3) fly H hours (default 24) in lockstep — station keeping between two
+// points 10 cm apart, a maneuver change every 15 minutes, for ever — with telemetry written at a
+// decimated rate. After every simulated hour it reads the process's resident set (/proc/self/statm);
+// at the end it checks the counters against the clock (one propulsion job per millisecond per
+// sphere: a counter that wrapped or stalled shows) and the telemetry files against the run's
+// estimate (the cap `run` warns about). A long flight must not grow: the flight software and
+// the plant allocate nothing after start, the harness's per-maneuver records are reserved.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include "command.hpp"
+#include "simulation.hpp"
+
+namespace spheres::app {
+namespace {
+
+struct SoakOptions {
+  double hours = 24.0;
+  int spheres = 3;
+  double telemetry_rate = 0.1;  // [Hz] rows per second per sphere
+  std::string out;              // empty: a private temporary folder, removed afterwards
+  bool json = false;
+};
+
+constexpr double kMaxRssGrowth = 0.01;  // the gate: ≤ 1 % from the first hour's end to the last
+
+std::uint64_t resident_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::uint64_t size = 0, resident = 0;
+  statm >> size >> resident;
+  return resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+}
+
+// The soak table: sphere k holds at one of two points 10 cm apart, switching every 900 s, until
+// the duration limit ends the run (the test never ends by itself).
+std::string soak_table(int spheres, double seconds) {
+  static const char* const kPlaces[3] = {"[0.7, 1.0, 1.0]", "[1.3, 1.0, 1.0]", "[1.0, 1.4, 1.0]"};
+  static const char* const kOther[3] = {"[0.7, 1.1, 1.0]", "[1.3, 0.9, 1.0]", "[1.1, 1.4, 1.0]"};
+  std::string t = fmt::format(
+      "format: spheres/1\nname: soak\ntestbed: iss\nvehicle: flight\nplugins: []\n"
+      "simulation: {{seed: 7, duration_limit: {}}}\n"
+      "ground:\n  - {{at: 0.0, cmd: power_on}}\n  - {{at: 2.0, cmd: enable}}\n  - {{at: 5.0, cmd: begin_test, test: 1}}\n"
+      "spheres:\n",
+      seconds);
+  for (int i = 0; i < spheres; ++i) {
+    std::string hold;
+    for (const char* at : {kPlaces[i], kOther[i]})
+      hold += fmt::format(
+          "          - sequence:\n"
+          "              - regulate_specified: {{position: {}, quaternion: [0, 0, 0, 1]}}\n"
+          "              - control_attitude_nlpd: {{gain_angle: 0.03, gain_rate: 0.06}}\n"
+          "              - control_position_pd: {{gain_pos: 2.0, gain_vel: 4.0}}\n"
+          "              - mix_simple: {{min_pulse_ms: 15}}\n"
+          "              - terminate_elapsed: {{time: 900}}\n"
+          "              - goto_maneuver: {{maneuver: {}}}\n",
+          at, at == kPlaces[i] ? 2 : 1);
+    t += fmt::format(
+        "  - id: {}\n{}    true_initial_state: {{position: {}, quaternion: [0, 0, 0, 1]}}\n"
+        "    init: {{position: {}, quaternion: [0, 0, 0, 1], control_frequency: 10}}\n"
+        "    tests:\n      - test: 1\n        maneuvers:\n{}",
+        i + 1, i == 0 ? "    pads_master: true\n" : "", kPlaces[i], kPlaces[i], hold);
+  }
+  return t;
+}
+
+int bench_soak(const SoakOptions& o) {
+  namespace fs = std::filesystem;
+  const double seconds = o.hours * 3600.0;
+  std::string dir = o.out;
+  bool temporary = false;
+  if (dir.empty()) {
+    std::string tmpl = (fs::temp_directory_path() / "spheres-soak-XXXXXX").string();
+    if (!mkdtemp(tmpl.data())) throw std::runtime_error("cannot make a temporary folder in " + fs::temp_directory_path().string());
+    dir = tmpl;
+    temporary = true;
+  }
+  fs::create_directories(dir);
+  const std::string table = dir + "/soak.yaml";
+  {
+    std::ofstream f(table);
+    f << soak_table(o.spheres, seconds);
+    if (!f.flush()) throw std::runtime_error("cannot write " + table);
+  }
+  sim::SimOptions so;
+  so.table = table;
+  so.out_dir = dir + "/run";
+  so.telemetry_rate_hz = o.telemetry_rate;
+  sim::SimSummary s;
+  std::vector<std::uint64_t> rss;  // after each simulated hour
+  double estimate = 0.0;
+  {
+    sim::Simulation simulation(so);
+    estimate = simulation.telemetry_estimate_bytes();
+    const int whole_hours = static_cast<int>(std::floor(o.hours));
+    for (int h = 1; h <= whole_hours && h * 3600.0 < seconds; ++h) {
+      simulation.advance(3600 * 1000);
+      rss.push_back(resident_bytes());
+      if (!o.json) fmt::print(stderr, "soak: {} h simulated, resident {:.1f} MB\n", h, static_cast<double>(rss.back()) / 1e6);
+    }
+    s = simulation.run();
+    rss.push_back(resident_bytes());
+  }
+
+  // Counters against the clock: one propulsion job per millisecond per sphere.
+  const double expected_ticks = s.sim_seconds * 1000.0;
+  bool counters_ok = true;
+  nlohmann::json per_sphere = nlohmann::json::array();
+  for (const sim::SphereSummary& sp : s.spheres) {
+    std::uint64_t propulsion = 0, control = 0;
+    for (const sim::TaskTiming& t : sp.timing) {
+      if (t.task == "propulsion") propulsion = t.jobs;
+      if (t.task == "control") control = t.jobs;
+    }
+    // Control runs at 10 Hz once powered (from t = 0 here).
+    const bool ok = std::fabs(static_cast<double>(propulsion) - expected_ticks) <= 2.0 &&
+                    std::fabs(static_cast<double>(control) - s.sim_seconds * 10.0) <= 0.01 * s.sim_seconds * 10.0 + 2.0;
+    counters_ok = counters_ok && ok;
+    per_sphere.push_back({{"id", sp.id}, {"propulsion_jobs", propulsion}, {"control_jobs", control},
+                          {"maneuvers_run", sp.maneuvers_run}, {"tracking_dropped", sp.tracking_dropped},
+                          {"propellant_used_kg", sp.propellant_used_kg}, {"tank_empty_at_s", sp.tank_empty_at_s},
+                          {"left_volume", sp.left_volume}, {"estimation_error_max_m", sp.estimation_error_max_m},
+                          {"reacquisitions", sp.reacquisitions}, {"counters_consistent", ok}});
+  }
+  std::uint64_t telemetry_bytes = 0;
+  for (const std::string& f : s.telemetry_files) telemetry_bytes += fs::file_size(fs::path(so.out_dir) / f);
+  const std::uint64_t first = rss.front(), last = rss.back();
+  const double growth = (static_cast<double>(last) - static_cast<double>(first)) / static_cast<double>(first);
+  const bool rss_ok = growth <= kMaxRssGrowth;
+  const bool telemetry_ok = static_cast<double>(telemetry_bytes) <= estimate;
+
+  nlohmann::json j = {{"hours", o.hours},
+                      {"spheres", o.spheres},
+                      {"sim_seconds", s.sim_seconds},
+                      {"wall_seconds", s.wall_seconds},
+                      {"speedup", s.speedup},
+                      {"rss_bytes_per_hour", rss},
+                      {"rss_growth_pct", 100.0 * growth},
+                      {"rss_ok", rss_ok},
+                      {"counters_consistent", counters_ok},
+                      {"telemetry_bytes", telemetry_bytes},
+                      {"telemetry_estimate_bytes", estimate},
+                      {"telemetry_ok", telemetry_ok},
+                      {"run_exit_code", s.exit_code},
+                      {"per_sphere", per_sphere}};
+  if (o.json) {
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("soak: {} sphere(s), {:.0f} s simulated in {:.1f} s wall ({:.0f}x real time)\n", o.spheres, s.sim_seconds,
+               s.wall_seconds, s.speedup);
+    fmt::print("  resident set: {:.2f} MB after the first hour, {:.2f} MB at the end: {:+.3f} % ({})\n",
+               static_cast<double>(first) / 1e6, static_cast<double>(last) / 1e6, 100.0 * growth,
+               rss_ok ? "ok, <= 1 %" : "GROWS, > 1 %");
+    fmt::print("  counters: {}\n", counters_ok ? "one propulsion job per ms and 10 control jobs per s on every sphere"
+                                               : "INCONSISTENT with the clock (see --json)");
+    fmt::print("  telemetry: {:.1f} MB written, estimate {:.1f} MB ({})\n", static_cast<double>(telemetry_bytes) / 1e6,
+               estimate / 1e6, telemetry_ok ? "within" : "PAST IT");
+    for (const auto& p : per_sphere)
+      fmt::print("  sphere {}: {} maneuvers, propellant used {:.4f} kg{}{}\n", p["id"].get<int>(),
+                 p["maneuvers_run"].get<int>(), p["propellant_used_kg"].get<double>(),
+                 p["tank_empty_at_s"].get<double>() >= 0 ? fmt::format(", tank empty at {:.0f} s", p["tank_empty_at_s"].get<double>()) : "",
+                 p["left_volume"].get<bool>() ? ", touched a wall" : "");
+  }
+  if (temporary) {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+  return rss_ok && counters_ok && telemetry_ok ? 0 : 1;
+}
+
+}  // namespace
+
+void add_bench_soak_command(CLI::App& bench, Action& action) {
+  auto* cmd = bench.add_subcommand("soak", "N spheres for H simulated hours in lockstep: resident memory, counters, telemetry size");
+  auto opt = std::make_shared<SoakOptions>();
+  cmd->add_option("--hours", opt->hours, "simulated hours (default 24)")->check(CLI::Range(0.1, 240.0));
+  cmd->add_option("--spheres", opt->spheres, "1, 2 or 3 (default 3)")->check(CLI::Range(1, 3));
+  cmd->add_option("--telemetry-rate", opt->telemetry_rate, "telemetry rows per second per sphere (default 0.1)")
+      ->check(CLI::Range(0.001, 1000.0));
+  cmd->add_option("--out", opt->out, "keep the table, telemetry and summary here (default: a temporary folder, removed)");
+  cmd->add_flag("--json", opt->json, "print JSON");
+  cmd->callback([&action, opt] { action = [opt] { return bench_soak(*opt); }; });
+}
+
+}  // namespace spheres::app
