@@ -192,9 +192,13 @@ bool Mekf::acquire(const hal::TofFrame& frame, UpdateReport& rep) {
   rep.vectors_used = res.vectors;
   if (res.attitude.lambda0 > 0.0)
     rep.eigenvalue_gap = (res.attitude.lambda_max - res.attitude.lambda_second) / res.attitude.lambda0;
+  if (res.rough.ok) fixes_.observe(res.rough.r, frame.flash_t_us);
   if (!res.rough.ok || !res.attitude.ok) return false;
   const State before = prop_.state();
-  prop_.apply_correction(res.rough.r - before.position, Vec3::Zero(), res.attitude.q);
+  // After a loss the propagated velocity is what lost the estimate: restart from the fixes' one
+  // (fix_velocity.hpp), at rest without two of them.
+  const Vec3 dv = reacquiring_ ? Vec3(fixes_.velocity(frame.flash_t_us) - before.velocity) : Vec3::Zero();
+  prop_.apply_correction(res.rough.r - before.position, dv, res.attitude.q);
   prop_.history().commit();
   reset_covariance();
   acquired_ = true;
@@ -391,6 +395,9 @@ UpdateReport Mekf::update(const hal::TofFrame& frame) {
   // off can reach) → acquire again. A healthy update uses nearly all of them (echoes, grazing angles).
   const bool unusable = beacons_heard >= 3 && wall_used < config_.mekf.reacquire_min_used * wall_ranges;
   if (!just_acquired && unusable) {
+    // The memoryless fix of this frame, for the velocity a re-acquisition would restart from.
+    if (const MemorylessSolver::Result& fix = logic_.run(frame, prop_.history(), false); fix.rough.ok)
+      fixes_.observe(fix.rough.r, frame.flash_t_us);
     if (++rejected_in_a_row_ >= config_.mekf.reacquire_after) {
       acquired_ = false;
       reacquiring_ = true;

@@ -103,6 +103,7 @@ UpdateReport ThesisFilter::update_once(const hal::TofFrame& frame) {
     rep.status = acquired_ ? UpdateStatus::NoMeasurements : UpdateStatus::NotAcquired;
     return rep;
   }
+  fixes_.observe(res.rough.r, frame.flash_t_us);
 
   EpochPoses& poses = logic_.poses();
   const State before = prop_.state();
@@ -112,9 +113,11 @@ UpdateReport ThesisFilter::update_once(const hal::TofFrame& frame) {
       return rep;
     }
     // Acquisition: position and attitude from the memoryless solution, covariance P(0). After a
-    // loss the velocity estimate is as doubtful as the position was: its variance becomes that of
-    // any speed step 7 allows (max_speed), so the next updates can correct it.
-    prop_.apply_correction(res.rough.r - before.position, Vec3::Zero(), res.attitude.q);
+    // loss the velocity estimate is as doubtful as the position was: it restarts from the last two
+    // fixes (fix_velocity.hpp; at rest without them), its variance that of any speed step 7
+    // allows (max_speed), so the next updates can correct it.
+    const Vec3 dv = reacquiring_ ? Vec3(fixes_.velocity(frame.flash_t_us) - before.velocity) : Vec3::Zero();
+    prop_.apply_correction(res.rough.r - before.position, dv, res.attitude.q);
     initialize_covariance();
     if (reacquiring_) {
       const double v2 = std::max(config_.thesis.p0_velocity, config_.logic.max_speed * config_.logic.max_speed);

@@ -12,6 +12,7 @@
 #pragma once
 
 #include "spheres/estimation/estimator.hpp"
+#include "spheres/estimation/fix_velocity.hpp"
 #include "spheres/estimation/memoryless.hpp"
 
 namespace spheres::estimation {
@@ -88,6 +89,7 @@ class Mekf final : public Estimator {
   bool acquired_ = false;
   int rejected_in_a_row_ = 0;
   bool reacquiring_ = false;
+  FixVelocity fixes_;  ///< memoryless fixes of unusable updates: the velocity a re-acquisition restarts from
   bool attitude_suspect_ = false;  ///< a gyro saturated and the attitude's covariance has not come back
   std::uint64_t reacquisitions_ = 0;
   std::array<double, kMaxBatch + 1> chi2_gate_{};

@@ -10,6 +10,7 @@
 #pragma once
 
 #include "spheres/estimation/estimator.hpp"
+#include "spheres/estimation/fix_velocity.hpp"
 #include "spheres/estimation/memoryless.hpp"
 
 namespace spheres::estimation {
@@ -49,6 +50,7 @@ class ThesisFilter final : public Estimator {
   bool reacquiring_ = false;       ///< acquired_ was dropped by the re-acquisition path
   int unusable_in_a_row_ = 0;
   std::uint64_t reacquisitions_ = 0;
+  FixVelocity fixes_;  ///< the memoryless fixes' velocity: what a re-acquisition restarts from
   MeasurementList meas_;
   EkfWorkspace ws_;
 };
