@@ -3,6 +3,7 @@
 file(GLOB SPHERE_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(sphere_sim ${SPHERE_SIM_SOURCES})
 target_link_libraries(sphere_sim PRIVATE spheres_simulation spheres_calibration spheres_plant spheres_gnc spheres_core spheres_app_cli fmt::fmt
-                      nlohmann_json::nlohmann_json spheres_build_flags
+                      nlohmann_json::nlohmann_json yaml-cpp spheres_build_flags
                       spheres_alloc_probe)  # bench jitter reports the flight threads' allocations after start
-target_compile_definitions(sphere_sim PRIVATE SPHERES_PLOT_JITTER="${PROJECT_SOURCE_DIR}/apps/plot_jitter.py")
+target_compile_definitions(sphere_sim PRIVATE SPHERES_PLOT_JITTER="${PROJECT_SOURCE_DIR}/apps/plot_jitter.py"
+                           SPHERES_PLOT_CAMPAIGN="${PROJECT_SOURCE_DIR}/apps/plot_campaign.py")

@@ -51,19 +51,24 @@ bool exited(pid_t pid) {
 
 int ChildProcess::wait(double timeout_s) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (!reaped_ && std::chrono::steady_clock::now() < end) {
-    if (exited(pid_)) {
-      kill(-pid_, SIGKILL);  // workers the leader left behind, if any (its group)
-      int st = 0;
-      waitpid(pid_, &st, 0);
-      reaped_ = true;
-      status_ = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-      return status_;
-    }
+  while (std::chrono::steady_clock::now() < end) {
+    if (poll()) return status_;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  if (poll()) return status_;
   stop();
   return status_;
+}
+
+bool ChildProcess::poll() {
+  if (reaped_) return true;
+  if (!exited(pid_)) return false;
+  kill(-pid_, SIGKILL);  // workers the leader left behind, if any (its group)
+  int st = 0;
+  waitpid(pid_, &st, 0);
+  reaped_ = true;
+  status_ = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return true;
 }
 
 void ChildProcess::stop() {

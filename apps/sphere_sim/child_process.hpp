@@ -23,6 +23,10 @@ class ChildProcess {
   /// Waits for the process to exit by itself, at most `timeout_s`; then stops it. Returns its exit
   /// status (-1 if it had to be stopped or died of a signal).
   int wait(double timeout_s);
+  /// Without waiting: true once the process has exited (it is then reaped; status() gives its exit
+  /// status, -1 if it died of a signal).
+  bool poll();
+  int status() const { return status_; }
   /// SIGTERM to its process group, SIGKILL after 2 s, then reaps it. Idempotent.
   void stop();
 

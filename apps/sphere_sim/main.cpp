@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   add_bench_command(app, action);
   add_validate_command(app, action);
   add_run_command(app, action);
+  add_campaign_command(app, action);
 
   spheres::cli::refuse_non_finite(app);
   try {

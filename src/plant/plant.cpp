@@ -281,7 +281,23 @@ void Plant::ping(int tx) {
       if (o->id != s.id && o->id != source_id)
         occluders_.push_back({world_.state(o->index).position, 0.5 * o->setup.vehicle.shell_diameter});
     ultrasound_.measure(tx, t, s.setup.vehicle, world_.state(s.index), occluders_, s.frame);
+    for (const SensorFault& f : s.setup.sensor_faults)  // a dead receiver face hears nothing
+      if (f.type == SensorFaultType::FaceDead && f.active(time()))
+        s.frame.valid[static_cast<std::size_t>(tx)][static_cast<std::size_t>(f.index)] = 0;
   }
+}
+
+bool Plant::beacon_dead(int tx, double t) const {
+  for (const auto& s : spheres_)
+    for (const SensorFault& f : s->setup.sensor_faults)
+      if (f.type == SensorFaultType::BeaconDead && f.index == tx + 1 && f.active(t)) return true;
+  return false;
+}
+
+bool Plant::radio_lost(const SphereSim& s, double t) {
+  for (const SensorFault& f : s.setup.sensor_faults)
+    if (f.type == SensorFaultType::RadioLoss && f.active(t)) return true;
+  return false;
 }
 
 void Plant::step() {
@@ -289,7 +305,8 @@ void Plant::step() {
   apply_valves();
   for (auto& s : spheres_) {
     hal::RadioPacket p;
-    while (s->radio_out.pop(p)) radio(p.channel).send(p, t0);
+    while (s->radio_out.pop(p))
+      if (!radio_lost(*s, t0)) radio(p.channel).send(p, t0);  // a radio_loss fault: lost on the way out
   }
   for (auto& s : spheres_) {
     if (s->flash_requested.exchange(false, std::memory_order_acq_rel)) {
@@ -337,7 +354,12 @@ void Plant::step() {
       s.next_imu_us += s.imu_period_us;
       const double dt = static_cast<double>(now_us - s.last_imu_us) * 1e-6;
       s.last_imu_us = now_us;
-      const hal::ImuSample sample = s.imu.sample(now_us, dt);
+      hal::ImuSample sample = s.imu.sample(now_us, dt);
+      for (const SensorFault& sf : s.setup.sensor_faults) {  // bias steps (a sphere's faults:)
+        if (!sf.active(time())) continue;
+        if (sf.type == SensorFaultType::AccelBiasStep) sample.accel[static_cast<std::size_t>(sf.index)] += sf.value;
+        if (sf.type == SensorFaultType::GyroBiasStep) sample.gyro[static_cast<std::size_t>(sf.index)] += sf.value;
+      }
       ++counters_.imu_samples;
       if (s.listener) s.listener->on_imu(sample);
     }
@@ -349,7 +371,7 @@ void Plant::step() {
       double delay = -1.0;
       if (tx < hal::kBeacons) delay = scenario_.testbed.beacons[static_cast<std::size_t>(tx)].ping_delay;
       else if (has_sphere(tx - hal::kBeacons + 1)) delay = scenario_.testbed.sphere_ping_delays[static_cast<std::size_t>(tx - hal::kBeacons)];
-      if (delay < 0.0) {
+      if (delay < 0.0 || (tx < hal::kBeacons && beacon_dead(tx, t))) {  // absent, or a beacon_dead fault
         pinged_[static_cast<std::size_t>(tx)] = true;
         continue;
       }
@@ -387,7 +409,7 @@ void Plant::deliver_events() {
         return;
       }
       for (auto& s : spheres_)
-        if (s->id == node && s->listener) s->listener->on_radio(p);
+        if (s->id == node && s->listener && !radio_lost(*s, time())) s->listener->on_radio(p);
     });
   }
 }

@@ -32,24 +32,60 @@ InitialState read_initial_state(const Node& n) {
   return s;
 }
 
-std::vector<ThrusterFault> read_faults(const Node& n) {
-  std::vector<ThrusterFault> faults;
+// A sphere's `faults:` list: thruster faults (plant/thrusters.hpp) and sensor, beacon and radio
+// faults (SensorFault), each from `at` (default 0) and, for the latter, until `until`.
+void read_faults(const Node& n, const SphereSetup& s, const Testbed& tb, std::vector<ThrusterFault>& thrusters,
+                 std::vector<SensorFault>& sensors) {
   if (!n.is_sequence()) n.fail("expected a list of faults");
   for (const Node& f : n.elements()) {
-    f.expect_keys({"thruster", "type", "factor", "at"});
-    ThrusterFault tf;
-    tf.thruster = f.at("thruster").as_int(1, kThrusterCount);
-    const std::string type = f.at("type").as_enum({"stuck_open", "stuck_closed", "weak"});
-    tf.type = type == "stuck_open" ? FaultType::StuckOpen : type == "stuck_closed" ? FaultType::StuckClosed : FaultType::Weak;
-    if (tf.type == FaultType::Weak) {
-      tf.factor = f.at("factor").as_double(Range{0.0, 1.0, true, false});
-    } else if (auto fac = f.find("factor")) {
-      fac->fail("'factor' applies only to type weak");
+    const std::string type = f.at("type").as_enum({"stuck_open", "stuck_closed", "weak", "beacon_dead", "face_dead",
+                                                   "accel_bias_step", "gyro_bias_step", "radio_loss"});
+    const double at = f.find("at") ? f.at("at").as_double(Range::non_negative()) : 0.0;
+    if (type == "stuck_open" || type == "stuck_closed" || type == "weak") {
+      f.expect_keys({"thruster", "type", "factor", "at"});
+      ThrusterFault tf;
+      tf.thruster = f.at("thruster").as_int(1, kThrusterCount);
+      tf.type = type == "stuck_open" ? FaultType::StuckOpen : type == "stuck_closed" ? FaultType::StuckClosed : FaultType::Weak;
+      if (tf.type == FaultType::Weak) {
+        tf.factor = f.at("factor").as_double(Range{0.0, 1.0, true, false});
+      } else if (auto fac = f.find("factor")) {
+        fac->fail("'factor' applies only to type weak");
+      }
+      tf.at = at;
+      thrusters.push_back(tf);
+      continue;
     }
-    if (auto at = f.find("at")) tf.at = at->as_double(Range::non_negative());
-    faults.push_back(tf);
+    SensorFault sf;
+    sf.at = at;
+    if (auto u = f.find("until")) {
+      sf.until = u->as_double(Range::non_negative());
+      if (sf.until <= sf.at) u->fail("'until' must come after 'at' (" + std::to_string(sf.at) + " s)");
+    }
+    if (type == "beacon_dead") {
+      f.expect_keys({"type", "beacon", "at", "until"});
+      sf.type = SensorFaultType::BeaconDead;
+      sf.index = f.at("beacon").as_int(1, static_cast<int>(tb.beacons.size()));
+    } else if (type == "face_dead") {
+      f.expect_keys({"type", "face", "at", "until"});
+      sf.type = SensorFaultType::FaceDead;
+      const Node face = f.at("face");
+      const std::string name = face.as_string();
+      sf.index = -1;
+      for (std::size_t i = 0; i < s.vehicle.faces.size(); ++i)
+        if (s.vehicle.faces[i].name == name) sf.index = static_cast<int>(i);
+      if (sf.index < 0) face.fail("the vehicle has no receiver face '" + name + "'");
+    } else if (type == "accel_bias_step" || type == "gyro_bias_step") {
+      f.expect_keys({"type", "axis", "step", "at", "until"});
+      const bool accel = type == "accel_bias_step";
+      sf.type = accel ? SensorFaultType::AccelBiasStep : SensorFaultType::GyroBiasStep;
+      sf.index = f.at("axis").as_enum({"x", "y", "z"})[0] - 'x';
+      sf.value = f.at("step").as_double(accel ? Range::closed(-1.0, 1.0) : Range::closed(-1.0, 1.0));
+    } else {  // radio_loss
+      f.expect_keys({"type", "at", "until"});
+      sf.type = SensorFaultType::RadioLoss;
+    }
+    sensors.push_back(sf);
   }
-  return faults;
 }
 
 }  // namespace
@@ -141,7 +177,7 @@ PlantScenario parse_plant_scenario(const Node& root) {
       if (gap < radius + 0.5 * other.vehicle.shell_diameter)
         pos.fail("the sphere would start inside sphere " + std::to_string(other.id));
     }
-    if (auto f = s.find("faults")) setup.faults = read_faults(*f);
+    if (auto f = s.find("faults")) read_faults(*f, setup, sc.testbed, setup.faults, setup.sensor_faults);
     sc.spheres.push_back(std::move(setup));
   }
   return sc;

@@ -101,6 +101,8 @@ class Plant {
   void end_pulse(SphereSim& s, std::size_t thruster, hal::Millis commanded_close, bool by_timer);
   void start_flash(int master_id);
   void ping(int tx);
+  bool beacon_dead(int tx, double t) const;    // a beacon_dead fault of any sphere
+  static bool radio_lost(const SphereSim& s, double t);  // a radio_loss fault of s
   void deliver_events();
 
   PlantScenario scenario_;

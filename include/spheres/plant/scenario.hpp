@@ -29,6 +29,24 @@ struct ThrusterFault {
   double at = 0.0;           ///< [s] plant time the fault appears
 };
 
+/// Faults of the sensors, the beacons and the radio (a sphere's `faults:` list, beside the
+/// thruster faults), each active over [at, until) in plant seconds.
+enum class SensorFaultType {
+  BeaconDead,     ///< wall beacon `index` (1..) stops pinging: for every sphere
+  FaceDead,       ///< receiver face `index` (0.., the vehicle file's order) hears nothing
+  AccelBiasStep,  ///< accelerometer `index` (0..2: x, y, z) reads `value` [m/s²] more
+  GyroBiasStep,   ///< gyro `index` (0..2) reads `value` [rad/s] more
+  RadioLoss,      ///< every packet this sphere sends or should receive is lost
+};
+struct SensorFault {
+  SensorFaultType type = SensorFaultType::BeaconDead;
+  int index = 0;
+  double value = 0.0;
+  double at = 0.0;
+  double until = 1e300;
+  bool active(double t) const { return t >= at && t < until; }
+};
+
 struct InitialState {
   Vec3 position = Vec3::Zero();           ///< body origin, global [m]
   Vec3 velocity = Vec3::Zero();           ///< global [m/s]
@@ -42,6 +60,7 @@ struct SphereSetup {
   HardwareModel hardware;     ///< how this unit deviates from it (vehicle file, hardware_model)
   InitialState initial;
   std::vector<ThrusterFault> faults;
+  std::vector<SensorFault> sensor_faults;
 };
 
 struct PlantScenario {
