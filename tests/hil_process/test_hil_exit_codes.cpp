@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <yaml-cpp/yaml.h>
@@ -45,20 +46,35 @@ std::vector<std::string> lines_starting(const std::string& text, const std::stri
   return out;
 }
 
+// Runs argv to its end in `dir` (its output as N.out / N.err, N counting up); returns the exit
+// status and what it wrote to stderr.
+std::pair<int, std::string> run_in(const std::string& dir, int& n, const std::vector<std::string>& argv) {
+  const std::string base = dir + "/" + std::to_string(++n);
+  const int rc = run(argv, base + ".out", base + ".err", kTimeout);
+  return {rc, read_file(base + ".err")};
+}
+
+// example 1 edited by `edit`, written to dir/name.
+template <typename Edit>
+std::string edited_example1(const std::string& dir, const std::string& name, Edit edit) {
+  YAML::Node doc = YAML::LoadFile(kConfig + "/tests/example1_waypoints.yaml");
+  edit(doc);
+  YAML::Emitter e;
+  e << doc;
+  const std::string path = dir + "/" + name;
+  std::ofstream(path) << e.c_str();
+  return path;
+}
+
 }  // namespace
 
 TEST_CASE("a table whose target lies outside the volume is refused by every HIL program with exit 2",
           "[hil][process][exit_codes]") {
   const std::string dir = scratch("outside");
-  YAML::Node doc = YAML::LoadFile(kConfig + "/tests/example1_waypoints.yaml");
-  doc["spheres"][0]["tests"][0]["maneuvers"][2]["sequence"][0]["regulate_specified"]["position"] =
-      std::vector<double>{1.1, 0.8, 30.0};
-  const std::string table = dir + "/outside.yaml";
-  {
-    YAML::Emitter e;
-    e << doc;
-    std::ofstream(table) << e.c_str();
-  }
+  const std::string table = edited_example1(dir, "outside.yaml", [](YAML::Node& doc) {
+    doc["spheres"][0]["tests"][0]["maneuvers"][2]["sequence"][0]["regulate_specified"]["position"] =
+        std::vector<double>{1.1, 0.8, 30.0};
+  });
   const std::vector<std::vector<std::string>> programs = {{kPlant, table, "--out", dir + "/plant_out"},
                                                           {kExec, table, "--sphere", "1"},
                                                           {kCtl, "--script", table},
@@ -66,9 +82,7 @@ TEST_CASE("a table whose target lies outside the volume is refused by every HIL 
   int n = 0;
   for (const auto& argv : programs) {
     INFO(argv[0]);
-    const std::string err = dir + "/" + std::to_string(++n) + ".err";
-    const int rc = run(argv, dir + "/" + std::to_string(n) + ".out", err, kTimeout);
-    const std::string said = read_file(err);
+    const auto [rc, said] = run_in(dir, n, argv);
     INFO(said);
     CHECK(rc == 2);
     const auto errors = lines_starting(said, "error: ");
@@ -96,9 +110,7 @@ TEST_CASE("with no sphere_plant, sphere_exec and sphere_ctl say so in one error 
     std::vector<std::string> argv = c.argv;
     argv.insert(argv.end(), wires.begin(), wires.end());
     INFO(argv[0]);
-    const std::string err = dir + "/" + std::to_string(++n) + ".err";
-    const int rc = run(argv, dir + "/" + std::to_string(n) + ".out", err, kTimeout);
-    const std::string said = read_file(err);
+    const auto [rc, said] = run_in(dir, n, argv);
     INFO(said);
     CHECK(rc == 2);
     CHECK(lines_starting(said, "error: ").size() == 1);
@@ -108,21 +120,13 @@ TEST_CASE("with no sphere_plant, sphere_exec and sphere_ctl say so in one error 
 
 TEST_CASE("sphere_ctl and sphere_hil refuse a ground script that begins no test", "[hil][process][exit_codes]") {
   const std::string dir = scratch("no_test");
-  YAML::Node doc = YAML::LoadFile(kConfig + "/tests/example1_waypoints.yaml");
-  doc["ground"] = YAML::Node(YAML::NodeType::Sequence);
-  const std::string table = dir + "/no_test.yaml";
-  {
-    YAML::Emitter e;
-    e << doc;
-    std::ofstream(table) << e.c_str();
-  }
+  const std::string table =
+      edited_example1(dir, "no_test.yaml", [](YAML::Node& doc) { doc["ground"] = YAML::Node(YAML::NodeType::Sequence); });
   int n = 0;
   for (const auto& argv : std::vector<std::vector<std::string>>{{kCtl, "--script", table, "--wait-peers", "0.5"},
                                                                 {kHil, "run", table, "--out", dir + "/out"}}) {
     INFO(argv[0]);
-    const std::string err = dir + "/" + std::to_string(++n) + ".err";
-    const int rc = run(argv, dir + "/" + std::to_string(n) + ".out", err, kTimeout);
-    const std::string said = read_file(err);
+    const auto [rc, said] = run_in(dir, n, argv);
     INFO(said);
     CHECK(rc == 2);
     CHECK(lines_starting(said, "error: " + table + ":").size() == 1);
