@@ -265,9 +265,12 @@ void Vehicle::pads_task(hal::Millis now) {
 // time less the solenoid delay τ per opening (Eq. 2.3), from the propulsion task's counters.
 void Vehicle::detect_thruster_fault() {
   std::array<double, kThrusterCount> thrust_s{};
-  const double tau_ms = setup_.model->solenoid_delay * 1e3;
+  const VehicleModel& v = *setup_.model;
+  const double tau_ms = v.solenoid_delay * 1e3;
+  double open_total_s = 0.0;
   for (std::size_t j = 0; j < thrust_s.size(); ++j) {
     const std::int64_t open = thruster_open_ms_[j].load(std::memory_order_relaxed);
+    open_total_s += static_cast<double>(open) * 1e-3;
     const std::int64_t openings = thruster_openings_[j].load(std::memory_order_relaxed);
     const double ms = static_cast<double>(open - fd_seen_open_ms_[j]) - tau_ms * static_cast<double>(openings - fd_seen_openings_[j]);
     thrust_s[j] = std::max(0.0, ms) * 1e-3;
@@ -276,7 +279,11 @@ void Vehicle::detect_thruster_fault() {
   }
   const std::optional<ThrusterFault> f = fault_detector_.end_window(thrust_s);
   fault_peak_.store(fault_detector_.peak_score(), std::memory_order_relaxed);
-  if (f && fault_thruster_.load(std::memory_order_relaxed) == 0) {
+  // The propellant the valve-open time has used (thrustersUsed, B.2.4; mass flow thrust/(Isp g0)):
+  // near an empty tank every thruster falls silent, which is no single thruster's fault.
+  const double used_kg = open_total_s * v.thrust / (v.propellant.specific_impulse * 9.80665);
+  const bool tank_low = used_kg > 0.95 * v.propellant.initial_mass;
+  if (f && !tank_low && fault_thruster_.load(std::memory_order_relaxed) == 0) {
     fault_us_.store(f->detected_us, std::memory_order_relaxed);
     fault_thruster_.store(f->kind == ThrusterFaultKind::StuckOpen ? f->thruster : -f->thruster, std::memory_order_release);
   }

@@ -238,11 +238,13 @@ TEST_CASE("a tank that runs dry is reported: when, how much, and why the test di
     REQUIRE(sp["tank_empty_at_s"].is_number());
     REQUIRE(sp["tank_empty_at_s"].get<double>() < j["run"]["sim_seconds"].get<double>());
     REQUIRE(sp["propellant_used_kg"].get<double>() == Approx(0.002).epsilon(1e-12));
+    REQUIRE(sp["thruster_fault"].is_null());  // every thruster silent is an empty tank, not one thruster's fault
     REQUIRE_THAT(r.out, Catch::Contains("sphere " + std::to_string(sp["id"].get<int>()) + ": ran out of propellant at t = "));
   }
   // A full tank on the same table: no empty time, and less propellant than the tank holds.
   const auto full = sim("run " + example("example2_formation.yaml") + " --quiet --out " + (s.path / "full").string());
-  for (const auto& sp : summary(s.path / "full")["spheres"]) {
+  const nlohmann::json full_summary = summary(s.path / "full");  // kept: the loop below reads into it
+  for (const auto& sp : full_summary["spheres"]) {
     REQUIRE(sp["tank_empty_at_s"].is_null());
     REQUIRE(sp["propellant_used_kg"].get<double>() < 0.172);
   }

@@ -19,6 +19,12 @@
 
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 using spheres::test::column_of;
 using spheres::test::line_of;
 
@@ -104,7 +110,10 @@ TEST_CASE("run: a plugin module that segfaults dies of SIGSEGV after one line na
     const std::string table = dir.write("crash.yaml", text);
     const Outcome o = run(dir, table);
     INFO(o.err);
-    REQUIRE(o.status == 128 + SIGSEGV);
+    // The handler hands the signal on to the one installed before it: the default (the process
+    // dies of SIGSEGV), or under AddressSanitizer ASan's own, which reports and aborts.
+    if (kSanitized) REQUIRE((o.status == 128 + SIGABRT || o.status == 1));
+    else REQUIRE(o.status == 128 + SIGSEGV);
     const auto fatal = lines_starting(o.err, "fatal: ");
     REQUIRE(fatal.size() == 1);
     REQUIRE(fatal[0] == "fatal: SIGSEGV in plugin code: " + c.site + " of plugin '" + plugin() + "' at " +

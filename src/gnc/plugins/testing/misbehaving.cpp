@@ -3,9 +3,10 @@
 //   fixture_throw_factory            its factory throws an int (not a std::exception)
 //   fixture_throw_step {what: std}   its step throws std::runtime_error("fixture step failed")
 //   fixture_throw_step {what: other} its step throws a type that is not a std::exception
-//   fixture_crash {during: step}     its step writes through a null pointer (SIGSEGV)
+//   fixture_crash {during: step}     its step writes into a page without access (SIGSEGV)
 //   fixture_crash {during: factory}  its factory does
-#include <cstdint>
+#include <sys/mman.h>
+
 #include <stdexcept>
 
 #include "spheres/sci/plugin.hpp"
@@ -15,9 +16,13 @@ using namespace spheres::sci;
 
 struct NotStd {};  // thrown to show that any type is caught
 
-// Read through a volatile so the compiler cannot see the null: a real fault, not a trap.
-volatile std::uintptr_t g_bad_address = 0;
-void crash() { *reinterpret_cast<volatile int*>(g_bad_address) = 1; }
+// A store into a page mapped without access: a real SIGSEGV the compiler cannot see coming and the
+// sanitizers do not take for undefined behaviour (a null store would be UBSan's, not the handler's).
+void crash() {
+  void* page = mmap(nullptr, 4096, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (page == MAP_FAILED) throw std::runtime_error("fixture_crash: mmap failed");
+  *static_cast<volatile int*>(page) = 1;
+}
 
 class ThrowFactory final : public TerminatorModule {
  public:
