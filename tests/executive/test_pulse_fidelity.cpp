@@ -59,9 +59,10 @@ void check_pulses(sim::Simulation& s, bool realtime) {
     // centred on τ (its area is exact) and the 0.1 ms linear fall adds 0.05 ms.
     // A pulse longer than the 100 ms control period is handed over in pieces, one per control
     // job (on-times are at most a period, 4.3.4); in real time a control job that wakes a tick
-    // late (the host's load) opens the next piece a tick late: up to 1 ms less thrust, as on
-    // the real vehicle. Within one period the pulse is exact.
-    const double bound = realtime && pulses[k] + 0.005 > 0.100 ? 1.2e-3 : 0.2e-3;
+    // late (the host's load) opens the next piece a tick late: up to 1 ms less thrust per
+    // hand-over, as on the real vehicle. Within one period the pulse is exact.
+    const int handovers = static_cast<int>(std::ceil((pulses[k] + 0.005) / 0.100 - 1e-9)) - 1;
+    const double bound = 0.2e-3 + (realtime ? 1e-3 * handovers : 0.0);
     if (!stalled) {
       REQUIRE(std::abs(thrust_time - pulses[k]) < bound);
       ++judged;
