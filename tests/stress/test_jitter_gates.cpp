@@ -6,6 +6,7 @@
 // own stalls (5–85 ms on this machine kind) make meaningless; the maximum is printed.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <string>
 
@@ -112,10 +113,14 @@ TEST_CASE("jitter over DDS: one sphere_exec per sphere against sphere_plant, no 
   WARN(figures(j));
   const auto& p = j["tasks"]["propulsion"];
   if (!j["degraded"].get<bool>()) {
+    const auto& cy = j["cyclictest"];
     REQUIRE(p["p50_us"].get<double>() <= 50.0);
-    REQUIRE(p["p99_us"].get<double>() <= 4.0 * j["cyclictest"]["p99_us"].get<double>() + 2.0);
-    if (j["cyclictest"]["p99_us"].get<double>() <= 100.0) REQUIRE(p["p99_us"].get<double>() <= 200.0);
-    REQUIRE(p["p999_us"].get<double>() <= 1500.0);
+    REQUIRE(p["p99_us"].get<double>() <= 4.0 * cy["p99_us"].get<double>() + 2.0);
+    if (cy["p99_us"].get<double>() <= 100.0) REQUIRE(p["p99_us"].get<double>() <= 200.0);
+    // As in process: the absolute p99.9 bound while the machine stays within half of it (a CI
+    // run saw cyclictest's own p99 at 2.7 ms, 5 % of its wake-ups ≥ 1 ms late, with no load).
+    if (cy["p999_us"].get<double>() <= 750.0) REQUIRE(p["p999_us"].get<double>() <= 1500.0);
+    else REQUIRE(p["p999_us"].get<double>() <= 4.0 * cy["p999_us"].get<double>() + 100.0);
   }
   REQUIRE(j["valve_on_time_error_p99_ms"].get<double>() <= 1.0);
   REQUIRE(j["valve_overstay_max_ms"].get<double>() <= 1.0);
@@ -137,11 +142,24 @@ TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (
   const double p99_quiet = 0.5 * (p99(quiet) + p99(quiet2));
   const double p99_busy = 0.5 * (p99(busy) + p99(busy2));
   INFO("propulsion p99 " << p99_quiet << " us quiet, " << p99_busy << " us with the background burst");
-  WARN(figures(quiet) + "\n" + figures(busy));
+  WARN(figures(quiet) + "\n" + figures(busy) + "\n" + figures(quiet2) + "\n" + figures(busy2));
   // The burst really ran: the background task's run time shows it.
   REQUIRE(busy["tasks"]["background"]["run_max_us"].get<double>() >= 4000.0);
   REQUIRE(quiet["tasks"]["background"]["run_max_us"].get<double>() < 4000.0);
-  REQUIRE(p99_busy <= 1.2 * p99_quiet + 2.0);
+  // The 20 % bound holds while the machine is calm (cyclictest's p99 ≤ 100 µs in all four runs).
+  // When the host itself stalls, the runs' p99 differ by more than 20 % with or without the burst
+  // (a CI run: cyclictest p99 99 µs in one run and 216 µs in the next), and then the burst's
+  // p99 must stay within twice the machine's own in the same seconds. Either way the signature of
+  // an inversion is absent: blocked behind a 4 ms job, about a third of propulsion's ticks would
+  // be ≥ 1 ms late; with the burst no more are late than the 0.1 % gate (or twice the machine's).
+  auto cy = [](const nlohmann::json& j, const char* key) { return j["cyclictest"][key].get<double>(); };
+  const double cy_p99_max = std::max({cy(quiet, "p99_us"), cy(busy, "p99_us"), cy(quiet2, "p99_us"), cy(busy2, "p99_us")});
+  if (cy_p99_max <= 100.0) REQUIRE(p99_busy <= 1.2 * p99_quiet + 2.0);
+  else REQUIRE(p99_busy <= std::max(1.2 * p99_quiet, 2.0 * 0.5 * (cy(busy, "p99_us") + cy(busy2, "p99_us"))) + 2.0);
+  for (const auto* b : {&busy, &busy2}) {
+    const double late = (*b)["tasks"]["propulsion"]["late_1ms_pct"].get<double>();
+    REQUIRE((late <= 0.1 || late <= 2.0 * cy(*b, "late_1ms_pct")));
+  }
   REQUIRE(busy["allocations_after_start"].get<std::int64_t>() == 0);
   REQUIRE(busy2["tasks"]["background"]["run_max_us"].get<double>() >= 4000.0);
 }
