@@ -43,6 +43,9 @@ foreach(_app sphere_sim sphere_exec sphere_plant sphere_ctl sphere_hil sphere_ca
     install(TARGETS ${_app} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()
 endforeach()
+if(TARGET sphere_hil)  # beside sphere_hil, which runs it for `run --secure` without a set
+  install(PROGRAMS ${PROJECT_SOURCE_DIR}/apps/sphere_security/sphere_security DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 
 # Shipped configuration, the example plugin, the plugin template and the module guide.
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spheres/config)

@@ -23,6 +23,7 @@ PACKAGES=(
   libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
   python3 python3-matplotlib
   iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
+  openssl  # apps/sphere_security/sphere_security: the DDS Security set of the HIL (issue 13 item 12)
   stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates, issue 12)
   # cmake/spheres.sh fuzz (tests/fuzz): clang 14 and its compiler-rt runtimes. libFuzzer and the
   # clang sanitizer runtimes are in libclang-rt-14-dev, which clang only recommends (not installed

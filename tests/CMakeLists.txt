@@ -40,6 +40,9 @@ spheres_test_folder(test_plant plant spheres_plant)
 spheres_test_folder(test_estimation estimation spheres_estimation spheres_plant)
 spheres_test_folder(test_sci sci spheres_gnc)
 spheres_test_folder(test_hil hil spheres_hil_wires)
+if(TARGET test_hil)  # the DDS Security set maker (tests/hil/test_security.cpp)
+  target_compile_definitions(test_hil PRIVATE SPHERE_SECURITY_SCRIPT="${PROJECT_SOURCE_DIR}/apps/sphere_security/sphere_security")
+endif()
 spheres_test_folder(test_executive executive spheres_executive spheres_plant spheres_simulation)
 spheres_test_folder(test_apps apps nlohmann_json::nlohmann_json spheres_core)  # core: the raw log reader
 # The HIL processes (sphere_hil, sphere_plant, sphere_exec, sphere_ctl) against sphere_sim. Serial:
@@ -50,7 +53,8 @@ if(TARGET test_hil_process)
                              SPHERE_HIL_EXE="$<TARGET_FILE:sphere_hil>"
                              SPHERE_PLANT_EXE="$<TARGET_FILE:sphere_plant>"
                              SPHERE_EXEC_EXE="$<TARGET_FILE:sphere_exec>"
-                             SPHERE_CTL_EXE="$<TARGET_FILE:sphere_ctl>")
+                             SPHERE_CTL_EXE="$<TARGET_FILE:sphere_ctl>"
+                             SPHERE_SECURITY_SCRIPT="${PROJECT_SOURCE_DIR}/apps/sphere_security/sphere_security")
   add_dependencies(test_hil_process sphere_sim sphere_hil sphere_plant sphere_exec sphere_ctl)
 endif()
 spheres_test_folder(test_stress stress nlohmann_json::nlohmann_json)

@@ -1,6 +1,8 @@
 #include "node_options.hpp"
 
 #include <csignal>
+#include <cstdlib>
+#include <filesystem>
 #include <stdexcept>
 
 #include <fmt/core.h>
@@ -27,13 +29,14 @@ extern "C" void on_stop_signal(int sig) {
 
 }  // namespace
 
-hil::ParticipantOptions WireOptions::participant(const std::string& name) const {
+hil::ParticipantOptions WireOptions::participant(const std::string& name, const std::string& identity) const {
   hil::ParticipantOptions p;
   p.domain_id = domain;
   p.transport = transport == "udp" ? hil::Transport::udp : hil::Transport::shm;
   p.name = name;
   p.interface_address = interface_address;
   p.peers = peers;
+  if (secure) p.security = {security_dir, identity};
   return p;
 }
 
@@ -41,10 +44,15 @@ std::vector<std::string> WireOptions::args() const {
   std::vector<std::string> a = {"--domain", std::to_string(domain), "--transport", transport};
   if (!interface_address.empty()) a.insert(a.end(), {"--interface", interface_address});
   for (const std::string& p : peers) a.insert(a.end(), {"--peer", p});
+  if (secure) {
+    std::error_code ec;
+    const auto dir = std::filesystem::absolute(security_dir, ec);  // the child may run elsewhere
+    a.insert(a.end(), {"--secure", "--security-dir", ec ? security_dir : dir.string()});
+  }
   return a;
 }
 
-void add_wire_options(CLI::App& app, WireOptions& o) {
+void add_wire_options(CLI::App& app, WireOptions& o, SecuritySet set) {
   app.add_option("--domain", o.domain, "DDS domain id (0-232): sessions on one machine differ here")
       ->check(CLI::Range(0, 232));
   app.add_option("--transport", o.transport,
@@ -56,14 +64,29 @@ void add_wire_options(CLI::App& app, WireOptions& o) {
   app.add_option("--peer", o.peers,
                  "several hosts (needs --interface): another host's IPv4 address; repeat for each host")
       ->allow_extra_args(false);  // one address per --peer: a positional after it stays positional
+  app.add_flag("--secure", o.secure,
+               "DDS Security: authenticated participants, access control per topic, every sample encrypted "
+               "(the set in --security-dir; apps/sphere_security/sphere_security makes one)");
+  app.add_option("--security-dir", o.security_dir,
+                 "with --secure: the set made by sphere_security DIR (default: $SPHERES_SECURITY_DIR" +
+                     std::string(set == SecuritySet::may_generate ? "; neither: a fresh set for this session)" : ")"));
   // After parsing: the checks of the participant itself, as a command-line error (exit code 2).
-  app.parse_complete_callback([&o] {
+  app.parse_complete_callback([&o, set] {
+    if (!o.security_dir.empty() && !o.secure)
+      throw CLI::ValidationError("--security-dir", "needs --secure");
+    if (o.secure && o.security_dir.empty())
+      if (const char* env = std::getenv("SPHERES_SECURITY_DIR")) o.security_dir = env;
+    if (o.secure && o.security_dir.empty() && set == SecuritySet::required)
+      throw CLI::ValidationError("--secure", "needs --security-dir DIR or SPHERES_SECURITY_DIR (make a set with: "
+                                             "sphere_security DIR)");
     if (!o.interface_address.empty() && o.transport != "udp")
       throw CLI::ValidationError("--interface", "needs --transport udp (shared memory cannot leave this host)");
     if (!o.peers.empty() && o.interface_address.empty())
       throw CLI::ValidationError("--peer", "needs --interface (this host's address on the network to the peers)");
     try {
-      hil::make_participant_qos(o.participant("check"));
+      hil::ParticipantOptions check = o.participant("check", "");
+      check.security = {};  // the set is checked with the program's identity, by its participant
+      hil::make_participant_qos(check);
     } catch (const std::invalid_argument& e) {
       throw CLI::ValidationError(o.interface_address.empty() ? "--peer" : "--interface/--peer", e.what());
     }

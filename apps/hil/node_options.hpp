@@ -5,6 +5,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -21,17 +22,27 @@ struct WireOptions {
   std::string transport = "shm";
   std::string interface_address;   ///< --interface: this host's IPv4 address for the wires ("" = 127.0.0.1)
   std::vector<std::string> peers;  ///< --peer, repeatable: the other hosts' IPv4 addresses
-  hil::ParticipantOptions participant(const std::string& name) const;
+  bool secure = false;             ///< --secure: DDS Security (spheres/hil/security.hpp)
+  std::string security_dir;        ///< --security-dir, else $SPHERES_SECURITY_DIR: the set sphere_security made
+  /// The participant of program `name` ("sphere_exec s2") with security identity `identity`
+  /// ("plant", "s2", "ground"; used with --secure only).
+  hil::ParticipantOptions participant(const std::string& name, const std::string& identity) const;
   /// The same options as command-line arguments, for a process that starts others:
-  /// --domain D --transport T [--interface A] [--peer P]...
+  /// --domain D --transport T [--interface A] [--peer P]... [--secure --security-dir DIR]
   std::vector<std::string> args() const;
 };
 
-/// Adds --domain, --transport, --interface and --peer to `app`. Once `app` is parsed, the options
-/// are checked as the participant will check them (hil::make_participant_qos): --interface or
-/// --peer without --transport udp, --peer without --interface, or an address that is not a unicast
-/// IPv4 address a.b.c.d is a CLI::ValidationError naming the option and the value.
-void add_wire_options(CLI::App& app, WireOptions& o);
+/// Whether --secure may come without a set: sphere_hil makes a fresh one for its session.
+enum class SecuritySet : std::uint8_t { required, may_generate };
+
+/// Adds --domain, --transport, --interface, --peer, --secure and --security-dir to `app`. Once
+/// `app` is parsed, the options are checked as the participant will check them
+/// (hil::make_participant_qos): --interface or --peer without --transport udp, --peer without
+/// --interface, or an address that is not a unicast IPv4 address a.b.c.d is a CLI::ValidationError
+/// naming the option and the value; so is --security-dir without --secure, and --secure without a
+/// directory (unless `set` is may_generate). The set's files are checked when the participant is
+/// made (its identity is known then).
+void add_wire_options(CLI::App& app, WireOptions& o, SecuritySet set = SecuritySet::required);
 
 /// Parses the command line: nothing when the program should go on, else its exit code (0 after
 /// --help, 2 for a bad command line, CLI11's message printed).

@@ -40,14 +40,14 @@ int main(int argc, char** argv) {
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
   return hilnode::guarded_main("sphere_ctl", [&] {
     if (script.empty()) {
-      hil::Participant participant(wires.participant("sphere_ctl panel"));
+      hil::Participant participant(wires.participant("sphere_ctl panel", "ground"));
       const int rc = hilnode::run_panel(participant, std::cin, stop, wait_peers);
       return stop.load() ? 128 + hilnode::stop_signal() : rc;
     }
     const config::Node root = config::Node::load_file(script);
     exec::FlightSoftware flight(root);
     sci::check_ground_script(flight.plan(), sim::read_run_limits(root).duration_limit);  // as sphere_sim run checks it
-    hil::Participant participant(wires.participant("sphere_ctl"));
+    hil::Participant participant(wires.participant("sphere_ctl", "ground"));
     hilnode::GroundLink link(participant, realtime);
     link.set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
     exec::GroundStation station(exec::ground_schedule(flight.plan()), link, flight.plan().participants());

@@ -8,6 +8,7 @@
 // and valve command with onboard time stamps.
 // Exit codes: 0 the run ended (the plant said so), 1 the plant vanished or the wires failed,
 // 2 bad input (one line naming file, line and key), 130/143 stopped by SIGINT/SIGTERM.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <exception>
@@ -159,27 +160,29 @@ void finish_recorder(exec::SessionRecorder* recorder, int sphere) {
              r.path, r.written, r.imu, r.ir, r.tof, r.valves, r.dropped);
 }
 
-/// Real time: the RealtimeScheduler on the plant's epoch until the plant ends the run.
+/// run_realtime's answer when the plant's endpoints did not all match within the join window.
+constexpr int kNotJoined = -1;
+
+/// Real time: the RealtimeScheduler on the plant's epoch until the plant ends the run. Waits up to
+/// `join` for the plant's endpoints (kNotJoined when they did not match: nothing was started, no
+/// file written), then up to `peers` for the plant's start.
 int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participant& participant,
-                 const std::atomic<bool>& stop, std::chrono::milliseconds peers, const std::string& table,
-                 const RecordOptions& rec) {
+                 const std::atomic<bool>& stop, std::chrono::milliseconds join, std::chrono::milliseconds peers,
+                 const std::string& table, const RecordOptions& rec) {
   const int expected = flight.tests_expected(sphere);
   hilnode::RealtimeLink link(participant, sphere);
+  hilnode::TelemetryWriter telemetry(participant, sphere);
+  hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
+  if (!link.wait_plant(join) || !telemetry.writer().wait_matched(1, join) || !summary.writer().wait_matched(1, join))
+    return kNotJoined;
   std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
   // Real time: a full ring drops (counted in the log's End record) rather than stall a flight task.
   const std::unique_ptr<exec::SessionRecorder> recorder =
       make_recorder(flight, sphere, table, rec, link, exec::RecordPolicy::Realtime);
   exec::Vehicle vehicle(flight.setup(sphere), recorder ? static_cast<hal::Hardware&>(*recorder) : link, *program);
-  hilnode::TelemetryWriter telemetry(participant, sphere);
-  hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
   vehicle.set_telemetry_sink(&telemetry);
   hilnode::HeartbeatThread heartbeat(participant, sphere);
   StatusPublisher status(participant, sphere, vehicle, expected, flight.plan().participants());
-  const bool ok_link = link.wait_plant(peers);
-  if (!ok_link || !telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
-    return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
-                                    fmt::format("no sphere_plant (with its recorder) within {} s", peers.count() / 1000));
-  }
   const std::int64_t epoch = link.wait_start(stop, peers);
   if (epoch == 0) {
     if (stop.load()) return 128 + hilnode::stop_signal();
@@ -241,9 +244,32 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
     root.at("spheres").fail("sphere " + std::to_string(sphere) + " has no tests in this table");
   const int expected = flight.tests_expected(sphere);
 
-  hil::Participant participant(wires.participant("sphere_exec s" + std::to_string(sphere)));
   const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
-  if (realtime) return run_realtime(flight, sphere, participant, stop, peers, table, rec);
+  const hil::ParticipantOptions po = wires.participant("sphere_exec s" + std::to_string(sphere), hil::sphere_identity(sphere));
+  if (realtime) {
+    // Under DDS Security a participant joins once its handshake with each peer is done; Fast DDS
+    // 2.9 resends a lost handshake message after 0.5 s, then 1, 2, 4, 8 s (hard-coded), and a
+    // restarted executive was seen not to join the plant within 20 s. A participant that has not
+    // joined within kSecureJoinAttempt gives way to a new one (a new GUID, a fresh handshake).
+    constexpr auto kSecureJoinAttempt = std::chrono::milliseconds(1500);
+    const auto deadline = std::chrono::steady_clock::now() + peers;
+    for (int attempt = 1;; ++attempt) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const bool last = !wires.secure || left <= kSecureJoinAttempt;
+      hil::Participant participant(po);
+      const int rc = run_realtime(flight, sphere, participant, stop, last ? std::max(left, std::chrono::milliseconds(1))
+                                                                            : kSecureJoinAttempt,
+                                  peers, table, rec);
+      if (rc != kNotJoined) return rc;
+      if (stop.load()) return 128 + hilnode::stop_signal();
+      if (last)
+        return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
+                                        fmt::format("no sphere_plant (with its recorder) within {} s", wait_peers));
+      fmt::print(stderr, "sphere_exec {}: not joined after {} s under DDS Security: starting over with a new participant\n",
+                 sphere, attempt * kSecureJoinAttempt.count() / 1000.0);
+    }
+  }
+  hil::Participant participant(po);
   hilnode::ExecLink link(participant, sphere);
   std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
   // Lockstep: the log loses nothing (a producer waits for the writer; lockstep is not real time).

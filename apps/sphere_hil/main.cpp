@@ -3,6 +3,10 @@
 // --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
 // sphere_sim run (the plant writes the CSVs and summary.json).
 //   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime] [--record DIR] [--domain D] [--transport shm|udp] [--quiet]
+//                        [--secure [--security-dir DIR]]
+//   sphere_hil bench rtt [--trips N] [--secure] ...: the wires' round-trip time (bench_rtt.hpp)
+// --secure: DDS Security on every wire (src/plant/hil/README.md, "DDS Security"); without a
+// --security-dir (or SPHERES_SECURITY_DIR), a fresh set made by sphere_security for this session.
 // --record DIR: raw session logs (src/core/RAWLOG.md): every sphere_exec writes DIR/sphereN.rawlog
 // (told the plant's seed and air temperature for the header), sphere_plant DIR/sphereN.truth.rawlog.
 // Every child is stopped by its PID on exit, error, SIGINT or SIGTERM (children.hpp).
@@ -10,14 +14,17 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <stdexcept>
 #include <thread>
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include "bench_rtt.hpp"
 #include "children.hpp"
 #include "shm_cleanup.hpp"
 #include "node_options.hpp"
@@ -54,6 +61,31 @@ void print_summary(const nlohmann::json& j) {
   for (const auto& f : r.at("failures")) fmt::print(stderr, "failed: {}\n", f.get<std::string>());
 }
 
+/// A set made by sphere_security in a private temporary folder (0700, mkdtemp), removed with this
+/// object: the session's keys do not outlive it.
+struct EphemeralSecuritySet {
+  std::string dir;
+  EphemeralSecuritySet() {
+    std::string templ = (std::filesystem::temp_directory_path() / "spheres_security_XXXXXX").string();
+    if (!mkdtemp(templ.data())) throw std::runtime_error("cannot make a temporary folder for the DDS Security set");
+    dir = templ;
+    hilnode::Children maker;
+    hilnode::Child& c = maker.start("sphere_security", {hilnode::find_program("sphere_security"), dir, "--quiet"});
+    while (maker.poll() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (c.status != 0) {
+      remove();
+      throw std::runtime_error("sphere_security could not make a DDS Security set (exit " + std::to_string(c.status) + ")");
+    }
+  }
+  ~EphemeralSecuritySet() { remove(); }
+  EphemeralSecuritySet(const EphemeralSecuritySet&) = delete;
+  EphemeralSecuritySet& operator=(const EphemeralSecuritySet&) = delete;
+  void remove() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+};
+
 int run(RunOptions o) {
   const std::atomic<bool>& stop = hilnode::install_stop_signals();
   if (o.out_dir.empty()) {
@@ -72,6 +104,20 @@ int run(RunOptions o) {
     exec_record = {"--record", o.record_dir, "--seed",
                    std::to_string(o.seed ? static_cast<std::uint64_t>(*o.seed) : validated.plant().scenario().seed),
                    "--air-temperature", fmt::format("{}", validated.plant().scenario().testbed.temperature)};
+
+  // --secure: every child authenticates with its own identity of one set (security.hpp); without
+  // a set given, a fresh one for this session only, in a private temporary folder removed at exit.
+  std::optional<EphemeralSecuritySet> session_set;
+  if (o.wires.secure) {
+    if (o.wires.security_dir.empty()) {
+      session_set.emplace();
+      o.wires.security_dir = session_set->dir;
+      if (!o.quiet) fmt::print(stderr, "sphere_hil: a fresh DDS Security set for this session in {}\n", session_set->dir);
+    }
+    std::vector<std::string> identities = {"plant", "ground"};
+    for (int id : ids) identities.push_back(hil::sphere_identity(id));
+    for (const std::string& id : identities) hil::check_security_files({o.wires.security_dir, id});
+  }
 
   const std::string plant = hilnode::find_program("sphere_plant");
   const std::string exec = hilnode::find_program("sphere_exec");
@@ -171,9 +217,26 @@ int main(int argc, char** argv) {
   auto* timeout_opt = cmd->add_option("--node-timeout", node_timeout,
                                       "seconds a process may make no progress before the run counts as hung (default 30)")
                           ->check(CLI::Range(1.0, 3600.0));
-  hilnode::add_wire_options(*cmd, o.wires);
+  hilnode::add_wire_options(*cmd, o.wires, hilnode::SecuritySet::may_generate);
+
+  hilnode::RttOptions rtt;
+  auto* bench = app.add_subcommand("bench", "measure the HIL wires");
+  bench->require_subcommand(1);
+  auto* rtt_cmd = bench->add_subcommand(
+      "rtt", "round-trip time of a small sample between two participants over the transport (bench_rtt.hpp)");
+  rtt_cmd->add_option("--trips", rtt.trips, "round trips measured (default 10000, after 200 to warm up)")
+      ->check(CLI::Range(1, 10000000));
+  rtt_cmd->add_flag("--json", rtt.json, "print the figures as one JSON object");
+  hilnode::add_wire_options(*rtt_cmd, rtt.wires, hilnode::SecuritySet::may_generate);
+
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) o.seed = seed;
   if (*timeout_opt) o.node_timeout = node_timeout;
+  if (*rtt_cmd)
+    return hilnode::guarded_main("sphere_hil", [&] {
+      std::optional<EphemeralSecuritySet> session_set;
+      if (rtt.wires.secure && rtt.wires.security_dir.empty()) rtt.wires.security_dir = session_set.emplace().dir;
+      return hilnode::bench_rtt(rtt);
+    });
   return hilnode::guarded_main("sphere_hil", [&] { return run(o); });
 }

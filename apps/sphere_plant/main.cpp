@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
       if (!cleaned.removed.empty())
         fmt::print(stderr, "sphere_plant: removed {} stale Fast DDS files from /dev/shm\n", cleaned.removed.size());
     }
-    hil::Participant participant(wires.participant("sphere_plant"));
+    hil::Participant participant(wires.participant("sphere_plant", "plant"));
     opt.transport = wires.transport;
     const sim::SimSummary s = hilnode::run_plant(participant, opt);
     for (const std::string& f : s.failures) fmt::print(stderr, "sphere_plant: {}\n", f);

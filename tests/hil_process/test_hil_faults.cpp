@@ -55,13 +55,16 @@ struct Session {
     for (Proc* p : all) kill_and_reap(*p);
   }
   // transport "udp": the wires on 127.0.0.1 instead of shared memory (see the lockstep kill test).
-  void start(const std::string& table, int domain, bool realtime, int spheres, const std::string& transport = "shm") {
+  // security_set: --secure with that set (DDS Security, issue 13 item 12); "" none.
+  void start(const std::string& table, int domain, bool realtime, int spheres, const std::string& transport = "shm",
+             const std::string& security_set = "") {
     hilnode::clean_stale_shm("/dev/shm", 0.0);  // as sphere_hil (or sphere_plant --clean-shm) does first
     const std::string d = std::to_string(domain);
     std::vector<std::string> rt;
     if (realtime) rt.push_back("--realtime");
     rt.push_back("--transport");
     rt.push_back(transport);
+    if (!security_set.empty()) rt.insert(rt.end(), {"--secure", "--security-dir", security_set});
     auto with = [&](std::vector<std::string> a) {
       a.insert(a.end(), rt.begin(), rt.end());
       return a;
@@ -104,16 +107,29 @@ TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear mess
   for (const auto& f : fastdds_shm_files()) CHECK(before.count(f) == 1);  // nothing new in /dev/shm over UDP
 }
 
-TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valves closed, and it rejoins",
-          "[hil][process][faults]") {
+namespace {
+
+// Real time, two spheres: kill -9 of sphere_exec 1; sphere 2's sys.fAlive and the plant's valve
+// watchdog must see it within 500 ms, and a restarted executive rejoins. With `security_set`,
+// every process and the test's watcher (identity "monitor") run under DDS Security.
+void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) {
   Session s;
-  s.dir = scratch("realtime_kill");
+  s.dir = scratch(name);
+  std::string set;
+  std::vector<std::string> secure_args;
+  if (secure) {
+    set = s.dir + "/set";
+    REQUIRE(run({SPHERE_SECURITY_SCRIPT, set, "--quiet"}, s.dir + "/set.out", s.dir + "/set.err", std::chrono::seconds(60)) == 0);
+    secure_args = {"--secure", "--security-dir", set};
+  }
   const std::string table = kData + "/hil_rejoin.yaml";
-  s.start(table, 111, true, 2);
+  const std::string d = std::to_string(domain);
+  s.start(table, domain, true, 2, "shm", set);
   // The test watches sphere 2's status (sys.fAlive) and sphere 1's, as sphere_ctl would.
   hil::ParticipantOptions po;
-  po.domain_id = 111;
+  po.domain_id = domain;
   po.name = "test_watch";
+  if (secure) po.security = {set, "monitor"};
   hil::Participant watch(po);
   hil::Reader<hil::Stream::status> status2(watch, 2), status1(watch, 1);
   std::uint8_t alive2 = 0;
@@ -146,12 +162,20 @@ TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valve
   REQUIRE(wait_for(s.exec1, std::chrono::seconds(5)));
   // Restarted: back within a second (the plant gives it the epoch), powered off until the
   // ground's power on at 6 s, which it takes.
-  s.exec1 = spawn({kExec, table, "--sphere", "1", "--domain", "111", "--realtime"}, s.dir + "/e1b.out", s.dir + "/e1b.err");
+  std::vector<std::string> restart = {kExec, table, "--sphere", "1", "--domain", d, "--realtime"};
+  restart.insert(restart.end(), secure_args.begin(), secure_args.end());
+  s.exec1 = spawn(restart, s.dir + "/e1b.out", s.dir + "/e1b.err");
   const double back_s =
       seconds_until([&] { return contains(s.dir + "/plant.err", "sphere 1 is back"); }, std::chrono::seconds(10));
   INFO("rejoined after " << back_s << " s");
+  WARN((secure ? "secure: " : "") << "seen dead after " << dead_s << " s, valves closed after " << valves_s
+                                  << " s, rejoined after " << back_s << " s");
   CHECK(back_s >= 0);
-  CHECK(back_s <= 1.0);
+  // Under DDS Security the restarted executive must also authenticate with each peer: usually
+  // within 0.15–0.35 s here, but a lost handshake message costs Fast DDS 2.9's 0.5 s resend and a
+  // lost crypto token a reliability round (seen: 0.86, 1.23, 1.30, 1.39 s in 20 runs), and after
+  // 1.5 s unjoined sphere_exec starts over with a new participant (apps/sphere_exec/main.cpp).
+  CHECK(back_s <= (secure ? 3.0 : 1.0));
   CHECK(seconds_until([&] { poll(); return (alive2 & 0x2) != 0; }, std::chrono::seconds(2)) >= 0);
   CHECK(seconds_until([&] { poll(); return phase1 == 0; }, std::chrono::seconds(2)) >= 0);  // powered off
   CHECK(seconds_until([&] { poll(); return phase1 > 0; }, std::chrono::seconds(8)) >= 0);   // power on at 6 s
@@ -162,6 +186,18 @@ TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valve
   CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
   CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
   hilnode::clean_stale_shm("/dev/shm", 0.0);  // what the killed executive left
+}
+
+}  // namespace
+
+TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valves closed, and it rejoins",
+          "[hil][process][faults]") {
+  realtime_kill_and_rejoin("realtime_kill", 111, false);
+}
+
+TEST_CASE("secure sessions, real time: a killed sphere_exec is seen dead within 500 ms and rejoins under DDS Security",
+          "[hil][process][faults][security]") {
+  realtime_kill_and_rejoin("realtime_kill_secure", 147, true);
 }
 
 TEST_CASE("real time: kill -9 of sphere_plant makes every executive close its valves, say so and exit 1",

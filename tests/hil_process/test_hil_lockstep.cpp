@@ -46,14 +46,16 @@ bool no_new_files(const std::set<std::string>& before) {
 }
 
 /// sphere_sim run and sphere_hil run of `table`: the same CSV files, byte for byte.
-void check_identical(const std::string& table, int domain, const std::string& transport) {
+void check_identical(const std::string& table, int domain, const std::string& transport,
+                     const std::vector<std::string>& extra = {}) {
   const std::string base = scratch(fs::path(table).stem().string() + "_" + transport);
   const std::string sim = base + "/sim", hil = base + "/hil";
   const std::string path = kConfig + "/tests/" + table;
   REQUIRE(run({kSim, "run", path, "--out", sim, "--quiet"}, base + "/sim.out", base + "/sim.err", kRunTimeout) == 0);
-  const int rc = run({kHil, "run", path, "--out", hil, "--quiet", "--domain", std::to_string(domain), "--transport",
-                      transport},
-                     base + "/hil.out", base + "/hil.err", kRunTimeout);
+  std::vector<std::string> argv = {kHil, "run", path, "--out", hil, "--quiet", "--domain", std::to_string(domain),
+                                   "--transport", transport};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  const int rc = run(argv, base + "/hil.out", base + "/hil.err", kRunTimeout);
   INFO(read_file(base + "/hil.err"));
   REQUIRE(rc == 0);
   const auto a = csvs(sim), b = csvs(hil);
@@ -85,6 +87,28 @@ TEST_CASE("sphere_hil run over shared memory writes telemetry byte-identical to 
 
 TEST_CASE("sphere_hil run over UDP on 127.0.0.1 writes the same telemetry", "[hil][process]") {
   check_identical("example3_triangle.yaml", 104, "udp");
+}
+
+TEST_CASE("secure sessions: under DDS Security sphere_hil run writes the same telemetry", "[hil][process][security]") {
+  // Issue 13 item 12: authentication, access control and AES-GCM on every wire change no byte.
+  const auto before = fastdds_shm_files();
+  SECTION("example 3 with a set made by sphere_security") {
+    const std::string set = scratch("security_set") + "/set";
+    REQUIRE(run({SPHERE_SECURITY_SCRIPT, set, "--quiet"}, set + ".out", set + ".err", kRunTimeout) == 0);
+    check_identical("example3_triangle.yaml", 142, "shm", {"--secure", "--security-dir", set});
+  }
+  SECTION("example 2 over UDP with a fresh set sphere_hil makes for the session") {
+    auto session_sets = [] {
+      std::set<std::string> out;
+      for (const auto& e : fs::directory_iterator(fs::temp_directory_path()))
+        if (e.path().filename().string().rfind("spheres_security_", 0) == 0) out.insert(e.path().string());
+      return out;
+    };
+    const auto sets_before = session_sets();
+    check_identical("example2_formation.yaml", 146, "udp", {"--secure"});
+    CHECK(session_sets() == sets_before);  // the session's keys went with it
+  }
+  CHECK(no_new_files(before));
 }
 
 TEST_CASE("two HIL sessions on different domains fly at the same time without crosstalk", "[hil][process]") {

@@ -43,6 +43,7 @@
 #include <fastdds/rtps/common/Locator.h>
 
 #include "spheres/hil/convert.hpp"
+#include "spheres/hil/security.hpp"
 
 namespace eprosima::fastdds::dds {
 class DataReader;
@@ -82,13 +83,15 @@ struct ParticipantOptions {
   /// Multi-host use, needs interface_address: IPv4 addresses of the other hosts. Initial peers are
   /// participant ids 0..max_local_participants-1 of each peer and of interface_address itself.
   std::vector<std::string> peers;
+  /// DDS Security (security.hpp): off unless security.dir is set.
+  SecurityOptions security;
 };
 
 /// The participant QoS for `options` (pure; exposed so that tests can inspect every locator).
 /// Throws std::invalid_argument for a domain id outside 0..kMaxDomainId, and, naming the bad value,
 /// for an interface address or peers with Transport::shm, peers without an interface address, or
 /// an address that is not a unicast IPv4 address a.b.c.d (malformed, 0.0.0.0, multicast,
-/// 240.0.0.0 and above).
+/// 240.0.0.0 and above); with security, for a missing or unprotected file of the set.
 dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& options);
 /// The writer and reader QoS of a topic of `qos` on `transport` (data sharing off for udp).
 dds::DataWriterQos make_writer_qos(const TopicQos& qos, Transport transport);

@@ -24,6 +24,7 @@ add_custom_command(
 add_library(spheres_hil_wires
   convert.cpp
   participant.cpp
+  security.cpp
   type_support.cpp
   ${_gen_sources})
 add_library(spheres::hil_wires ALIAS spheres_hil_wires)

@@ -325,6 +325,18 @@ dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& o) {
     for (const Ipv4& a : peers) builtin.initialPeersList.push_back(udp_locator(a));
     q.wire_protocol().default_unicast_locator_list.push_back(here);
   }
+  if (o.security.enabled()) {
+    for (auto& [name, value] : security_properties(o.security)) q.properties().properties().emplace_back(name, value);
+    // A handshake request that reaches a participant before it has discovered the sender is
+    // dropped, and Fast DDS 2.9 resends it after 0.5 s, then 1, 2, 4 s (hard-coded): a participant
+    // that learns of the other only from its periodic announcement (every 3 s by default) joins
+    // seconds late (measured: a restarted executive back after 3.6 s, one pair never matched in
+    // 20 s). Announcing often makes every participant known before the first resend.
+    auto& d = builtin.discovery_config;
+    d.initial_announcements.count = 10;
+    d.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 50000000);  // 50 ms
+    d.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 250000000);  // 250 ms
+  }
   return q;
 }
 
@@ -522,6 +534,15 @@ dds::Topic* Participant::topic(Stream s, int node) {
   return t;
 }
 
+namespace {
+// Fast DDS logs why it refused an endpoint; with security the likely cause is the identity's
+// permissions, which the error then names.
+std::string refused_why(const Participant& p) {
+  const auto& sec = p.options().security;
+  return sec.enabled() ? " (identity \"" + sec.identity + "\" of " + sec.dir + ": not granted by its permissions?)" : "";
+}
+}  // namespace
+
 // ---- writers ------------------------------------------------------------------------------------
 
 WriterBase::WriterBase(Participant& participant, Stream s, int node, const TopicQos& qos)
@@ -531,7 +552,7 @@ WriterBase::WriterBase(Participant& participant, Stream s, int node, const Topic
   at_normal_priority([&] {
     writer_ = participant.publisher()->create_datawriter(topic, wq, nullptr, dds::StatusMask::none());
   });
-  if (!writer_) throw std::runtime_error("spheres::hil: cannot create a writer on " + topic_name_);
+  if (!writer_) throw std::runtime_error("spheres::hil: cannot create a writer on " + topic_name_ + refused_why(participant));
   ++participant_.endpoints_;
 }
 
@@ -600,7 +621,7 @@ void ReaderBase::open(bool listen, void* scratch) {
     reader_ = participant_.subscriber()->create_datareader(
         topic, rq, listener_.get(), listen ? dds::StatusMask::data_available() : dds::StatusMask::none());
   });
-  if (!reader_) throw std::runtime_error("spheres::hil: cannot create a reader on " + topic_name_);
+  if (!reader_) throw std::runtime_error("spheres::hil: cannot create a reader on " + topic_name_ + refused_why(participant_));
   ++participant_.endpoints_;
 }
 

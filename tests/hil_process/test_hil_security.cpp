@@ -1,0 +1,153 @@
+// DDS Security with the HIL processes (issue 13 item 12). While sphere_hil flies example 1 with
+// --secure, an intruder participant in this test process (no certificate) subscribes to sphere
+// 1's telemetry and status and writes valve commands (every valve open) for sphere 1 every 5 ms:
+// it must match nothing and take nothing, and the run's telemetry must be byte-identical to
+// sphere_sim run (no command of it applied). Without --secure the same intruder hears telemetry
+// within seconds, and its valve commands reach the plant and break the run: the secured checks
+// can fail. A HIL program given --secure
+// without a usable set exits 2 before starting anything.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "../hil/hil_fixtures.hpp"
+#include "process.hpp"
+#include "spheres/hil/participant.hpp"
+
+namespace fs = std::filesystem;
+using namespace spheres;
+using namespace spheres::test;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+const std::string kConfig = SPHERES_SOURCE_CONFIG_DIR;
+const std::string kSim = SPHERE_SIM_EXE, kHil = SPHERE_HIL_EXE, kExec = SPHERE_EXEC_EXE, kPlant = SPHERE_PLANT_EXE;
+constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
+
+std::string scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("spheres_hil_security_" + std::to_string(getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+/// What the intruder saw while `hil` ran (until it ended, or until `stop_when_heard` and it heard
+/// telemetry).
+struct Intrusion {
+  int telemetry = 0, status = 0;
+  int valves_matched_max = 0, telemetry_matched_max = 0;
+  int commands_written = 0;
+};
+
+Intrusion intrude(int domain, Proc& hil, bool write_valves, bool stop_when_heard) {
+  hil::ParticipantOptions po;
+  po.domain_id = domain;
+  po.name = "intruder";
+  hil::Participant intruder(po);
+  hil::Writer<hil::Stream::valves> valves(intruder, 1);
+  hil::Reader<hil::Stream::telemetry> telemetry(intruder, 1);
+  hil::Reader<hil::Stream::status> status(intruder, 1);
+  hil::wire::ValveCommand open_all;
+  open_all.sphere(1);
+  open_all.open_mask(0x0FFF);
+  Intrusion seen;
+  const auto until = Clock::now() + kRunTimeout;
+  while (!wait_for(hil, std::chrono::milliseconds(5)) && Clock::now() < until) {
+    if (write_valves) {
+      open_all.seq(static_cast<std::uint32_t>(++seen.commands_written));
+      valves.write(open_all);
+    }
+    hil::wire::Telemetry t;
+    while (telemetry.take_one(t)) ++seen.telemetry;
+    hil::wire::Status st;
+    while (status.take_one(st)) ++seen.status;
+    seen.valves_matched_max = std::max(seen.valves_matched_max, valves.matched());
+    seen.telemetry_matched_max = std::max(seen.telemetry_matched_max, telemetry.matched());
+    if (stop_when_heard && seen.telemetry > 0) break;
+  }
+  return seen;
+}
+
+}  // namespace
+
+TEST_CASE("secure sessions: a participant without a certificate reads no telemetry and no valve command of it is applied",
+          "[hil][process][security]") {
+  const std::string base = scratch("intruder");
+  const std::string table = kConfig + "/tests/example1_waypoints.yaml";
+  const std::string set = base + "/set";
+  REQUIRE(run({SPHERE_SECURITY_SCRIPT, set, "--quiet"}, base + "/set.out", base + "/set.err", kRunTimeout) == 0);
+  REQUIRE(run({kSim, "run", table, "--out", base + "/sim", "--quiet"}, base + "/sim.out", base + "/sim.err", kRunTimeout) == 0);
+  Proc hil = spawn({kHil, "run", table, "--out", base + "/hil", "--quiet", "--domain", "143", "--secure", "--security-dir", set},
+                   base + "/hil.out", base + "/hil.err");
+  const Intrusion seen = intrude(143, hil, true, false);
+  const bool ended = wait_for(hil, kRunTimeout);
+  kill_and_reap(hil);
+  INFO(read_file(base + "/hil.err"));
+  REQUIRE(ended);
+  REQUIRE(hil.status == 0);
+  INFO("intruder wrote " << seen.commands_written << " valve commands");
+  CHECK(seen.commands_written > 100);
+  CHECK(seen.telemetry == 0);
+  CHECK(seen.status == 0);
+  CHECK(seen.valves_matched_max == 0);
+  CHECK(seen.telemetry_matched_max == 0);
+  // Nothing it sent was applied: the flight is the in-process one, byte for byte.
+  const std::string f = "/sphere1_test1_1.csv";
+  CHECK(read_file(base + "/sim" + f).size() > 1000);
+  CHECK(read_file(base + "/hil" + f) == read_file(base + "/sim" + f));
+}
+
+TEST_CASE("without --secure the same intruder hears telemetry and its valve commands break the run (the secured check can fail)",
+          "[hil][process][security]") {
+  const std::string base = scratch("intruder_open");
+  const std::string table = kConfig + "/tests/example1_waypoints.yaml";
+  SECTION("listening: matched, and telemetry within seconds") {
+    Proc hil = spawn({kHil, "run", table, "--out", base + "/hil", "--quiet", "--domain", "144"}, base + "/hil.out",
+                     base + "/hil.err");
+    const Intrusion seen = intrude(144, hil, false, true);
+    kill(hil.pid, SIGTERM);  // sphere_hil stops its children by PID
+    CHECK(wait_for(hil, std::chrono::seconds(15)));
+    kill_and_reap(hil);
+    CHECK(seen.telemetry_matched_max >= 1);
+    CHECK(seen.telemetry > 0);
+  }
+  SECTION("writing valve commands: matched by the plant, which takes them and fails the run") {
+    Proc hil = spawn({kHil, "run", table, "--out", base + "/hil2", "--quiet", "--domain", "139"}, base + "/hil2.out",
+                     base + "/hil2.err");
+    const Intrusion seen = intrude(139, hil, true, false);
+    REQUIRE(wait_for(hil, kRunTimeout));
+    const std::string err = read_file(base + "/hil2.err");
+    INFO(err);
+    CHECK(seen.valves_matched_max >= 1);
+    CHECK(hil.status != 0);
+    CHECK(err.find("sphere 1 sent a valve command") != std::string::npos);
+  }
+}
+
+TEST_CASE("secure sessions without a usable set: the HIL programs say so in one line and exit 2", "[hil][process][security]") {
+  const std::string base = scratch("no_set");
+  const std::string table = kConfig + "/tests/example1_waypoints.yaml";
+  struct Case {
+    std::vector<std::string> argv;
+    std::string says;
+  };
+  const std::vector<Case> cases = {
+      {{kExec, table, "--sphere", "1", "--domain", "145", "--secure"}, "needs --security-dir"},
+      {{kExec, table, "--sphere", "1", "--domain", "145", "--security-dir", base}, "needs --secure"},
+      {{kExec, table, "--sphere", "1", "--domain", "145", "--secure", "--security-dir", base + "/none"}, "no such directory"},
+      {{kPlant, table, "--out", base + "/out", "--domain", "145", "--secure", "--security-dir", base + "/none"},
+       "no such directory"},
+      {{kHil, "run", table, "--out", base + "/hil", "--domain", "145", "--secure", "--security-dir", base + "/none"},
+       "no such directory"},
+  };
+  for (const Case& c : cases) {
+    INFO(c.argv[0] << " ... " << c.argv.back());
+    const int rc = run(c.argv, base + "/out.txt", base + "/err.txt", std::chrono::seconds(30));
+    const std::string err = read_file(base + "/err.txt");
+    INFO(err);
+    CHECK(rc == 2);
+    CHECK(err.find(c.says) != std::string::npos);
+  }
+  CHECK(!fs::exists(base + "/hil/summary.json"));
+}
