@@ -171,9 +171,16 @@ case "${1:-}" in
     # this tree against RelWithDebInfo's -O2 -g (measured: 70 s -> 32 s for the largest test file).
     build build-asan -DSPHERES_SANITIZE=ON "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
     # The 31 s real-time HIL flight runs in the normal suite only: under the sanitizers it shows
-    # nothing the other HIL process tests do not, and CI must stay under 20 minutes.
+    # nothing the other HIL process tests do not, and CI must stay under 20 minutes. So do the
+    # DDS Security sessions of several processes: under ASan's timing Fast DDS 2.9.1's AES-GCM
+    # plugin crashed sphere_plant at start (a null handle in AESGCMGMAC_Transform::lookup_reader,
+    # called from a receive thread while the plant was still creating its endpoints: Fast DDS's
+    # own data race, src/plant/hil/README.md "DDS Security"). The in-process security tests
+    # (test_hil) run here; the OpenSSL objects Fast DDS leaks on a failed authentication are
+    # suppressed (tests/sanitizers/lsan.supp).
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      run_tests build-asan -E "realtime flies example 1" -LE 'stress|soak'
+      LSAN_OPTIONS="suppressions=$ROOT/tests/sanitizers/lsan.supp" \
+      run_tests build-asan -E "realtime flies example 1|secure sessions" -LE 'stress|soak'
     ;;
   fuzz)
     install_deps
