@@ -164,25 +164,26 @@ void finish_recorder(exec::SessionRecorder* recorder, int sphere) {
 constexpr int kNotJoined = -1;
 
 /// Real time: the RealtimeScheduler on the plant's epoch until the plant ends the run. Waits up to
-/// `join` for the plant's endpoints (kNotJoined when they did not match: nothing was started, no
-/// file written), then up to `peers` for the plant's start.
+/// `join` for the plant's endpoints (kNotJoined when they did not match: nothing flew), then up to
+/// `peers` for the plant's start.
 int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participant& participant,
                  const std::atomic<bool>& stop, std::chrono::milliseconds join, std::chrono::milliseconds peers,
                  const std::string& table, const RecordOptions& rec) {
   const int expected = flight.tests_expected(sphere);
   hilnode::RealtimeLink link(participant, sphere);
-  hilnode::TelemetryWriter telemetry(participant, sphere);
-  hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
-  if (!link.wait_plant(join) || !telemetry.writer().wait_matched(1, join) || !summary.writer().wait_matched(1, join))
-    return kNotJoined;
   std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
   // Real time: a full ring drops (counted in the log's End record) rather than stall a flight task.
   const std::unique_ptr<exec::SessionRecorder> recorder =
       make_recorder(flight, sphere, table, rec, link, exec::RecordPolicy::Realtime);
   exec::Vehicle vehicle(flight.setup(sphere), recorder ? static_cast<hal::Hardware&>(*recorder) : link, *program);
+  hilnode::TelemetryWriter telemetry(participant, sphere);
+  hilnode::Outbox<hil::Stream::summary> summary(participant, sphere);
   vehicle.set_telemetry_sink(&telemetry);
   hilnode::HeartbeatThread heartbeat(participant, sphere);
   StatusPublisher status(participant, sphere, vehicle, expected, flight.plan().participants());
+  // Everything is built before the wait, which then overlaps the matching (a rejoin must be quick).
+  if (!link.wait_plant(join) || !telemetry.writer().wait_matched(1, join) || !summary.writer().wait_matched(1, join))
+    return kNotJoined;
   const std::int64_t epoch = link.wait_start(stop, peers);
   if (epoch == 0) {
     if (stop.load()) return 128 + hilnode::stop_signal();
@@ -250,12 +251,14 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
     // Under DDS Security a participant joins once its handshake with each peer is done; Fast DDS
     // 2.9 resends a lost handshake message after 0.5 s, then 1, 2, 4, 8 s (hard-coded), and a
     // restarted executive was seen not to join the plant within 20 s. A participant that has not
-    // joined within kSecureJoinAttempt gives way to a new one (a new GUID, a fresh handshake).
+    // joined within kSecureJoinAttempt gives way to a new one (a new GUID, a fresh handshake;
+    // not with --record, whose log file the first attempt already made).
     constexpr auto kSecureJoinAttempt = std::chrono::milliseconds(1500);
     const auto deadline = std::chrono::steady_clock::now() + peers;
     for (int attempt = 1;; ++attempt) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-      const bool last = !wires.secure || left <= kSecureJoinAttempt;
+      // With --record the raw log is made with the first participant: no second attempt.
+      const bool last = !wires.secure || !rec.dir.empty() || left <= kSecureJoinAttempt;
       hil::Participant participant(po);
       const int rc = run_realtime(flight, sphere, participant, stop, last ? std::max(left, std::chrono::milliseconds(1))
                                                                             : kSecureJoinAttempt,

@@ -9,12 +9,14 @@ namespace {
 
 using config::ConfigError;
 
-std::string seconds(double s) {
-  std::string t = std::to_string(s);
+std::string trimmed(double v) {
+  std::string t = std::to_string(v);
   while (!t.empty() && t.back() == '0') t.pop_back();
   if (!t.empty() && t.back() == '.') t.pop_back();
-  return t + " s";
+  return t;
 }
+std::string seconds(double s) { return trimmed(s) + " s"; }
+std::string metres(double m) { return trimmed(m) + " m"; }
 
 // Bit k of the result: sphere k sends its state to `to` somewhere in its plan (a module marked
 // shares_state whose "to" list holds `to`). A module the registry does not know (a plugin's, in
@@ -47,6 +49,19 @@ void check_plan(const Plan& plan, const std::map<int, SphereWorld>& worlds) {
     c.radius = w->second.radius;
     c.planar = w->second.planar;
     c.state_senders = state_senders(plan, s.id);
+    if (s.init.position) {
+      // The estimate a test starts from (init_position) must be a place the sphere can be: its
+      // shell inside the volume (z free on the lab table).
+      const Vec3& p = *s.init.position;
+      for (int k = 0; k < (c.planar ? 2 : 3); ++k) {
+        const double lo = c.volume_min[k] + c.radius, hi = c.volume_max[k] - c.radius;
+        if (p[k] < lo || p[k] > hi)
+          throw ConfigError(s.init.position_location, s.init.position_key,
+                            std::string(1, "xyz"[k]) + " = " + metres(p[k]) +
+                                " puts the sphere outside the test volume: its centre must stay within " + trimmed(lo) +
+                                ".." + metres(hi) + " (the volume less the shell radius " + metres(c.radius) + ")");
+      }
+    }
     for (const TestPlan& t : s.tests)
       for (const ManeuverPlan& m : t.maneuvers)
         for (const ModuleSpec& spec : m.modules) {

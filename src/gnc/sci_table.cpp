@@ -267,7 +267,11 @@ class TableLoader {
   InitPlan read_init(const Node& n) {
     n.expect_keys({"position", "velocity", "quaternion", "rate", "control_frequency"});
     InitPlan init;
-    if (auto p = n.find("position")) init.position = p->as_vec3(config::Range::closed(-100.0, 100.0));
+    if (auto p = n.find("position")) {
+      init.position = p->as_vec3(config::Range::closed(-100.0, 100.0));
+      init.position_location = p->location();
+      init.position_key = p->path();
+    }
     if (auto v = n.find("velocity")) init.velocity = v->as_vec3(config::Range::closed(-2.0, 2.0));
     if (auto q = n.find("quaternion")) init.attitude = read_quaternion(*q, {});
     if (auto w = n.find("rate")) init.rate = w->as_vec3(config::Range::closed(-3.0, 3.0));

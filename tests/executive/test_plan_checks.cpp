@@ -84,6 +84,31 @@ TEST_CASE("a target the sphere's shell cannot reach is refused, one that fits is
   });
 }
 
+TEST_CASE("an init position the sphere's shell cannot be at is refused, with its location", "[executive][plan_checks]") {
+  // init.position is the estimate a test starts from (init_position): ISS volume [0, 2] m, shell
+  // radius 0.105 m, so 0.105..1.895 m on each axis.
+  const auto e = flight_error("example1_waypoints.yaml", [](YAML::Node& d) {
+    d["spheres"][0]["init"]["position"] = std::vector<double>{1.0, 2.5, 1.0};
+  });
+  REQUIRE(e.where().line > 0);
+  REQUIRE(e.key_path() == "spheres[0].init.position");
+  REQUIRE_THAT(e.message(), Catch::Contains("y = 2.5 m") && Catch::Contains("outside the test volume") &&
+                                Catch::Contains("0.105..1.895 m"));
+  const auto near_wall = flight_error("example1_waypoints.yaml", [](YAML::Node& d) {
+    d["spheres"][0]["init"]["position"] = std::vector<double>{1.0, 1.0, 0.1};
+  });
+  REQUIRE_THAT(near_wall.message(), Catch::Contains("z = 0.1 m"));
+  flies("example1_waypoints.yaml", [](YAML::Node& d) {
+    d["spheres"][0]["init"]["position"] = std::vector<double>{0.106, 1.894, 1.0};
+  });
+  // On the lab table z is not flown: any z passes, x and y are checked.
+  flies("example1_waypoints_lab.yaml", [](YAML::Node& d) {
+    YAML::Node p = d["spheres"][0]["init"]["position"];
+    REQUIRE(p.IsDefined());
+    p[2] = 40.0;
+  });
+}
+
 TEST_CASE("a circle wider than the room is refused, for the leader and the follower", "[executive][plan_checks]") {
   // Example 2: circles of radius 0.5 m about (1, 1, 1). Radius 0.9 m reaches x = 1.9 m, past the
   // 1.895 m a centre may reach; 0.85 m fits.

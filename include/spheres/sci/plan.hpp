@@ -65,6 +65,8 @@ struct TestPlan {
 /// init_pos/vel/quat/rate and ctrl.controlFrequency of init_gsp() (4.4.1).
 struct InitPlan {
   std::optional<Vec3> position;
+  config::Location position_location;  ///< where `position` is written (for check_plan's error)
+  std::string position_key;            ///< its key path, "spheres[0].init.position"
   std::optional<Vec3> velocity;
   std::optional<spheres::Quaternion> attitude;
   std::optional<Vec3> rate;
