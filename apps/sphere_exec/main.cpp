@@ -119,6 +119,12 @@ void fill_summary(hil::wire::Summary& s, exec::Vehicle& vehicle, int expected) {
   s.imu_dropped(r.imu_dropped);
   s.reacquisitions(r.reacquisitions);
   s.gyro_saturated_samples(r.gyro_saturated_samples);
+  s.fault_residual_peak(r.fault_residual_peak);
+  if (r.thruster_fault.thruster != 0) {
+    s.thruster_fault(static_cast<std::uint8_t>(r.thruster_fault.thruster));
+    s.thruster_fault_kind(r.thruster_fault.kind == exec::ThrusterFaultKind::StuckOpen ? 1 : 2);
+    s.thruster_fault_detected_us(r.thruster_fault.detected_us);
+  }
   for (int k = 0; k < exec::kTaskCount; ++k)
     s.tasks()[static_cast<std::size_t>(k)] = figures(vehicle.timing(static_cast<exec::TaskId>(k)));
 }

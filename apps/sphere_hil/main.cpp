@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -46,18 +47,25 @@ struct RunOptions {
   hilnode::WireOptions wires;
 };
 
+// A summary figure; NaN when summary.json holds null (nlohmann writes a NaN figure, e.g. the
+// attitude error of an estimate that ran away, as null).
+double figure(const nlohmann::json& j, const char* key) {
+  const auto& v = j.at(key);
+  return v.is_number() ? v.get<double>() : std::nan("");
+}
+
 void print_summary(const nlohmann::json& j) {
   const auto& r = j.at("run");
-  fmt::print("{} s flown in {:.2f} s ({:.0f}x real time, {} scheduler, seed {})\n", r.at("sim_seconds").get<double>(),
-             r.at("wall_seconds").get<double>(), r.at("speedup").get<double>(), r.at("scheduler").get<std::string>(),
+  fmt::print("{} s flown in {:.2f} s ({:.0f}x real time, {} scheduler, seed {})\n", figure(r, "sim_seconds"),
+             figure(r, "wall_seconds"), figure(r, "speedup"), r.at("scheduler").get<std::string>(),
              r.at("seed").get<std::uint64_t>());
   for (const auto& s : j.at("spheres"))
     fmt::print("sphere {}: {}/{} tests, {} maneuvers, final error {:.4f} m {:.2f} deg, estimation RMS {:.4f} m, {:.2f} "
                "thruster-s{}\n",
                s.at("id").get<int>(), s.at("tests_completed").get<int>(), s.at("tests_expected").get<int>(),
-               s.at("maneuvers_run").get<int>(), s.at("final_position_error_m").get<double>(),
-               s.at("final_attitude_error_deg").get<double>(), s.at("estimation_position_rms_m").get<double>(),
-               s.at("propellant_thruster_seconds").get<double>(), s.at("left_volume").get<bool>() ? ", LEFT THE VOLUME" : "");
+               s.at("maneuvers_run").get<int>(), figure(s, "final_position_error_m"), figure(s, "final_attitude_error_deg"),
+               figure(s, "estimation_position_rms_m"), figure(s, "propellant_thruster_seconds"),
+               s.at("left_volume").get<bool>() ? ", LEFT THE VOLUME" : "");
   for (const auto& f : r.at("failures")) fmt::print(stderr, "failed: {}\n", f.get<std::string>());
 }
 

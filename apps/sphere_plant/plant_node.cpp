@@ -21,6 +21,7 @@
 #include "spheres/executive/flight_software.hpp"
 #include "spheres/executive/session_recorder.hpp"
 #include "spheres/executive/tasks.hpp"
+#include "spheres/executive/thruster_fault_detector.hpp"
 #include "spheres/hil/convert.hpp"
 #include "spheres/plant/plant.hpp"
 #include "spheres/util/run_directory.hpp"
@@ -810,6 +811,13 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     s.estimation_error_max_m = j.est_err_max;
     s.reacquisitions = f.reacquisitions();
     s.gyro_saturated_samples = f.gyro_saturated_samples();
+    s.fault_residual_peak = f.fault_residual_peak();
+    if (f.thruster_fault() != 0) {  // as sphere_sim's summary (apps/sim/simulation.cpp)
+      s.thruster_fault = f.thruster_fault();
+      s.thruster_fault_kind = exec::thruster_fault_name(f.thruster_fault_kind() == 1 ? exec::ThrusterFaultKind::StuckOpen
+                                                                                      : exec::ThrusterFaultKind::StuckClosed);
+      s.thruster_fault_at_s = static_cast<double>(f.thruster_fault_detected_us()) * 1e-6;
+    }
     s.velocity_nulled = f.velocity_nulled();
     s.telemetry_dropped = f.telemetry_dropped();
     s.tracking = j.tracking;

@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -109,6 +110,36 @@ TEST_CASE("secure sessions: under DDS Security sphere_hil run writes the same te
     CHECK(session_sets() == sets_before);  // the session's keys went with it
   }
   CHECK(no_new_files(before));
+}
+
+TEST_CASE("a thruster stuck open over the HIL: the executive names it as in process, summary.json says so", "[hil][process]") {
+  // Issue 13 item 10: the detector runs in sphere_exec; its finding travels in the Summary sample
+  // to the plant's summary.json, and the flight (fault, detection, abort) stays byte-identical.
+  const std::string base = scratch("stuck_thruster");
+  std::string table = read_file(kConfig + "/tests/example1_waypoints.yaml");
+  const std::string anchor = "    pads_master: true";
+  const auto at = table.find(anchor);
+  REQUIRE(at != std::string::npos);
+  table.insert(table.find('\n', at) + 1, "    faults: [{type: stuck_open, thruster: 3, at: 20.0}]\n");
+  const std::string path = base + "/stuck_open.yaml";
+  { std::ofstream(path) << table; }
+  REQUIRE(run({kSim, "run", path, "--out", base + "/sim", "--quiet"}, base + "/sim.out", base + "/sim.err", kRunTimeout) == 1);
+  const int rc = run({kHil, "run", path, "--out", base + "/hil", "--quiet", "--domain", "138"}, base + "/hil.out",
+                     base + "/hil.err", kRunTimeout);
+  INFO(read_file(base + "/hil.err"));
+  CHECK(rc == 1);  // the test was aborted: not finished, as in process
+  const auto sim = nlohmann::json::parse(read_file(base + "/sim/summary.json"));
+  const auto hil = nlohmann::json::parse(read_file(base + "/hil/summary.json"));
+  const auto& fs = sim["spheres"][0]["thruster_fault"];
+  const auto& fh = hil["spheres"][0]["thruster_fault"];
+  REQUIRE(fs.is_object());
+  CHECK(fs["thruster"] == 3);
+  CHECK(fs["kind"] == "stuck open");
+  CHECK(fs["detected_at_s"].get<double>() > 20.0);
+  CHECK(fs["detected_at_s"].get<double>() < 21.0);
+  CHECK(fh == fs);
+  CHECK(hil["spheres"][0]["fault_residual_peak"] == sim["spheres"][0]["fault_residual_peak"]);
+  CHECK(read_file(base + "/hil/sphere1_test1_1.csv") == read_file(base + "/sim/sphere1_test1_1.csv"));
 }
 
 TEST_CASE("two HIL sessions on different domains fly at the same time without crosstalk", "[hil][process]") {
