@@ -74,11 +74,12 @@ void print_summary(const nlohmann::json& j) {
 struct EphemeralSecuritySet {
   std::string dir;
   EphemeralSecuritySet() {
+    const std::string script = hilnode::find_program("sphere_security");  // before the folder: a throw leaves none
     std::string templ = (std::filesystem::temp_directory_path() / "spheres_security_XXXXXX").string();
     if (!mkdtemp(templ.data())) throw std::runtime_error("cannot make a temporary folder for the DDS Security set");
     dir = templ;
     hilnode::Children maker;
-    hilnode::Child& c = maker.start("sphere_security", {hilnode::find_program("sphere_security"), dir, "--quiet"});
+    hilnode::Child& c = maker.start("sphere_security", {script, dir, "--quiet"});
     while (maker.poll() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     if (c.status != 0) {
       remove();
