@@ -394,6 +394,9 @@ SimSummary Simulation::run() {
     s.reacquisitions = r.reacquisitions;
     s.gyro_saturated_samples = r.gyro_saturated_samples;
     s.fault_residual_peak = r.fault_residual_peak;
+    s.clock_jumps = r.clock_jumps;
+    s.clock_correction_s = static_cast<double>(r.clock_correction_us) * 1e-6;
+    s.clock_rejected = r.clock_rejected;
     if (r.thruster_fault.thruster != 0) {
       s.thruster_fault = r.thruster_fault.thruster;
       s.thruster_fault_kind = exec::thruster_fault_name(r.thruster_fault.kind);
@@ -589,6 +592,9 @@ nlohmann::json to_json(const SimSummary& s) {
                                                                                      {"kind", x.thruster_fault_kind},
                                                                                      {"detected_at_s", x.thruster_fault_at_s}}},
                             {"fault_residual_peak", x.fault_residual_peak},
+                            {"clock_jumps", x.clock_jumps},
+                            {"clock_correction_s", x.clock_correction_s},
+                            {"clock_rejected", x.clock_rejected},
                             {"velocity_nulled", x.velocity_nulled},
                             {"telemetry_dropped", x.telemetry_dropped},
                             {"timing", t},

@@ -120,6 +120,9 @@ void fill_summary(hil::wire::Summary& s, exec::Vehicle& vehicle, int expected) {
   s.reacquisitions(r.reacquisitions);
   s.gyro_saturated_samples(r.gyro_saturated_samples);
   s.fault_residual_peak(r.fault_residual_peak);
+  s.clock_jumps(r.clock_jumps);
+  s.clock_correction_us(r.clock_correction_us);
+  s.clock_rejected(r.clock_rejected);
   if (r.thruster_fault.thruster != 0) {
     s.thruster_fault(static_cast<std::uint8_t>(r.thruster_fault.thruster));
     s.thruster_fault_kind(r.thruster_fault.kind == exec::ThrusterFaultKind::StuckOpen ? 1 : 2);

@@ -812,6 +812,9 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     s.reacquisitions = f.reacquisitions();
     s.gyro_saturated_samples = f.gyro_saturated_samples();
     s.fault_residual_peak = f.fault_residual_peak();
+    s.clock_jumps = f.clock_jumps();
+    s.clock_correction_s = static_cast<double>(f.clock_correction_us()) * 1e-6;
+    s.clock_rejected = f.clock_rejected();
     if (f.thruster_fault() != 0) {  // as sphere_sim's summary (apps/sim/simulation.cpp)
       s.thruster_fault = f.thruster_fault();
       s.thruster_fault_kind = exec::thruster_fault_name(f.thruster_fault_kind() == 1 ? exec::ThrusterFaultKind::StuckOpen

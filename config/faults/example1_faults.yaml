@@ -29,3 +29,9 @@ faults:
   - name: radio lost 10 s
     sphere: 1
     fault: {type: radio_loss, at: 12.0, until: 22.0}
+  - name: gyro z range 0.05 rad/s
+    sphere: 1
+    fault: {type: gyro_saturation, axis: z, range: 0.05, at: 10.0}
+  - name: sensor clock jumps 2 s
+    sphere: 1
+    fault: {type: clock_jump, step: 2.0, at: 20.0}

@@ -71,22 +71,32 @@ double Vehicle::spheres_time() const {
 // ---------------------------------------------------------------------------------------------
 // Hardware listener: runs on the hardware's thread; only pushes into rings.
 
+// Every sensor stamp passes the sensor clock watch first (sensor_clock.hpp), powered or not, so a
+// jump of the stamping clock is taken out before PADS sees a sample.
 void Vehicle::on_imu(const hal::ImuSample& s) {
+  hal::ImuSample c = s;
+  c.t_us = sensor_clock_.imu(s.t_us, hw_.now_us());
   if (!sys_.powered.load(std::memory_order_relaxed)) return;
-  if (!imu_ring_.push(s)) imu_dropped_.fetch_add(1, std::memory_order_relaxed);
+  if (!imu_ring_.push(c)) imu_dropped_.fetch_add(1, std::memory_order_relaxed);
   if (pads_wakeup_) pads_wakeup_->post();
 }
 
 void Vehicle::on_tof(const hal::TofFrame& f) {
   if (!sys_.powered.load(std::memory_order_relaxed)) return;
-  tof_ring_.push(f);
+  // A frame ends at most the last slot and a flight time after its flash (Fig. 3-2): 1 s is ample.
+  hal::TofFrame& c = tof_scratch_;
+  c = f;
+  if (!sensor_clock_.other(f.flash_t_us, hw_.now_us(), 1000000, c.flash_t_us)) return;
+  tof_ring_.push(c);
   if (pads_wakeup_) pads_wakeup_->post();
 }
 
 void Vehicle::on_ir(const hal::IrEvent& e) {
+  hal::Micros t_us = 0;
+  if (!sensor_clock_.other(e.t_us, hw_.now_us(), 1000000, t_us)) return;
   // B.2.3: on the IR flash every sphere sets spheresTime to the announced tstampNextIR.
   const std::int64_t announced = sys_.tstamp_next_ir_ms.exchange(-1);
-  if (announced >= 0) sys_.spheres_time_offset_ms.store(announced - e.t_us / 1000);
+  if (announced >= 0) sys_.spheres_time_offset_ms.store(announced - t_us / 1000);
 }
 
 void Vehicle::on_radio(const hal::RadioPacket& p) {
@@ -680,6 +690,9 @@ VehicleReport Vehicle::report() const {
   r.reacquisitions = reacquisitions_.load();
   r.gyro_saturated_samples = gyro_saturated_samples_.load();
   r.fault_residual_peak = fault_peak_.load(std::memory_order_relaxed);
+  r.clock_jumps = sensor_clock_.jumps();
+  r.clock_correction_us = sensor_clock_.correction_us();
+  r.clock_rejected = sensor_clock_.rejected();
   if (const int f = fault_thruster_.load(std::memory_order_acquire); f != 0) {
     r.thruster_fault.thruster = std::abs(f);
     r.thruster_fault.kind = f > 0 ? ThrusterFaultKind::StuckOpen : ThrusterFaultKind::StuckClosed;

@@ -256,9 +256,10 @@ void Plant::start_flash(int master_id) {
   ++counters_.flashes;
   for (auto& s : spheres_) {  // the omnidirectional IR flash reaches every sphere at once
     s->ir_pending = true;
-    s->ir = hal::IrEvent{tick() * 1000, static_cast<std::int8_t>(master_id)};
+    const hal::Micros stamp = tick() * 1000 + stamp_offset_us(*s, time());
+    s->ir = hal::IrEvent{stamp, static_cast<std::int8_t>(master_id)};
     s->frame = hal::TofFrame{};
-    s->frame.flash_t_us = tick() * 1000;
+    s->frame.flash_t_us = stamp;
   }
 }
 
@@ -292,6 +293,14 @@ bool Plant::beacon_dead(int tx, double t) const {
     for (const SensorFault& f : s->setup.sensor_faults)
       if (f.type == SensorFaultType::BeaconDead && f.index == tx + 1 && f.active(t)) return true;
   return false;
+}
+
+// The clock_jump faults that have happened by `t`: what this sphere's sensor stamps are off by.
+hal::Micros Plant::stamp_offset_us(const SphereSim& s, double t) {
+  hal::Micros off = 0;
+  for (const SensorFault& f : s.setup.sensor_faults)
+    if (f.type == SensorFaultType::ClockJump && t >= f.at) off += static_cast<hal::Micros>(std::llround(f.value * 1e6));
+  return off;
 }
 
 bool Plant::radio_lost(const SphereSim& s, double t) {
@@ -355,11 +364,20 @@ void Plant::step() {
       const double dt = static_cast<double>(now_us - s.last_imu_us) * 1e-6;
       s.last_imu_us = now_us;
       hal::ImuSample sample = s.imu.sample(now_us, dt);
-      for (const SensorFault& sf : s.setup.sensor_faults) {  // bias steps (a sphere's faults:)
+      for (const SensorFault& sf : s.setup.sensor_faults) {  // bias steps, range faults (a sphere's faults:)
         if (!sf.active(time())) continue;
-        if (sf.type == SensorFaultType::AccelBiasStep) sample.accel[static_cast<std::size_t>(sf.index)] += sf.value;
-        if (sf.type == SensorFaultType::GyroBiasStep) sample.gyro[static_cast<std::size_t>(sf.index)] += sf.value;
+        const auto axis = static_cast<std::size_t>(sf.index);
+        if (sf.type == SensorFaultType::AccelBiasStep) sample.accel[axis] += sf.value;
+        if (sf.type == SensorFaultType::GyroBiasStep) sample.gyro[axis] += sf.value;
       }
+      for (const SensorFault& sf : s.setup.sensor_faults) {  // after the biases: the range clips what the gyro reads
+        if (sf.type != SensorFaultType::GyroSaturation || !sf.active(time())) continue;
+        const auto axis = static_cast<std::size_t>(sf.index);
+        if (std::fabs(sample.gyro[axis]) < sf.value) continue;
+        sample.gyro[axis] = std::copysign(sf.value, sample.gyro[axis]);
+        sample.gyro_saturated = static_cast<std::uint8_t>(sample.gyro_saturated | (1U << axis));
+      }
+      sample.t_us += stamp_offset_us(s, time());
       ++counters_.imu_samples;
       if (s.listener) s.listener->on_imu(sample);
     }

@@ -39,7 +39,8 @@ void read_faults(const Node& n, const SphereSetup& s, const Testbed& tb, std::ve
   if (!n.is_sequence()) n.fail("expected a list of faults");
   for (const Node& f : n.elements()) {
     const std::string type = f.at("type").as_enum({"stuck_open", "stuck_closed", "weak", "beacon_dead", "face_dead",
-                                                   "accel_bias_step", "gyro_bias_step", "radio_loss"});
+                                                   "accel_bias_step", "gyro_bias_step", "radio_loss", "gyro_saturation",
+                                                   "clock_jump"});
     const double at = f.find("at") ? f.at("at").as_double(Range::non_negative()) : 0.0;
     if (type == "stuck_open" || type == "stuck_closed" || type == "weak") {
       f.expect_keys({"thruster", "type", "factor", "at"});
@@ -80,6 +81,23 @@ void read_faults(const Node& n, const SphereSetup& s, const Testbed& tb, std::ve
       sf.type = accel ? SensorFaultType::AccelBiasStep : SensorFaultType::GyroBiasStep;
       sf.index = f.at("axis").as_enum({"x", "y", "z"})[0] - 'x';
       sf.value = f.at("step").as_double(accel ? Range::closed(-1.0, 1.0) : Range::closed(-1.0, 1.0));
+    } else if (type == "gyro_saturation") {
+      // The gyro's range shrinks to `range`: readings clip there and carry the saturated flag, as
+      // the IMU does at its own range (imu_model.hpp); the flight software's modelled rate takes over.
+      f.expect_keys({"type", "axis", "range", "at", "until"});
+      sf.type = SensorFaultType::GyroSaturation;
+      sf.index = f.at("axis").as_enum({"x", "y", "z"})[0] - 'x';
+      sf.value = f.at("range").as_double(Range{0.0, s.vehicle.imu.gyro_range, false, true});
+    } else if (type == "clock_jump") {
+      // The clock that stamps this sphere's sensor data (IMU samples, the IR flash, its times of
+      // flight) jumps by `step` seconds at `at` and stays off; the flight computer's own clock
+      // (Hardware::now_us, which its scheduler and radio follow) does not.
+      f.expect_keys({"type", "step", "at"});
+      sf.type = SensorFaultType::ClockJump;
+      const Node step = f.at("step");
+      sf.value = step.as_double(Range::closed(-3600.0, 3600.0));
+      if (std::fabs(sf.value) < 1e-3) step.fail("a clock jump of less than 1 ms is no jump (the stamps are in microseconds)");
+      if (sf.at + sf.value < 0.0) step.fail("the jump would stamp data before power-on (at + step < 0)");
     } else {  // radio_loss
       f.expect_keys({"type", "at", "until"});
       sf.type = SensorFaultType::RadioLoss;

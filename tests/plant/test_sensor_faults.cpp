@@ -1,6 +1,7 @@
 // Sensor, beacon and radio faults of a sphere's `faults:` list (plant/scenario.hpp SensorFault):
 // each acts over [at, until) and nowhere else. The tables are plant_one_sphere.yaml edited through
 // yaml-cpp; the measurements are compared before, during and after each fault.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -136,6 +137,62 @@ TEST_CASE("a radio loss burst loses what the sphere sends and what it should rec
   REQUIRE(exchange(2.1) == std::make_pair(std::size_t{1}, std::size_t{1}));
 }
 
+TEST_CASE("a gyro range fault clips one gyro at its range and flags it, the others read on", "[plant][faults]") {
+  YAML::Node doc = YAML::LoadFile(kTable);
+  doc["spheres"][0]["true_initial_state"]["rate"] = std::vector<double>{0.01, -0.02, -0.3};
+  doc["spheres"][0]["faults"].push_back(fault("{type: gyro_saturation, axis: z, range: 0.1, at: 0.5, until: 1.0}"));
+  YAML::Emitter e;
+  e << doc;
+  plant::Plant p(test::noise_free(plant::parse_plant_scenario(config::Node::load_string(e.c_str(), kTable))));
+  Recorder r;
+  p.hardware(1).set_listener(&r);
+  p.run_until(1.5);
+  REQUIRE(r.imu.size() >= 140);
+  int clipped = 0;
+  for (const hal::ImuSample& s : r.imu) {
+    INFO("t = " << s.t_us << " us");
+    // Torque-free and noise-free: the body rate stays near (0.01, -0.02, -0.3) rad/s (|ω| drifts
+    // only through the products of inertia).
+    REQUIRE(s.gyro[0] == Approx(0.01).margin(0.01));
+    REQUIRE(s.gyro[1] == Approx(-0.02).margin(0.01));
+    if (s.t_us >= 500000 && s.t_us < 1000000) {
+      REQUIRE(s.gyro[2] == -0.1);           // clipped, with the reading's sign
+      REQUIRE(s.gyro_saturated == 0x4);     // gyro z only
+      ++clipped;
+    } else {
+      REQUIRE(s.gyro[2] == Approx(-0.3).margin(0.01));
+      REQUIRE(s.gyro_saturated == 0);       // 0.3 rad/s is inside the flight gyros' ±50°/s
+    }
+  }
+  REQUIRE(clipped == 50);  // 100 Hz over [0.5, 1.0)
+}
+
+TEST_CASE("a clock jump shifts every sensor stamp of its sphere from `at` for good", "[plant][faults]") {
+  for (const double step : {2.5, -0.4}) {
+    INFO("step " << step << " s");
+    plant::Plant p(with_fault(fault("{type: clock_jump, step: " + std::to_string(step) + ", at: 0.5}")));
+    Recorder r;
+    p.hardware(1).set_listener(&r);
+    const hal::TofFrame before = frame_now(p, r);
+    p.run_until(0.6);
+    const hal::TofFrame after = frame_now(p, r);
+    p.run_until(1.0);
+    // IMU samples every 10 ms, stamped with plant time until 0.5 s and step later after it.
+    hal::Micros expected = 0;
+    for (const hal::ImuSample& s : r.imu) {
+      expected += 10000;
+      const hal::Micros jump = expected >= 500000 ? static_cast<hal::Micros>(std::llround(step * 1e6)) : 0;
+      REQUIRE(s.t_us == expected + jump);
+    }
+    REQUIRE(r.imu.size() == 100);
+    // A flash's stamp: the tick it was taken at (the frames flash at once: the tick frame_now began).
+    REQUIRE(before.flash_t_us < 500000);
+    REQUIRE(after.flash_t_us - static_cast<hal::Micros>(std::llround(step * 1e6)) >= 600000);
+    REQUIRE(after.flash_t_us - static_cast<hal::Micros>(std::llround(step * 1e6)) < 700000);
+    REQUIRE(p.hardware(1).now_us() == 1000000);  // the flight computer's clock does not jump
+  }
+}
+
 TEST_CASE("sensor faults name what is wrong with them", "[plant][faults]") {
   struct Case {
     const char* yaml;
@@ -145,7 +202,12 @@ TEST_CASE("sensor faults name what is wrong with them", "[plant][faults]") {
                         Case{"{type: face_dead, face: +w}", "no receiver face '+w'"},
                         Case{"{type: accel_bias_step, axis: q, step: 0.1}", "is not one of"},
                         Case{"{type: radio_loss, at: 5, until: 4}", "'until' must come after 'at'"},
-                        Case{"{type: beacon_dead, beacon: 1, thruster: 2}", "unknown key 'thruster'"}}) {
+                        Case{"{type: beacon_dead, beacon: 1, thruster: 2}", "unknown key 'thruster'"},
+                        Case{"{type: gyro_saturation, axis: x, range: 2.0}", "out of range"},   // past the ±50°/s gyro
+                        Case{"{type: gyro_saturation, axis: x, range: 0}", "out of range"},
+                        Case{"{type: clock_jump, step: 0.0001}", "less than 1 ms"},
+                        Case{"{type: clock_jump, step: -2, at: 1}", "before power-on"},
+                        Case{"{type: clock_jump, step: 1, until: 4}", "unknown key 'until'"}}) {
     INFO(c.yaml);
     const auto e = test::expect_config_error([&] { with_fault(fault(c.yaml)); });
     REQUIRE(e.where().line > 0);

@@ -17,6 +17,7 @@
 #include "spheres/executive/radio_protocol.hpp"
 #include "spheres/executive/tasks.hpp"
 #include "spheres/executive/telemetry.hpp"
+#include "spheres/executive/sensor_clock.hpp"
 #include "spheres/executive/thruster_fault_detector.hpp"
 #include "spheres/hal/hardware.hpp"
 #include "spheres/model/testbed.hpp"
@@ -112,6 +113,11 @@ struct VehicleReport {
   /// A fault ends the test as an abort does (thrusters off, control off).
   ThrusterFault thruster_fault;
   double fault_residual_peak = 0.0;  ///< the detector's peak_score(): 1 = a whole thruster
+  /// Jumps of the sensor stamping clock taken out (sensor_clock.hpp), what they add up to, and the
+  /// IR/ToF events dropped because their stamps could not be placed.
+  std::uint64_t clock_jumps = 0;
+  hal::Micros clock_correction_us = 0;
+  std::uint64_t clock_rejected = 0;
 };
 
 class Vehicle final : public VehicleTasks, public hal::HardwareListener {
@@ -300,6 +306,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   std::atomic<int> fault_thruster_{0};  // PADS → control: ±id confirmed (+ stuck open, − stuck closed)
   std::atomic<hal::Micros> fault_us_{0};
   std::atomic<double> fault_peak_{0.0};  // PADS → report
+  SensorClock sensor_clock_;             // hardware thread
+  hal::TofFrame tof_scratch_{};          // hardware thread: a frame with its stamp corrected
   bool fault_handled_ = false;          // control task
 
   // Background task's own state.

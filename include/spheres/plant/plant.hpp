@@ -103,6 +103,7 @@ class Plant {
   void ping(int tx);
   bool beacon_dead(int tx, double t) const;    // a beacon_dead fault of any sphere
   static bool radio_lost(const SphereSim& s, double t);  // a radio_loss fault of s
+  static hal::Micros stamp_offset_us(const SphereSim& s, double t);  // its clock_jump faults by t
   void deliver_events();
 
   PlantScenario scenario_;

@@ -37,6 +37,8 @@ enum class SensorFaultType {
   AccelBiasStep,  ///< accelerometer `index` (0..2: x, y, z) reads `value` [m/s²] more
   GyroBiasStep,   ///< gyro `index` (0..2) reads `value` [rad/s] more
   RadioLoss,      ///< every packet this sphere sends or should receive is lost
+  GyroSaturation, ///< gyro `index` (0..2) clips at ±`value` [rad/s], flagged saturated (a range fault)
+  ClockJump,      ///< from `at` on, every sensor time stamp of this sphere is `value` [s] off (permanent)
 };
 struct SensorFault {
   SensorFaultType type = SensorFaultType::BeaconDead;
