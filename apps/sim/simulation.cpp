@@ -394,6 +394,7 @@ SimSummary Simulation::run() {
     s.reacquisitions = r.reacquisitions;
     s.gyro_saturated_samples = r.gyro_saturated_samples;
     s.fault_residual_peak = r.fault_residual_peak;
+    s.lost_control_jobs = r.lost_control_jobs;
     s.clock_jumps = r.clock_jumps;
     s.clock_correction_s = static_cast<double>(r.clock_correction_us) * 1e-6;
     s.clock_rejected = r.clock_rejected;
@@ -592,6 +593,7 @@ nlohmann::json to_json(const SimSummary& s) {
                                                                                      {"kind", x.thruster_fault_kind},
                                                                                      {"detected_at_s", x.thruster_fault_at_s}}},
                             {"fault_residual_peak", x.fault_residual_peak},
+                            {"lost_control_jobs", x.lost_control_jobs},
                             {"clock_jumps", x.clock_jumps},
                             {"clock_correction_s", x.clock_correction_s},
                             {"clock_rejected", x.clock_rejected},

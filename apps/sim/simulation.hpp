@@ -105,6 +105,7 @@ struct SphereSummary {
   std::string thruster_fault_kind;     ///< "stuck open" | "stuck closed"
   double thruster_fault_at_s = -1.0;   ///< onboard time of the detection
   double fault_residual_peak = 0.0;    ///< the detector's largest match, in thrusters (threshold 0.5)
+  std::uint64_t lost_control_jobs = 0; ///< control jobs that held the thrusters: PADS had lost the sphere
   std::uint64_t clock_jumps = 0;       ///< jumps of the sensor stamping clock taken out (sensor_clock.hpp)
   double clock_correction_s = 0.0;     ///< what they add up to
   std::uint64_t clock_rejected = 0;    ///< IR/ToF events whose stamps could not be placed

@@ -120,6 +120,7 @@ void fill_summary(hil::wire::Summary& s, exec::Vehicle& vehicle, int expected) {
   s.reacquisitions(r.reacquisitions);
   s.gyro_saturated_samples(r.gyro_saturated_samples);
   s.fault_residual_peak(r.fault_residual_peak);
+  s.lost_control_jobs(r.lost_control_jobs);
   s.clock_jumps(r.clock_jumps);
   s.clock_correction_us(r.clock_correction_us);
   s.clock_rejected(r.clock_rejected);

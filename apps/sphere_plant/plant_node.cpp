@@ -812,6 +812,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     s.reacquisitions = f.reacquisitions();
     s.gyro_saturated_samples = f.gyro_saturated_samples();
     s.fault_residual_peak = f.fault_residual_peak();
+    s.lost_control_jobs = f.lost_control_jobs();
     s.clock_jumps = f.clock_jumps();
     s.clock_correction_s = static_cast<double>(f.clock_correction_us()) * 1e-6;
     s.clock_rejected = f.clock_rejected();

@@ -1,5 +1,7 @@
 #include "spheres/estimation/mekf.hpp"
 
+#include "spheres/estimation/lost_estimate.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -129,6 +131,7 @@ void Mekf::set_peer_state(int sphere_id, const State& s) {
 void Mekf::propagate(const hal::ImuSample& imu) {
   const InertialPropagator::Step st = prop_.propagate(imu, gyro_bias_, accel_bias_);
   if (!st.ok) return;
+  if (acquired_ && beyond_walls(testbed_, prop_.state().position)) lose();
   const double dt = st.dt;
   const MekfConfig& c = config_.mekf;
   // Error dynamics (body-frame attitude error, ω = ω_m − b_g, f = f_m − b_a):
@@ -187,6 +190,13 @@ void Mekf::propagate(const hal::ImuSample& imu) {
   constrain_covariance();
 }
 
+void Mekf::lose() {
+  acquired_ = false;
+  reacquiring_ = true;
+  rejected_in_a_row_ = 0;
+  prop_.hold(held_position(testbed_, prop_.state().position));
+}
+
 bool Mekf::acquire(const hal::TofFrame& frame, UpdateReport& rep) {
   const MemorylessSolver::Result& res = logic_.run(frame, prop_.history(), false);
   rep.vectors_used = res.vectors;
@@ -198,6 +208,7 @@ bool Mekf::acquire(const hal::TofFrame& frame, UpdateReport& rep) {
   // After a loss the propagated velocity is what lost the estimate: restart from the fixes' one
   // (fix_velocity.hpp), at rest without two of them.
   const Vec3 dv = reacquiring_ ? Vec3(fixes_.velocity(frame.flash_t_us) - before.velocity) : Vec3::Zero();
+  prop_.release();
   prop_.apply_correction(res.rough.r - before.position, dv, res.attitude.q);
   prop_.history().commit();
   reset_covariance();
@@ -399,8 +410,7 @@ UpdateReport Mekf::update(const hal::TofFrame& frame) {
     if (const MemorylessSolver::Result& fix = logic_.run(frame, prop_.history(), false); fix.rough.ok)
       fixes_.observe(fix.rough.r, frame.flash_t_us);
     if (++rejected_in_a_row_ >= config_.mekf.reacquire_after) {
-      acquired_ = false;
-      reacquiring_ = true;
+      lose();
       UpdateReport again;
       if (acquire(frame, again)) {
         rep.status = UpdateStatus::Acquired;

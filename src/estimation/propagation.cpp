@@ -267,6 +267,7 @@ void InertialPropagator::reset(const State& s, hal::Micros t_us) {
   if (!all_finite_state()) state_ = State{};
   constrain(state_);
   t_us_ = t_us;
+  hold_ = false;
   have_sample_ = false;
   saturated_ = 0;
   rate_sigma_ = 0.0;
@@ -331,6 +332,10 @@ InertialPropagator::Step InertialPropagator::propagate(const hal::ImuSample& imu
   // ṙ = v, v̇ = a (Eqs. 3.52–3.55) over the interval at its mean acceleration.
   state_.position += state_.velocity * dt + 0.5 * a_mean * dt * dt;
   state_.velocity += a_mean * dt;
+  if (hold_) {
+    state_.position = hold_position_;
+    state_.velocity.setZero();
+  }
   state_.attitude = q;
   state_.rate = w;
   constrain(state_);
@@ -358,6 +363,12 @@ InertialPropagator::Step InertialPropagator::propagate(const hal::ImuSample& imu
   st.rate_sigma = rate_sigma_;
   if (sat != 0) st.specific_force_sigma = lever_max_ * (2.0 * w.norm() * rate_sigma_ + wdot_sigma);
   return st;
+}
+
+void InertialPropagator::hold(const Vec3& position) {
+  hold_ = true;
+  hold_position_ = position;
+  apply_correction(position - state_.position, -state_.velocity, state_.attitude);
 }
 
 void InertialPropagator::apply_correction(const Vec3& dr, const Vec3& dv, const Quaternion& q_new) {

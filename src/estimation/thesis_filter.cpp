@@ -1,5 +1,7 @@
 #include "spheres/estimation/thesis_filter.hpp"
 
+#include "spheres/estimation/lost_estimate.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -39,9 +41,18 @@ void ThesisFilter::initialize(const State& s, hal::Micros t_us) {
   logic_.reset_jump_reference();
 }
 
+void ThesisFilter::lose() {
+  unusable_in_a_row_ = 0;
+  acquired_ = false;
+  reacquiring_ = true;
+  logic_.reset_jump_reference();
+  prop_.hold(held_position(testbed_, prop_.state().position));
+}
+
 void ThesisFilter::propagate(const hal::ImuSample& imu) {
   const InertialPropagator::Step st = prop_.propagate(imu, Vec3::Zero(), Vec3::Zero());
   if (!st.ok) return;
+  if (acquired_ && beyond_walls(testbed_, prop_.state().position)) lose();
   propagate_pv_covariance(P_, st.dt, config_.thesis.q_position, config_.thesis.q_velocity);  // Eq. 3.36
   // The propagated attitude now rests on a modelled rate: the next memoryless solution iterates
   // steps 8–10 instead of starting from it. (There is no attitude covariance to inflate: the
@@ -74,10 +85,7 @@ UpdateReport ThesisFilter::update(const hal::TofFrame& frame) {
   // Re-acquisition: the estimate no longer explains what the beacons hear (step 6 drops the ranges
   // or step 7/12 rejects them, update after update). Restart from the memoryless fix of steps 1–10,
   // as the first acquisition does, with this frame.
-  unusable_in_a_row_ = 0;
-  acquired_ = false;
-  reacquiring_ = true;
-  logic_.reset_jump_reference();
+  lose();
   UpdateReport again = update_once(frame);
   if (again.status == UpdateStatus::Acquired) {
     ++reacquisitions_;
@@ -117,6 +125,7 @@ UpdateReport ThesisFilter::update_once(const hal::TofFrame& frame) {
     // fixes (fix_velocity.hpp; at rest without them), its variance that of any speed step 7
     // allows (max_speed), so the next updates can correct it.
     const Vec3 dv = reacquiring_ ? Vec3(fixes_.velocity(frame.flash_t_us) - before.velocity) : Vec3::Zero();
+    prop_.release();
     prop_.apply_correction(res.rough.r - before.position, dv, res.attitude.q);
     initialize_covariance();
     if (reacquiring_) {

@@ -268,6 +268,7 @@ void Vehicle::pads_task(hal::Millis now) {
     else ++global_rejected_;
   }
   published_state_.store(estimator_->state());
+  lost_.store(estimator_->lost(), std::memory_order_relaxed);
   acquired_.store(estimator_->acquired(), std::memory_order_release);
 }
 
@@ -405,6 +406,12 @@ void Vehicle::run_step(hal::Millis now, const State& est) {
   if (out.control_frequency) {
     ctrl_.control_frequency = std::clamp(*out.control_frequency, sci::kMinControlFrequency, sci::kMaxControlFrequency);
     control_frequency_.store(ctrl_.control_frequency);
+  }
+  // A lost estimate (lost_estimate.hpp) is no ground to fire on: the module runs, the thrusters
+  // hold until PADS acquires again.
+  if (lost_.load(std::memory_order_relaxed)) {
+    out.on_times_ms.fill(0);
+    lost_control_jobs_.fetch_add(1, std::memory_order_relaxed);
   }
   command_thrusters(out.on_times_ms, now);
   push_telemetry(now, est);
@@ -690,6 +697,7 @@ VehicleReport Vehicle::report() const {
   r.reacquisitions = reacquisitions_.load();
   r.gyro_saturated_samples = gyro_saturated_samples_.load();
   r.fault_residual_peak = fault_peak_.load(std::memory_order_relaxed);
+  r.lost_control_jobs = lost_control_jobs_.load(std::memory_order_relaxed);
   r.clock_jumps = sensor_clock_.jumps();
   r.clock_correction_us = sensor_clock_.correction_us();
   r.clock_rejected = sensor_clock_.rejected();

@@ -60,6 +60,7 @@ class PadsHarness : public hal::HardwareListener {
   ~PadsHarness() override { p_.hardware(id_).set_listener(nullptr); }
 
   std::function<bool(double t)> drop_imu;               ///< true: this IMU sample never arrives
+  std::function<void(hal::ImuSample&, double t)> tamper_imu;  ///< edit a sample before propagate()
   std::function<void(hal::TofFrame&, double t)> tamper;  ///< edit a frame before update()
   std::function<void()> before_update;                  ///< e.g. share peer states
   std::function<void(const estimation::UpdateReport&)> after_update;
@@ -77,7 +78,9 @@ class PadsHarness : public hal::HardwareListener {
   void on_imu(const hal::ImuSample& s) override {
     const double t = static_cast<double>(s.t_us) * 1e-6;
     if (drop_imu && drop_imu(t)) return;
-    est_.propagate(s);
+    hal::ImuSample sample = s;
+    if (tamper_imu) tamper_imu(sample, t);
+    est_.propagate(sample);
     record(t);
   }
   void on_ir(const hal::IrEvent&) override {}

@@ -9,6 +9,7 @@
 #include <catch2/catch.hpp>
 
 #include "pads_harness.hpp"
+#include "spheres/estimation/lost_estimate.hpp"
 #include "spheres/estimation/thesis_filter.hpp"
 
 using namespace spheres;
@@ -120,5 +121,60 @@ TEST_CASE("re-acquisition: a healthy filter never restarts, and a blocked view i
       REQUIRE(est->reacquisitions() == 0);
       REQUIRE(test::rms(h.errors, 20.0, 30.0, &ErrorSample::position) < 0.01);
     }
+  }
+}
+
+TEST_CASE("a lost filter holds its position in the room at rest, holds the thrusters' ground, and acquires again",
+          "[estimation][reacquisition][lost]") {
+  // 20 s without a single time of flight (every frame emptied) while the x accelerometer reads
+  // 0.5 m/s² too much: dead reckoning alone would put the estimate 0.5·0.5·20² = 100 m away. Past
+  // the walls (+0.25 m) the filter declares itself lost and holds inside the volume, at rest; when
+  // the beacons come back it acquires again from the memoryless fix.
+  for (FilterKind kind : {FilterKind::Thesis, FilterKind::Mekf}) {
+    INFO(estimation::filter_name(kind));
+    plant::PlantScenario sc = test::pads_scenario("pads_drift.yaml");
+    plant::Plant p(sc);
+    auto est = estimation::make_estimator(test::pads_config(kind), sc.spheres[0].vehicle, sc.testbed, 1);
+    est->initialize(test::rough_start(sc.testbed), 0);
+    test::PadsHarness h(p, *est);
+    const auto blind = [](double t) { return t >= 5.0 && t < 25.0; };
+    h.tamper_imu = [&](hal::ImuSample& s, double t) {
+      if (blind(t)) s.accel[0] += 0.5;
+    };
+    h.tamper = [&](hal::TofFrame& f, double t) {
+      if (blind(t)) f.valid = {};
+    };
+    h.run(5.0, 4.0);
+    REQUIRE(est->acquired());
+    REQUIRE(!est->lost());
+    bool lost_seen = false;
+    double lost_at = -1.0;
+    for (int k = 0; k < 200; ++k) {  // 5..25 s in 0.1 s steps
+      h.run(0.1, 4.0);
+      const double t = 5.0 + 0.1 * (k + 1);
+      if (est->lost() && !lost_seen) lost_at = t;
+      lost_seen = lost_seen || est->lost();
+      const Vec3 r = est->state().position;
+      INFO("t = " << t << " s: estimate " << r.transpose());
+      // Never farther out than the walls plus the margin plus one IMU interval's run.
+      for (int i = 0; i < 3; ++i) {
+        REQUIRE(r[i] >= sc.testbed.volume_min[i] - estimation::kBeyondWalls - 0.05);
+        REQUIRE(r[i] <= sc.testbed.volume_max[i] + estimation::kBeyondWalls + 0.05);
+      }
+      if (est->lost()) {
+        REQUIRE(est->state().velocity.norm() == 0.0);
+        REQUIRE(sc.testbed.inside(r, -1e-9));  // held inside the volume
+      }
+    }
+    INFO("lost at " << lost_at << " s");
+    REQUIRE(lost_seen);
+    // From about 1 m inside the wall at 0.25 m/s² more each second: past the margin within 4 s.
+    REQUIRE(lost_at < 10.0);
+    REQUIRE(est->lost());  // nothing to acquire from while blind
+    h.run(15.0, 4.0);      // the beacons are back
+    REQUIRE(!est->lost());
+    REQUIRE(est->acquired());
+    REQUIRE(est->reacquisitions() >= 1);
+    REQUIRE(worst(h.errors, 35.0) < 0.02);
   }
 }

@@ -14,6 +14,7 @@
 #include "simulation.hpp"
 #include "spheres/config/paths.hpp"
 #include "spheres/executive/thruster_fault_detector.hpp"
+#include "spheres/plant/plant.hpp"
 
 using namespace spheres;
 
@@ -195,6 +196,18 @@ TEST_CASE("in flight: a thruster stuck open at 20 s is found within 1 s and the 
   for (const std::string& f : r.failures) named = named || f.find("thruster 3 stuck open") != std::string::npos;
   REQUIRE(named);
   REQUIRE(sim::to_json(r)["spheres"][0]["thruster_fault"]["thruster"] == 3);
+  // After the abort the valve keeps firing and spins the sphere past the gyro range; PADS loses it
+  // again and again. Its estimate stays in the room (lost_estimate.hpp: held inside the volume
+  // once 0.25 m past a wall) — before, it ran 283 km away.
+  const Testbed& tb = s.plant().scenario().testbed;
+  for (const exec::TelemetryRecord& rec : s.memory(1).records)
+    for (std::size_t i = 0; i < 3; ++i) {
+      INFO("t = " << rec.time << " s");
+      REQUIRE(rec.estimate[i] >= tb.volume_min[static_cast<Eigen::Index>(i)] - 0.3);
+      REQUIRE(rec.estimate[i] <= tb.volume_max[static_cast<Eigen::Index>(i)] + 0.3);
+    }
+  REQUIRE(sp.reacquisitions > 0);
+  REQUIRE(sp.estimation_error_max_m < (tb.volume_max - tb.volume_min).norm() + 0.6);
 }
 
 TEST_CASE("in flight: nominal flights of examples 1-3 raise no thruster fault", "[executive][fault_detection]") {

@@ -58,6 +58,9 @@ class Estimator {
   /// Whether position and attitude have been acquired (always true with acquire = false, until a
   /// re-acquisition starts).
   virtual bool acquired() const = 0;
+  /// Whether it lost an estimate it had (re-acquiring; lost_estimate.hpp): the position is held,
+  /// and the vehicle holds its thrusters, until it acquires again.
+  virtual bool lost() const = 0;
   /// The body-frame torque [N m] the control task commands the thrusters to produce in the current
   /// control period (zero while they are idle or disabled); the PADS task calls it before
   /// propagate(). While a gyro is saturated the rate about its axis comes from Euler's equations

@@ -52,6 +52,7 @@ class Mekf final : public Estimator {
   hal::Micros time_us() const override { return prop_.time_us(); }
   Mat3 position_covariance() const override { return P_.topLeftCorner<3, 3>(); }
   bool acquired() const override { return acquired_; }
+  bool lost() const override { return reacquiring_; }
   void set_commanded_torque(const Vec3& torque_body_nm) override { prop_.set_torque(torque_body_nm); }
   bool gyro_saturated() const override { return prop_.saturated(); }
   std::uint64_t reacquisitions() const override { return reacquisitions_; }
@@ -88,6 +89,7 @@ class Mekf final : public Estimator {
   Vec3 accel_bias_ = Vec3::Zero();
   bool acquired_ = false;
   int rejected_in_a_row_ = 0;
+  void lose();  ///< drop the estimate: re-acquire, holding the position (lost_estimate.hpp)
   bool reacquiring_ = false;
   FixVelocity fixes_;  ///< memoryless fixes of unusable updates: the velocity a re-acquisition restarts from
   bool attitude_suspect_ = false;  ///< a gyro saturated and the attitude's covariance has not come back

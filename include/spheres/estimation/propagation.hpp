@@ -144,6 +144,13 @@ class InertialPropagator {
   Step propagate(const hal::ImuSample& imu, const Vec3& gyro_bias, const Vec3& accel_bias);
   /// Replaces the current state (after an update), keeping the history consistent.
   void apply_correction(const Vec3& dr, const Vec3& dv, const Quaternion& q_new);
+  /// A filter that has lost the sphere holds its position here with zero velocity until it
+  /// acquires again (lost_estimate.hpp): the attitude and rate go on from the gyros, but integrating
+  /// the accelerometers on a velocity nobody knows only carries the estimate off (kilometres in a
+  /// minute of spin past the gyro range). release() ends the hold.
+  void hold(const Vec3& position);
+  void release() { hold_ = false; }
+  bool holding() const { return hold_; }
   /// Planar lab motion: yaw-only attitude and rate, no vertical velocity.
   void constrain(State& s) const;
   /// The body-frame torque [N m] the thrusters are commanded to produce (Euler's equations while a
@@ -181,6 +188,8 @@ class InertialPropagator {
   Vec3 modelled_rate(const std::array<double, 3>& gyro, const Vec3& gyro_bias, std::uint8_t sat, double dt,
                      Mat3& modelled) const;
   LeverArm lever_;
+  bool hold_ = false;
+  Vec3 hold_position_ = Vec3::Zero();
   std::array<Vec3, 3> gyro_axis_;
   double gyro_range_ = 0.0;
   Mat3 inertia_ = Mat3::Identity();

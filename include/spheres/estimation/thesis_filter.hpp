@@ -28,6 +28,7 @@ class ThesisFilter final : public Estimator {
   hal::Micros time_us() const override { return prop_.time_us(); }
   Mat3 position_covariance() const override { return P_.topLeftCorner<3, 3>(); }
   bool acquired() const override { return acquired_; }
+  bool lost() const override { return reacquiring_; }
   void set_commanded_torque(const Vec3& torque_body_nm) override { prop_.set_torque(torque_body_nm); }
   bool gyro_saturated() const override { return prop_.saturated(); }
   std::uint64_t reacquisitions() const override { return reacquisitions_; }
@@ -47,6 +48,7 @@ class ThesisFilter final : public Estimator {
   Mat6 P_;
   bool acquired_ = false;
   bool attitude_suspect_ = false;  ///< a gyro saturated since the last memoryless attitude
+  void lose();  ///< drop the estimate: re-acquire, holding the position (lost_estimate.hpp)
   bool reacquiring_ = false;       ///< acquired_ was dropped by the re-acquisition path
   int unusable_in_a_row_ = 0;
   std::uint64_t reacquisitions_ = 0;

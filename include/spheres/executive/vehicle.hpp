@@ -115,6 +115,8 @@ struct VehicleReport {
   double fault_residual_peak = 0.0;  ///< the detector's peak_score(): 1 = a whole thruster
   /// Jumps of the sensor stamping clock taken out (sensor_clock.hpp), what they add up to, and the
   /// IR/ToF events dropped because their stamps could not be placed.
+  /// Control jobs whose thrust was held because PADS had lost the estimate (Estimator::lost).
+  std::uint64_t lost_control_jobs = 0;
   std::uint64_t clock_jumps = 0;
   hal::Micros clock_correction_us = 0;
   std::uint64_t clock_rejected = 0;
@@ -307,6 +309,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   std::atomic<hal::Micros> fault_us_{0};
   std::atomic<double> fault_peak_{0.0};  // PADS → report
   SensorClock sensor_clock_;             // hardware thread
+  std::atomic<bool> lost_{false};        // PADS → control: the estimator lost the sphere
+  std::atomic<std::uint64_t> lost_control_jobs_{0};
   hal::TofFrame tof_scratch_{};          // hardware thread: a frame with its stamp corrected
   bool fault_handled_ = false;          // control task
 
