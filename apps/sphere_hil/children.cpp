@@ -30,7 +30,7 @@ Child& Children::start(const std::string& name, const std::vector<std::string>& 
     execv(args[0], args.data());
     _exit(127);
   }
-  children_.push_back(Child{name, pid, false, 0});
+  children_.push_back(Child{name, pid, false, 0, argv, false});
   return children_.back();
 }
 
@@ -62,9 +62,16 @@ void Children::stop_all(std::chrono::milliseconds grace) {
 }
 
 Child* Children::find(const std::string& name) {
-  for (Child& c : children_)
-    if (c.name == name) return &c;
+  for (auto it = children_.rbegin(); it != children_.rend(); ++it)
+    if (it->name == name) return &*it;
   return nullptr;
+}
+
+bool Children::kill_hard(const std::string& name) {
+  Child* c = find(name);
+  if (!c || c->exited) return false;
+  c->killed = true;
+  return kill(c->pid, SIGKILL) == 0;
 }
 
 std::string own_directory() {

@@ -16,6 +16,8 @@ struct Child {
   pid_t pid = -1;
   bool exited = false;
   int status = 0;        ///< exit code, or 128 + signal
+  std::vector<std::string> argv;  ///< how it was started (a restart starts it the same way)
+  bool killed = false;   ///< sphere_hil killed it on purpose (--restart-exec): its status is no failure
 };
 
 class Children {
@@ -23,11 +25,14 @@ class Children {
   ~Children() { stop_all(std::chrono::milliseconds(3000)); }
   /// fork + execv of argv[0] (a path); throws std::runtime_error when it cannot start.
   Child& start(const std::string& name, const std::vector<std::string>& argv);
+  /// SIGKILL to child `name` by its PID, marked as killed on purpose; false if it is not running.
+  bool kill_hard(const std::string& name);
   /// Reaps children that ended (non-blocking); returns how many are still running.
   int poll();
   /// SIGTERM to every running child, up to `grace` for them to end, then SIGKILL; reaps all.
   void stop_all(std::chrono::milliseconds grace);
   std::vector<Child>& all() { return children_; }
+  /// The child of that name started last (a restarted one replaces the killed one).
   Child* find(const std::string& name);
 
  private:

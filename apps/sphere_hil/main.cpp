@@ -3,15 +3,19 @@
 // --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
 // sphere_sim run (the plant writes the CSVs and summary.json).
 //   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime] [--record DIR] [--domain D] [--transport shm|udp] [--quiet]
-//                        [--secure [--security-dir DIR]]
+//                        [--secure [--security-dir DIR]] [--restart-exec N@T[+D]]...
 //   sphere_hil bench rtt [--trips N] [--secure] ...: the wires' round-trip time (bench_rtt.hpp)
 // --secure: DDS Security on every wire (src/plant/hil/README.md, "DDS Security"); without a
 // --security-dir (or SPHERES_SECURITY_DIR), a fresh set made by sphere_security for this session.
 // --record DIR: raw session logs (src/core/RAWLOG.md): every sphere_exec writes DIR/sphereN.rawlog
 // (told the plant's seed and air temperature for the header), sphere_plant DIR/sphereN.truth.rawlog.
+// --restart-exec N@T[+D] (real time): kill -9 sphere N's sphere_exec T s after the processes
+// started and start it again D s later (default 0.5), as a fault campaign's exec_restart does: the
+// plant closes its valves when its heartbeat lapses, and it rejoins powered off.
 // Every child is stopped by its PID on exit, error, SIGINT or SIGTERM (children.hpp).
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -19,6 +23,7 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -45,7 +50,30 @@ struct RunOptions {
   bool realtime = false;
   std::optional<double> node_timeout;  ///< passed to every process: a node or the plant hung this long fails the run
   hilnode::WireOptions wires;
+  struct Restart {
+    int sphere = 0;
+    double at_s = 0.0, down_s = 0.5;
+    bool killed = false, restarted = false;
+  };
+  std::vector<Restart> restarts;
 };
+
+// N@T or N@T+D: sphere N, T seconds after the start, down for D seconds.
+RunOptions::Restart parse_restart(const std::string& spec) {
+  RunOptions::Restart r;
+  char at = 0, plus = 0;
+  double down = 0.5;
+  std::istringstream in(spec);
+  bool ok = static_cast<bool>(in >> r.sphere >> at >> r.at_s) && at == '@';
+  if (ok && (in >> plus)) ok = plus == '+' && static_cast<bool>(in >> down);
+  char extra = 0;
+  if (ok && (in >> extra)) ok = false;
+  if (!ok || r.sphere < 1 || r.sphere > 3 || !std::isfinite(r.at_s) || r.at_s <= 0.0 || !std::isfinite(down) || down < 0.0 ||
+      down > 60.0)
+    throw std::invalid_argument("--restart-exec: '" + config::one_line(spec) + "' is not N@T[+D] (sphere 1..3, T > 0 s, 0 <= D <= 60 s)");
+  r.down_s = down;
+  return r;
+}
 
 // A summary figure; NaN when summary.json holds null (nlohmann writes a NaN figure, e.g. the
 // attitude error of an estimate that ran away, as null).
@@ -107,6 +135,11 @@ int run(RunOptions o) {
   sim::Simulation validated(check);
   std::vector<int> ids;
   for (const auto& s : validated.plant().scenario().spheres) ids.push_back(s.id);
+  if (!o.restarts.empty() && !o.realtime)
+    throw std::invalid_argument("--restart-exec: needs --realtime (in lockstep a killed executive ends the run)");
+  for (const auto& r : o.restarts)
+    if (std::find(ids.begin(), ids.end(), r.sphere) == ids.end())
+      throw std::invalid_argument("--restart-exec: the table has no sphere " + std::to_string(r.sphere));
   // The raw logs' header facts the executives cannot know: the plant's seed and the air temperature.
   std::vector<std::string> exec_record;
   if (!o.record_dir.empty())
@@ -165,10 +198,26 @@ int run(RunOptions o) {
 
   int failed_child = 0;
   std::string failure;
+  const auto started = std::chrono::steady_clock::now();
   while (children.poll() > 0) {
     if (stop.load()) break;
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    for (auto& r : o.restarts) {  // --restart-exec: kill by PID, then the same command again
+      const std::string name = "sphere_exec " + std::to_string(r.sphere);
+      if (!r.killed && t >= r.at_s) {
+        r.killed = true;
+        if (children.kill_hard(name) && !o.quiet) fmt::print(stderr, "sphere_hil: killed {} (kill -9) at {:.2f} s\n", name, t);
+      } else if (r.killed && !r.restarted && t >= r.at_s + r.down_s) {
+        const hilnode::Child* old = children.find(name);
+        if (!old->exited) continue;  // not reaped yet
+        r.restarted = true;
+        const std::vector<std::string> argv = old->argv;
+        const hilnode::Child& c = children.start(name, argv);
+        if (!o.quiet) fmt::print(stderr, "sphere_hil: restarted {} (pid {}) at {:.2f} s\n", name, c.pid, t);
+      }
+    }
     for (const auto& c : children.all())
-      if (c.exited && c.status != 0 && failed_child == 0) {
+      if (c.exited && c.status != 0 && !c.killed && failed_child == 0) {
         failed_child = c.status;
         failure = c.name + " exited with status " + std::to_string(c.status);
       }
@@ -183,8 +232,11 @@ int run(RunOptions o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   children.stop_all(std::chrono::milliseconds(5000));
+  // An executive killed on purpose (--restart-exec) left its Fast DDS files; every process of this
+  // session has ended, so what is stale now is theirs.
+  if (!o.restarts.empty()) hilnode::clean_stale_shm();
   for (const auto& c : children.all())
-    if (c.status != 0 && failure.empty()) failure = c.name + " exited with status " + std::to_string(c.status);
+    if (c.status != 0 && !c.killed && failure.empty()) failure = c.name + " exited with status " + std::to_string(c.status);
 
   if (stop.load()) {
     fmt::print(stderr, "sphere_hil: stopped by signal {}; every child stopped\n", hilnode::stop_signal());
@@ -227,6 +279,10 @@ int main(int argc, char** argv) {
                                       "seconds a process may make no progress before the run counts as hung (default 30)")
                           ->check(CLI::Range(1.0, 3600.0));
   hilnode::add_wire_options(*cmd, o.wires, hilnode::SecuritySet::may_generate);
+  std::vector<std::string> restarts;
+  cmd->add_option("--restart-exec", restarts,
+                  "N@T[+D] (with --realtime): kill -9 sphere N's sphere_exec T s after the start, restart it D s later "
+                  "(default 0.5); repeatable");
 
   hilnode::RttOptions rtt;
   auto* bench = app.add_subcommand("bench", "measure the HIL wires");
@@ -241,6 +297,14 @@ int main(int argc, char** argv) {
   if (const auto rc = hilnode::parse_command_line(app, argc, argv)) return *rc;
   if (*seed_opt) o.seed = seed;
   if (*timeout_opt) o.node_timeout = node_timeout;
+  for (const std::string& r : restarts) {
+    try {
+      o.restarts.push_back(parse_restart(r));
+    } catch (const std::invalid_argument& e) {
+      fmt::print(stderr, "error: {}\n", e.what());
+      return hilnode::kExitBadInput;
+    }
+  }
   if (*rtt_cmd)
     return hilnode::guarded_main("sphere_hil", [&] {
       std::optional<EphemeralSecuritySet> session_set;

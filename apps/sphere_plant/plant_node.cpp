@@ -220,6 +220,7 @@ struct SphereNode final : hal::HardwareListener {
   bool status_done = false;   // real time: the end condition comes with the status
   bool dead = false;
   bool ready_seen = false;    // real time: a ready report (a node starting, or rejoining) came
+  std::vector<std::pair<double, double>> lapses;  // real time: [heartbeat lapsed, back] plant s (back < 0: never)
   NodeSync sync;
   hil::wire::Report pending{};
   bool have_pending = false;
@@ -668,11 +669,13 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
             if (s->dead) {
               s->dead = false;
               s->heartbeat.reset();
+              if (!s->lapses.empty()) s->lapses.back().second = plant.time();
               std::fprintf(stderr, "sphere_plant: sphere %d is back at t = %.3f s\n", s->id, plant.time());
             }
           }
           if (!s->dead && !s->alive()) {
             s->dead = true;
+            s->lapses.emplace_back(plant.time(), -1.0);
             plant.hardware(s->id).set_valves(hal::ValveCommand{P, 0});
             std::fprintf(stderr, "sphere_plant: sphere %d's heartbeat lapsed at t = %.3f s: valves closed\n", s->id,
                          plant.time());
@@ -844,6 +847,11 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
                                    sp->radio_tx.rejected() + sp->report.rejected() + sp->telemetry.rejected() +
                                    sp->summary.rejected() + sp->status_in.rejected();
     nlohmann::json h = {{"id", sp->id}, {"samples_rejected_by_plant", by_plant}};
+    if (opt.realtime) {  // each time its heartbeat lapsed (valves closed then) and when it was back
+      h["executive_lapses"] = nlohmann::json::array();
+      for (const auto& [at, back] : sp->lapses)
+        h["executive_lapses"].push_back({{"lapsed_at_s", at}, {"back_at_s", back >= 0.0 ? nlohmann::json(back) : nlohmann::json()}});
+    }
     if (sp->final_summary) {
       const hil::wire::Summary& f = *sp->final_summary;
       h["samples_rejected_by_exec"] = f.samples_rejected();

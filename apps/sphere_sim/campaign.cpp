@@ -1,4 +1,4 @@
-// `sphere_sim campaign TABLE --faults FILE --runs N [--jobs J] [--shard i/N] [--out DIR]` and
+// `sphere_sim campaign TABLE --faults FILE --runs N [--jobs J] [--shard i/N] [--out DIR] [--hil]` and
 // `sphere_sim merge OUT DIR...`: fault campaigns. Every fault of FILE (README, "Fault campaigns")
 // is put into a copy of TABLE (its sphere's `faults:` list, edited through yaml-cpp) and flown
 // with seeds 1..N, each run a `sphere_sim run` process of its own (J at a time, default: every
@@ -6,11 +6,15 @@
 // detection time, propellant, ...), DIR/campaign.json (outcome counts per fault) and
 // DIR/campaign.png (apps/plot_campaign.py). `--shard i/N` flies only the runs whose index is
 // i − 1 modulo N, so a batch system (GNU parallel, a Slurm array) spreads one campaign over
-// machines; `merge` joins the shards' results.csv into one table, summary and plot.
+// machines; `merge` joins the shards' results.csv into one table, summary and plot. With `--hil`
+// each run is `sphere_hil run --realtime` (sphere_plant and one sphere_exec per sphere over DDS, a
+// domain of its own per concurrent run), and the fault `{type: exec_restart, at: T, down: D}` kills
+// that sphere's sphere_exec with SIGKILL T s into the run and starts it again D s later.
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <deque>
 #include <filesystem>
@@ -45,6 +49,8 @@ struct Fault {
   int sphere = 0;       // 0: nominal (no fault)
   YAML::Node entry;     // one element of a sphere's faults: list
   double at = 0.0;      // when it starts [s] (detection time is counted from here)
+  bool exec_restart = false;  // not a plant fault: sphere_hil --restart-exec (campaigns with --hil)
+  double down = 0.5;          // exec_restart: seconds between the kill and the restart
 };
 
 struct CampaignOptions {
@@ -52,6 +58,8 @@ struct CampaignOptions {
   int runs = 10;
   int jobs = 0;
   int shard = 1, shards = 1;
+  bool hil = false;       // every run over DDS in real time (sphere_hil run --realtime)
+  int domain_base = 200;  // --hil: concurrent run k uses DDS domain domain_base + k
 };
 
 // The faults file: {format: spheres-faults/1, faults: [{name, sphere, fault: {...}}, ...]}; an
@@ -78,6 +86,12 @@ std::vector<Fault> read_faults_file(const std::string& path) {
       x.sphere = f.at("sphere").as_int(1, 3);
       x.entry = YAML::Clone(fault->yaml());
       if (auto at = fault->find("at")) x.at = at->as_double(config::Range::non_negative());
+      if (auto type = fault->find("type"); type && type->is_scalar() && type->as_string() == "exec_restart") {
+        fault->expect_keys({"type", "at", "down"});
+        x.exec_restart = true;
+        x.at = fault->at("at").as_double(config::Range::positive());
+        if (auto d = fault->find("down")) x.down = d->as_double(config::Range::closed(0.0, 60.0));
+      }
     } else if (auto s = f.find("sphere")) {
       s->fail("'sphere' needs a 'fault'");
     }
@@ -89,7 +103,7 @@ std::vector<Fault> read_faults_file(const std::string& path) {
 // The table with `f` added to its sphere's faults (written next to the results).
 std::string table_with(const std::string& table, const Fault& f, const std::string& path) {
   YAML::Node doc = YAML::LoadFile(table);
-  if (f.sphere != 0) {
+  if (f.sphere != 0 && !f.exec_restart) {  // exec_restart acts on the process, not in the table
     bool found = false;
     for (std::size_t i = 0; i < doc["spheres"].size(); ++i) {
       YAML::Node s = doc["spheres"][i];
@@ -126,7 +140,8 @@ std::string self_exe() {
 
 // --- one run's row ------------------------------------------------------------------------------
 const char* const kColumns = "fault_index,fault,seed,outcome,exit_code,tests_completed,tests_expected,fault_detected,detected_thruster,"
-                             "detection_time_s,propellant_used_kg,estimation_error_max_m,reacquisitions,left_volume,sim_seconds";
+                             "detection_time_s,propellant_used_kg,estimation_error_max_m,reacquisitions,left_volume,sim_seconds,"
+                             "exec_lapsed_at_s,exec_back_at_s";
 
 // What happened to the run, worst first: the estimator lost the sphere; the true shell touched a
 // wall (collided); the flight software's own volume rule stopped it at the boundary (left the
@@ -154,9 +169,19 @@ constexpr std::size_t kIndex = 0, kName = 1, kSeed = 2, kOutcome = 3, kDetection
 
 std::string row(std::size_t index, const Fault& f, int seed, int rc, const std::string& summary_path) {
   std::ifstream in(summary_path);
-  if (!in) return fmt::format("{},{},{},no summary (exit {}),{},,,,,,,,,,", index, f.name, seed, rc, rc);
+  if (!in) return fmt::format("{},{},{},no summary (exit {}),{},,,,,,,,,,,,", index, f.name, seed, rc, rc);
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  if (j.is_discarded()) return fmt::format("{},{},{},unreadable summary (exit {}),{},,,,,,,,,,", index, f.name, seed, rc, rc);
+  if (j.is_discarded()) return fmt::format("{},{},{},unreadable summary (exit {}),{},,,,,,,,,,,,", index, f.name, seed, rc, rc);
+  // Over the HIL in real time: the first lapse of any executive's heartbeat (valves closed then)
+  // and when it was back, plant seconds (sphere_plant's summary.json hil.spheres[].executive_lapses).
+  std::string lapsed, back;
+  if (j.contains("hil") && j["hil"].contains("spheres"))
+    for (const auto& h : j["hil"]["spheres"])
+      if (lapsed.empty() && h.contains("executive_lapses") && !h["executive_lapses"].empty()) {
+        const auto& l = h["executive_lapses"][0];
+        lapsed = fmt::format("{:.3f}", l["lapsed_at_s"].get<double>());
+        if (!l["back_at_s"].is_null()) back = fmt::format("{:.3f}", l["back_at_s"].get<double>());
+      }
   int completed = 0, expected = 0, thruster = 0, reacq = 0;
   double detected_at = -1.0, propellant = 0.0, err = 0.0;
   bool left = false;
@@ -173,9 +198,9 @@ std::string row(std::size_t index, const Fault& f, int seed, int rc, const std::
     }
   }
   const std::string detection = thruster != 0 ? fmt::format("{:.3f}", detected_at - f.at) : "";
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{:.6f},{:.4f},{},{},{:.1f}", index, f.name, seed, outcome(j), rc, completed, expected,
-                     thruster != 0 ? "true" : "false", thruster != 0 ? std::to_string(thruster) : "", detection, propellant,
-                     err, reacq, left ? "true" : "false", j["run"]["sim_seconds"].get<double>());
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{:.6f},{:.4f},{},{},{:.1f},{},{}", index, f.name, seed, outcome(j), rc, completed,
+                     expected, thruster != 0 ? "true" : "false", thruster != 0 ? std::to_string(thruster) : "", detection,
+                     propellant, err, reacq, left ? "true" : "false", j["run"]["sim_seconds"].get<double>(), lapsed, back);
 }
 
 // --- results: table, summary, plot --------------------------------------------------------------
@@ -252,8 +277,24 @@ int write_results(const fs::path& dir, std::vector<std::string> rows) {
   return 0;
 }
 
+// sphere_hil for --hil: $SPHERES_HIL_BIN, next to this program (installed), or the build tree's.
+std::string find_sphere_hil(const std::string& self) {
+  std::vector<fs::path> candidates;
+  if (const char* dir = std::getenv("SPHERES_HIL_BIN")) candidates.push_back(fs::path(dir) / "sphere_hil");
+  const fs::path own = fs::path(self).parent_path();
+  candidates.push_back(own / "sphere_hil");
+  candidates.push_back(own.parent_path() / "sphere_hil" / "sphere_hil");
+  for (const fs::path& c : candidates)
+    if (fs::exists(c) && access(c.c_str(), X_OK) == 0) return c.string();
+  throw std::runtime_error("--hil: cannot find sphere_hil (looked in $SPHERES_HIL_BIN, " + own.string() + ", " +
+                           (own.parent_path() / "sphere_hil").string() + ")");
+}
+
 int campaign(const CampaignOptions& o) {
   const std::vector<Fault> faults = read_faults_file(o.faults);
+  for (const Fault& f : faults)
+    if (f.exec_restart && !o.hil)
+      throw config::ConfigError({o.faults, 0, 0}, "", "fault '" + f.name + "': exec_restart kills a sphere_exec: it needs --hil");
   config::Node::load_file(o.table);  // a clear error for a missing or malformed table, before anything
   const fs::path dir = o.out.empty() ? fs::path("out") / ("campaign_" + fs::path(o.table).stem().string()) : fs::path(o.out);
   util::RunDirectory folder(dir.string(), util::RunDirectory::Reuse::RefuseNonEmpty, "--out");
@@ -264,6 +305,7 @@ int campaign(const CampaignOptions& o) {
     tables.push_back(table_with(o.table, faults[k], (dir / "tables" / ("fault" + std::to_string(k + 1) + ".yaml")).string()));
   // Every table is checked once here (`validate`), so a bad fault is one located error, not N runs.
   const std::string exe = self_exe();
+  const std::string hil = o.hil ? find_sphere_hil(exe) : std::string();
   for (std::size_t k = 0; k < faults.size(); ++k) {
     ChildProcess v({exe, "validate", tables[k]}, (dir / "tables" / ("fault" + std::to_string(k + 1) + ".validate.txt")).string());
     if (v.wait(120.0) != 0) {
@@ -282,14 +324,20 @@ int campaign(const CampaignOptions& o) {
     for (int seed = 1; seed <= o.runs; ++seed, ++index)
       if (static_cast<int>(index % static_cast<std::size_t>(o.shards)) == o.shard - 1) queue.push_back({k, seed});
   const std::size_t total = queue.size();
-  const int jobs = o.jobs > 0 ? o.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  // Real-time runs need the cores they fly on (a plant and an executive per sphere): one at a time
+  // unless told otherwise.
+  const int jobs = o.jobs > 0 ? o.jobs : o.hil ? 1 : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (o.hil && o.domain_base + jobs - 1 > 232)
+    throw std::runtime_error(fmt::format("--domain-base {} with {} runs at a time passes DDS domain 232", o.domain_base, jobs));
   fmt::print(stderr, "campaign: {} faults x {} seeds{}: {} runs, {} at a time\n", faults.size(), o.runs,
              o.shards > 1 ? fmt::format(" (shard {}/{})", o.shard, o.shards) : "", total, jobs);
   struct Running {
     Job job;
     std::unique_ptr<ChildProcess> proc;
     std::string out;
+    int slot = 0;  // --hil: its DDS domain is domain_base + slot
   };
+  std::vector<bool> slot_used(static_cast<std::size_t>(jobs), false);
   std::vector<Running> running;
   std::vector<std::string> rows;
   const bool progress = isatty(STDERR_FILENO) != 0;
@@ -298,10 +346,16 @@ int campaign(const CampaignOptions& o) {
       const Job j = queue.front();
       queue.pop_front();
       const std::string out = (dir / "runs" / fmt::format("fault{}_seed{}", j.fault + 1, j.seed)).string();
-      running.push_back({j, std::make_unique<ChildProcess>(std::vector<std::string>{exe, "run", tables[j.fault], "--seed",
-                                                                                    std::to_string(j.seed), "--quiet", "--out", out},
-                                                           out + ".log"),
-                         out});
+      const int slot = static_cast<int>(std::find(slot_used.begin(), slot_used.end(), false) - slot_used.begin());
+      slot_used[static_cast<std::size_t>(slot)] = true;
+      std::vector<std::string> argv{exe, "run", tables[j.fault], "--seed", std::to_string(j.seed), "--quiet", "--out", out};
+      if (o.hil) {
+        argv = {hil, "run", tables[j.fault], "--realtime", "--seed", std::to_string(j.seed), "--quiet", "--out", out,
+                "--domain", std::to_string(o.domain_base + slot)};
+        const Fault& f = faults[j.fault];
+        if (f.exec_restart) argv.insert(argv.end(), {"--restart-exec", fmt::format("{}@{}+{}", f.sphere, f.at, f.down)});
+      }
+      running.push_back({j, std::make_unique<ChildProcess>(argv, out + ".log"), out, slot});
     }
     for (auto it = running.begin(); it != running.end();) {
       if (!it->proc->poll()) {
@@ -309,6 +363,7 @@ int campaign(const CampaignOptions& o) {
         continue;
       }
       rows.push_back(row(it->job.fault + 1, faults[it->job.fault], it->job.seed, it->proc->status(), it->out + "/summary.json"));
+      slot_used[static_cast<std::size_t>(it->slot)] = false;
       it = running.erase(it);
       if (progress) fmt::print(stderr, "\rcampaign: {}/{} runs done", rows.size(), total);
     }
@@ -349,6 +404,11 @@ void add_campaign_command(CLI::App& app, Action& action) {
   cmd->add_option("--jobs", o->jobs, "runs at a time (default: every core)")->check(CLI::Range(1, 1024));
   cmd->add_option("--shard", *shard, "fly only shard i of N (i/N): runs whose index is i-1 modulo N");
   cmd->add_option("--out", o->out, "results folder (default out/campaign_<table>; must be new or empty)");
+  cmd->add_flag("--hil", o->hil,
+                "fly every run over DDS in real time (sphere_hil run --realtime; one at a time unless --jobs); "
+                "allows the fault exec_restart");
+  cmd->add_option("--domain-base", o->domain_base, "--hil: concurrent run k uses DDS domain BASE + k (default 200)")
+      ->check(CLI::Range(0, 232));
   cmd->callback([&action, o, shard] {
     action = [o, shard]() -> int {
       if (!shard->empty()) {

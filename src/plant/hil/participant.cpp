@@ -325,18 +325,20 @@ dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& o) {
     for (const Ipv4& a : peers) builtin.initialPeersList.push_back(udp_locator(a));
     q.wire_protocol().default_unicast_locator_list.push_back(here);
   }
-  if (o.security.enabled()) {
+  if (o.security.enabled())
     for (auto& [name, value] : security_properties(o.security)) q.properties().properties().emplace_back(name, value);
-    // A handshake request that reaches a participant before it has discovered the sender is
-    // dropped, and Fast DDS 2.9 resends it after 0.5 s, then 1, 2, 4 s (hard-coded): a participant
-    // that learns of the other only from its periodic announcement (every 3 s by default) joins
-    // seconds late (measured: a restarted executive back after 3.6 s, one pair never matched in
-    // 20 s). Announcing often makes every participant known before the first resend.
-    auto& d = builtin.discovery_config;
-    d.initial_announcements.count = 10;
-    d.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 50000000);  // 50 ms
-    d.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 250000000);  // 250 ms
-  }
+  // Announce often. A participant that misses another's initial announcements learns of it only
+  // from the periodic one, every 3 s by default: a real-time executive restarted 0.5 s after a
+  // kill -9 was seen back after 0.07–0.8 s in half the runs and after 3.3–3.9 s in the others
+  // (the plant discovered it at its next announcement). Under DDS Security it is worse: a
+  // handshake request that reaches a participant before it has discovered the sender is dropped
+  // and Fast DDS 2.9 resends it after 0.5 s, then 1, 2, 4 s (hard-coded); a restarted executive
+  // was seen back after 3.6 s, one pair never matched in 20 s. Every 250 ms costs a few small
+  // packets a second on this machine's wires and makes every participant known within that.
+  auto& d = builtin.discovery_config;
+  d.initial_announcements.count = 10;
+  d.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 50000000);  // 50 ms
+  d.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 250000000);  // 250 ms
   return q;
 }
 
