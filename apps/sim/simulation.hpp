@@ -183,9 +183,10 @@ record::SessionInfo session_info(const exec::FlightSoftware& flight, const plant
                                  const plant::SphereSetup& s, const std::string& table, const std::string& kind,
                                  const std::string& recorder);
 
-/// A telemetry CSV row as written [bytes], rounded up from example 2's files (measured: 618 bytes
-/// a row): the estimate sphere_sim run warns with before a long run.
-constexpr double kTelemetryRowBytes = 650.0;
+/// A telemetry CSV row as written [bytes], rounded up from the examples' files (every number in its
+/// shortest round-trip form; measured 1 111 bytes a row in example 1, 1 177 in example 3): the
+/// estimate sphere_sim run warns with before a long run.
+constexpr double kTelemetryRowBytes = 1200.0;
 /// sphere_sim run warns before a run whose telemetry may grow beyond this [bytes].
 constexpr double kTelemetryWarnBytes = 1e9;
 

@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <charconv>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
+#include <string_view>
 
 #include "spheres/util/output_file.hpp"
 
@@ -92,22 +94,82 @@ void CsvSink::check(const char* what) {
                            (err ? std::strerror(err) : "I/O error"));
 }
 
+namespace {
+
+// A row is built in one buffer and written at once. Numbers go in the shortest form that reads back
+// to the same value (std::to_chars: a double's shortest round-trip digits), so a comparison with the
+// truth has no 6-digit floor and the same record gives the same bytes on every run; and it costs a
+// fraction of printf's format parsing.
+class Row {
+ public:
+  template <typename T>
+  void number(T x) {
+    const auto r = std::to_chars(at_, end_, x);
+    at_ = r.ptr;
+  }
+  void text(const char* s) {
+    while (*s && at_ < end_) *at_++ = *s++;
+  }
+  void comma() { put(','); }
+  void put(char c) {
+    if (at_ < end_) *at_++ = c;
+  }
+  std::string_view view() const { return {buf_.data(), static_cast<std::size_t>(at_ - buf_.data())}; }
+
+ private:
+  // 73 columns: at most 24 characters a double, 11 an integer, with the commas well under 4 KB.
+  std::array<char, 4096> buf_{};
+  char* at_ = buf_.data();
+  char* const end_ = buf_.data() + buf_.size();
+};
+
+}  // namespace
+
 void CsvSink::write(const TelemetryRecord& r) {
   if (!file_) return;
-  std::fprintf(file_, "%.3f,%lld,%d,%d,%d,%s,%.3f,%.3f,%u", r.time, static_cast<long long>(r.command_ms), r.sphere,
-               r.test, r.maneuver, phase_name(r.phase), r.test_time, r.maneuver_time, r.flags);
-  for (const auto* a : {&r.estimate, &r.target, &r.error})
-    for (double x : *a) std::fprintf(file_, ",%.6g", x);
-  for (double x : r.control) std::fprintf(file_, ",%.6g", x);
-  for (auto ms : r.on_ms) std::fprintf(file_, ",%d", ms);
-  for (auto n : r.overruns) std::fprintf(file_, ",%u", n);
-  for (auto n : r.skipped) std::fprintf(file_, ",%u", n);
-  std::fprintf(file_, ",%u", r.reacquisitions);
-  for (double x : r.truth) {
-    if (r.has_truth) std::fprintf(file_, ",%.6g", x);
-    else std::fprintf(file_, ",");
+  Row row;
+  row.number(r.time);
+  row.comma();
+  row.number(static_cast<long long>(r.command_ms));
+  for (int x : {static_cast<int>(r.sphere), static_cast<int>(r.test), static_cast<int>(r.maneuver)}) {
+    row.comma();
+    row.number(x);
   }
-  std::fprintf(file_, "\n");
+  row.comma();
+  row.text(phase_name(r.phase));
+  for (double x : {r.test_time, r.maneuver_time}) {
+    row.comma();
+    row.number(x);
+  }
+  row.comma();
+  row.number(r.flags);
+  for (const auto* a : {&r.estimate, &r.target, &r.error})
+    for (double x : *a) {
+      row.comma();
+      row.number(x);
+    }
+  for (double x : r.control) {
+    row.comma();
+    row.number(x);
+  }
+  for (auto ms : r.on_ms) {
+    row.comma();
+    row.number(static_cast<int>(ms));
+  }
+  for (const auto* a : {&r.overruns, &r.skipped})
+    for (auto n : *a) {
+      row.comma();
+      row.number(n);
+    }
+  row.comma();
+  row.number(r.reacquisitions);
+  for (double x : r.truth) {
+    row.comma();
+    if (r.has_truth) row.number(x);
+  }
+  row.put('\n');
+  const std::string_view v = row.view();
+  std::fwrite(v.data(), 1, v.size(), file_);
   check("write");
 }
 

@@ -152,14 +152,23 @@ TEST_CASE("run --telemetry-rate decimates the rows, and a run whose telemetry co
   INFO(full << " rows at the control rate, " << one << " at 1 Hz over " << seconds << " s");
   REQUIRE(full > 5 * one);
   REQUIRE(std::abs(static_cast<double>(one) - seconds) <= seconds * 0.2 + 2.0);  // about one a second of the test
-  // The same table with a duration limit of 10^6 s: 1e6 s x 10 rows/s x 650 B = 6.5 GB.
+  // The same table with a duration limit of 10^6 s: 1e6 s x 10 rows/s x the bytes of a row as this
+  // run wrote them (the estimate rounds them up a little).
+  const double row_bytes = static_cast<double>(fs::file_size(s.path / "full" / "sphere1_test1_1.csv")) / static_cast<double>(full);
+  const double expected_gb = 1e6 * 10.0 * row_bytes / 1e9;
   std::string table = spheres::test::read_text(data("exec_hold.yaml"));
   table.replace(table.find("duration_limit: 60"), 18, "duration_limit: 1000000");
   spheres::test::TempFile long_table("long_hold.yaml", table);
   const auto warned = sim("run " + long_table.path() + " --quiet --out " + (s.path / "long").string());
   INFO(warned.out);
   REQUIRE(warned.exit_code == 0);  // it ends when its test does; the warning came before
-  REQUIRE_THAT(warned.out, Catch::Contains("warning: the telemetry may grow to 6.5 GB") && Catch::Contains("--telemetry-rate"));
+  REQUIRE_THAT(warned.out, Catch::Contains("warning: the telemetry may grow to ") && Catch::Contains("--telemetry-rate"));
+  const std::string said = warned.out.substr(warned.out.find("may grow to ") + 12);
+  const double warned_gb = std::stod(said);
+  INFO("warned of " << warned_gb << " GB; rows of " << row_bytes << " bytes make " << expected_gb << " GB");
+  REQUIRE(said.compare(said.find_first_not_of("0123456789."), 3, " GB") == 0);
+  REQUIRE(warned_gb >= expected_gb);
+  REQUIRE(warned_gb <= 1.25 * expected_gb);
   const auto quiet = sim("run " + long_table.path() + " --quiet --telemetry-rate 0.1 --out " + (s.path / "long_decimated").string());
   REQUIRE_THAT(quiet.out, !Catch::Contains("warning: the telemetry"));
 }
