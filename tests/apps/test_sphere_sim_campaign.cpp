@@ -10,6 +10,8 @@
 #include <vector>
 
 #include <catch2/catch.hpp>
+
+#include "../support/csv.hpp"
 #include <nlohmann/json.hpp>
 
 #include "../support/run_command.hpp"
@@ -38,20 +40,7 @@ spheres::test::CommandResult sim(const std::string& args) {
   return spheres::test::run_command(std::string(SPHERE_SIM_EXE) + " " + args);
 }
 
-std::vector<std::vector<std::string>> read_csv(const fs::path& p) {
-  std::ifstream in(p);
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) cells.push_back(c);
-    if (!line.empty() && line.back() == ',') cells.emplace_back();
-    rows.push_back(cells);
-  }
-  return rows;
-}
+std::vector<std::vector<std::string>> read_csv(const fs::path& p) { return spheres::test::read_csv(p.string()); }
 
 const char* const kFaults = R"(format: spheres-faults/1
 faults:

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "../hil/hil_fixtures.hpp"
+#include "../support/csv.hpp"
 #include "process.hpp"
 
 namespace fs = std::filesystem;
@@ -30,21 +31,6 @@ std::string scratch(const std::string& name) {
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();
-}
-
-std::vector<std::vector<std::string>> read_csv(const std::string& path) {
-  std::vector<std::vector<std::string>> rows;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) cells.push_back(c);
-    if (!line.empty() && line.back() == ',') cells.emplace_back();
-    rows.push_back(cells);
-  }
-  return rows;
 }
 
 // Processes whose command line mentions `text` (the test's own scratch folder: only its runs do).
