@@ -11,6 +11,7 @@ add_library(spheres_plant
   hardware_model.cpp
   scenario.cpp
   world.cpp
+  free_flight.cpp
   thrusters.cpp
   imu_model.cpp
   ultrasound.cpp

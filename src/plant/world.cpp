@@ -5,6 +5,8 @@
 
 #include <ode/ode.h>
 
+#include "spheres/plant/free_flight.hpp"
+
 namespace spheres::plant {
 namespace {
 
@@ -32,6 +34,9 @@ struct World::Impl {
     Vec3 com = Vec3::Zero();     // body frame, from the body origin
     double radius = 0.1;
     double mass = 1.0;
+    Mat3 inertia = Mat3::Identity();      // about the centre of mass, body axes
+    Mat3 inertia_inv = Mat3::Identity();
+    bool near_contact = false;            // this step: a wall or a sphere within the contact margin
     Vec3 prev_com_velocity = Vec3::Zero();
     Vec3 prev_rate = Vec3::Zero();
     BodyState state;
@@ -66,6 +71,26 @@ struct World::Impl {
     s.state.velocity = v_com + w_global.cross(arm);
     s.state.rate = th * w_global;
     s.state.center_of_mass = s.com;
+  }
+
+  // A body that touches nothing this step, in the zero-g volume: stepped outside ODE
+  // (free_flight.hpp), then handed back to ODE's body so contacts and the truth read it as before.
+  void fly_free(Sphere& s, double dt) {
+    FreeBody b;
+    b.position = vec(dBodyGetPosition(s.body));
+    b.velocity = vec(dBodyGetLinearVel(s.body));
+    const dReal* q = dBodyGetQuaternion(s.body);
+    b.q = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+    b.omega_body = b.q.conjugate() * vec(dBodyGetAngularVel(s.body));
+    free_flight_step(b, s.mass, s.inertia, s.inertia_inv, vec(dBodyGetForce(s.body)), vec(dBodyGetTorque(s.body)), dt);
+    dBodySetPosition(s.body, b.position.x(), b.position.y(), b.position.z());
+    dBodySetLinearVel(s.body, b.velocity.x(), b.velocity.y(), b.velocity.z());
+    const dQuaternion qn = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
+    dBodySetQuaternion(s.body, qn);
+    const Vec3 w_global = b.q * b.omega_body;
+    dBodySetAngularVel(s.body, w_global.x(), w_global.y(), w_global.z());
+    dBodySetForce(s.body, 0.0, 0.0, 0.0);
+    dBodySetTorque(s.body, 0.0, 0.0, 0.0);
   }
 
   void add_contacts(dGeomID a, dGeomID b) {
@@ -214,6 +239,8 @@ void World::set_mass_properties(int i, double mass, const Mat3& I) {
   dMassSetParameters(&m, mass, 0.0, 0.0, 0.0, I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2));
   dBodySetMass(s.body, &m);
   s.mass = mass;
+  s.inertia = I;
+  s.inertia_inv = I.inverse();
 }
 
 void World::step(double dt) {
@@ -223,16 +250,22 @@ void World::step(double dt) {
     w.stepping_thread = std::this_thread::get_id();
   }
   // Contacts: a cheap distance test first, ODE's collider only for pairs about to touch.
+  for (Impl::Sphere& s : w.spheres) s.near_contact = w.lab;  // the table's Plane2D and friction are ODE's
   for (std::size_t i = 0; i < w.spheres.size(); ++i) {
     Impl::Sphere& s = w.spheres[i];
     for (std::size_t k = 0; k < w.walls.size(); ++k) {
       const Vec4& pl = w.wall_planes[k];
-      if (pl.head<3>().dot(s.state.position) - pl[3] < s.radius + kContactMargin) w.add_contacts(s.geom, w.walls[k]);
+      if (pl.head<3>().dot(s.state.position) - pl[3] < s.radius + kContactMargin) {
+        w.add_contacts(s.geom, w.walls[k]);
+        s.near_contact = true;
+      }
     }
     for (std::size_t j = i + 1; j < w.spheres.size(); ++j) {
-      const Impl::Sphere& o = w.spheres[j];
-      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin)
+      Impl::Sphere& o = w.spheres[j];
+      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin) {
         w.add_contacts(s.geom, o.geom);
+        s.near_contact = o.near_contact = true;
+      }
     }
     if (w.lab && w.testbed.table.friction > 0.0) {
       // Residual Coulomb friction of the air bearing, smoothed below 1 mm/s so it cannot chatter.
@@ -242,7 +275,20 @@ void World::step(double dt) {
       dBodyAddForce(s.body, -f * v.x(), -f * v.y(), 0.0);
     }
   }
-  dWorldStep(w.world, dt);
+  // ODE steps only the bodies that may touch something this step; the others fly free, exactly
+  // (free_flight.hpp), disabled in ODE meanwhile so its step leaves them alone.
+  bool any_in_ode = false;
+  for (Impl::Sphere& s : w.spheres) {
+    if (s.near_contact) {
+      any_in_ode = true;
+      continue;
+    }
+    w.fly_free(s, dt);
+    dBodyDisable(s.body);
+  }
+  if (any_in_ode) dWorldStep(w.world, dt);
+  for (Impl::Sphere& s : w.spheres)
+    if (!s.near_contact) dBodyEnable(s.body);
   dJointGroupEmpty(w.contact_group);
   for (Impl::Sphere& s : w.spheres) {
     w.read_state(s);

@@ -140,6 +140,14 @@ TEST_CASE("error quaternion q_e = q_d * q⁻¹ (A.26) equals find_error of B.3.6
   const Quaternion qe = attitude_error(from_axis_angle(Vec3::UnitZ(), kPi / 2), Quaternion::identity());
   require_close(qe, Quaternion(0, 0, std::sqrt(0.5), std::sqrt(0.5)));
   REQUIRE(rotation_angle(qe) == Approx(kPi / 2).epsilon(1e-12));
+  // Small angles are resolved too (acos of the scalar part reads anything below ~3e-8 rad as 0),
+  // with either sign of the quaternion and unnormalised.
+  for (const double a : {1e-12, 3e-10, 2e-8, 1e-4, 3.0}) {
+    INFO("angle " << a);
+    const Quaternion r = from_axis_angle(Vec3(0.3, -0.5, 0.8).normalized(), a);
+    REQUIRE(rotation_angle(r) == Approx(a).epsilon(1e-12));
+    REQUIRE(rotation_angle(Quaternion(Vec4(-2.0 * r.v))) == Approx(a).epsilon(1e-12));
+  }
 }
 
 TEST_CASE("Ω(ω) of A.28 and exact propagation for constant body rate", "[math][quaternion]") {

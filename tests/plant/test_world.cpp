@@ -59,10 +59,12 @@ TEST_CASE("torque-free asymmetric body follows Euler's equations and conserves H
   }
   INFO("max |Δω| " << worst_rate << " rad/s, max attitude error " << worst_angle << " rad, |ΔH|/H " << worst_h
                    << ", |ΔT|/T " << worst_t);
-  CHECK(worst_rate < 2e-3);    // 0.4 rad/s tumble, first-order ODE step vs RK4
-  CHECK(worst_angle < 2e-3);   // 0.1° over 20 s
-  CHECK(worst_h < 1e-3);
-  CHECK(worst_t < 1e-3);
+  // 0.4 rad/s tumble against RK4 at a tenth of the step (test_free_flight.cpp compares with an
+  // adaptive reference); ODE's first-order step was 2e-3 off here.
+  CHECK(worst_rate < 1e-9);
+  CHECK(worst_angle < 1e-9);
+  CHECK(worst_h < 1e-10);
+  CHECK(worst_t < 1e-10);
   // Free translation is exact: no force, constant velocity.
   REQUIRE((world.state(0).position - Vec3(1.0, 1.0, 1.0)).norm() < 1e-12);
 }

@@ -94,10 +94,11 @@ inline Quaternion attitude_error(const Quaternion& q_desired, const Quaternion& 
   return normalized(compose(q_desired, inverse(q)));
 }
 
-/// Rotation angle of a unit quaternion in [0, π] (A.7), whichever sign the quaternion has.
+/// Rotation angle of a unit quaternion in [0, π] (A.7), whichever sign the quaternion has:
+/// 2 atan2(|q_vec|, |q4|), exact down to the smallest angles (acos of the scalar part alone cannot
+/// tell angles below ~3e-8 rad from zero).
 inline double rotation_angle(const Quaternion& q) {
-  const double c = std::fabs(q.scalar()) / std::max(q.norm(), 1e-300);
-  return 2.0 * std::acos(std::min(1.0, c));
+  return 2.0 * std::atan2(q.v.head<3>().norm(), std::fabs(q.scalar()));
 }
 
 /// Ω(ω) of Eq. A.28, so that q̇ = ½ Ω(ω) q with ω the body rate (A.27).

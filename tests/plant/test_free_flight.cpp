@@ -1,0 +1,153 @@
+// Free flight of the plant against references computed here: an adaptive Dormand–Prince 5(4)
+// integrator of Euler's equations and the attitude kinematics at a 1e-13 tolerance (an algorithm
+// other than the plant's, with its own step control), the conservation of angular momentum (global
+// frame) and kinetic energy, and the impulse of a pulse. The world flies a body that touches
+// nothing outside ODE (free_flight.hpp); these bounds are what that buys over ODE's first-order
+// step (a 20 s tumble: 5.6e-6 rad/s and 1.8e-5 rad off before).
+#include <cmath>
+
+#include <catch2/catch.hpp>
+#include <Eigen/Eigenvalues>
+
+#include "plant_fixtures.hpp"
+#include "spheres/plant/world.hpp"
+
+using namespace spheres;
+using plant::World;
+
+namespace {
+
+// y = [ω (body, 3), q (scalar last, global → body, 4)], torque-free: J ω̇ = −ω × Jω; q̇ = ½ Ω(ω) q (A.27).
+using Y = Eigen::Matrix<double, 7, 1>;
+
+Y rhs(const Mat3& J, const Mat3& J_inv, const Y& y) {
+  const Vec3 w = y.head<3>();
+  const Vec4 q = y.tail<4>();
+  Y d;
+  d.head<3>() = J_inv * (-w.cross(J * w));
+  d.tail<4>() = 0.5 * omega_matrix(w) * q;
+  return d;
+}
+
+// Dormand–Prince 5(4) with the classic step-size control; integrates to exactly t_end.
+Y dopri(const Mat3& J, const Y& y0, double t_end, double tol) {
+  static constexpr double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
+  static constexpr double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9,
+                          a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
+                          a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a64 = 49.0 / 176,
+                          a65 = -5103.0 / 18656, b1 = 35.0 / 384, b3 = 500.0 / 1113, b4 = 125.0 / 192, b5 = -2187.0 / 6784,
+                          b6 = 11.0 / 84, e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200,
+                          e6 = 22.0 / 525, e7 = -1.0 / 40;
+  (void)c2, (void)c3, (void)c4, (void)c5;
+  const Mat3 J_inv = J.inverse();
+  Y y = y0;
+  double t = 0.0, h = 1e-3;
+  Y k1 = rhs(J, J_inv, y);
+  while (t < t_end) {
+    if (t + h > t_end) h = t_end - t;
+    const Y k2 = rhs(J, J_inv, y + h * (a21 * k1));
+    const Y k3 = rhs(J, J_inv, y + h * (a31 * k1 + a32 * k2));
+    const Y k4 = rhs(J, J_inv, y + h * (a41 * k1 + a42 * k2 + a43 * k3));
+    const Y k5 = rhs(J, J_inv, y + h * (a51 * k1 + a52 * k2 + a53 * k3 + a54 * k4));
+    const Y k6 = rhs(J, J_inv, y + h * (a61 * k1 + a62 * k2 + a63 * k3 + a64 * k4 + a65 * k5));
+    const Y y5 = y + h * (b1 * k1 + b3 * k3 + b4 * k4 + b5 * k5 + b6 * k6);
+    const Y k7 = rhs(J, J_inv, y5);
+    const Y err = h * (e1 * k1 + e3 * k3 + e4 * k4 + e5 * k5 + e6 * k6 + e7 * k7);
+    double e = 0.0;
+    for (int i = 0; i < 7; ++i) e = std::max(e, std::fabs(err[i]) / (tol + tol * std::max(std::fabs(y[i]), std::fabs(y5[i]))));
+    if (e <= 1.0) {
+      t += h;
+      y = y5;
+      k1 = k7;  // first same as last
+    }
+    h *= std::clamp(0.9 * std::pow(std::max(e, 1e-10), -0.2), 0.2, 5.0);
+  }
+  return y;
+}
+
+struct Accuracy {
+  double rate = 0.0, angle = 0.0, momentum = 0.0, energy = 0.0;
+};
+
+// Flies sphere 0 of `sc` torque-free for `seconds`, comparing with the reference every second.
+Accuracy tumble(const plant::PlantScenario& sc, double seconds) {
+  const plant::SphereSetup& s = sc.spheres[0];
+  World world(sc.testbed, sc.spheres);
+  const Mat3& J = s.vehicle.inertia;
+  const Vec3 h0 = theta(s.initial.attitude).transpose() * (J * s.initial.rate);
+  const double t0 = 0.5 * s.initial.rate.dot(J * s.initial.rate);
+  Y y;
+  y << s.initial.rate, s.initial.attitude.v;
+  Accuracy a;
+  const int steps_per_s = 1000;
+  for (int sec = 1; sec <= static_cast<int>(seconds); ++sec) {
+    for (int k = 0; k < steps_per_s; ++k) world.step(0.001);
+    y = dopri(J, y, 1.0, 1e-13);
+    y.tail<4>().normalize();
+    const plant::BodyState& b = world.state(0);
+    const Quaternion q_ref(Vec4(y.tail<4>()));
+    a.rate = std::max(a.rate, (b.rate - y.head<3>()).norm());
+    a.angle = std::max(a.angle, rotation_angle(attitude_error(b.attitude, q_ref)));
+    a.momentum = std::max(a.momentum, (theta(b.attitude).transpose() * (J * b.rate) - h0).norm() / h0.norm());
+    a.energy = std::max(a.energy, std::fabs(0.5 * b.rate.dot(J * b.rate) - t0) / t0);
+  }
+  return a;
+}
+
+}  // namespace
+
+TEST_CASE("free flight: a torque-free tumble stays within 1e-9 of an adaptive reference, H and T to 1e-10",
+          "[plant][world][free_flight]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  sc.spheres[0].initial.rate = Vec3(0.3, 0.05, 0.02);
+  sc.spheres[0].initial.attitude = Quaternion::identity();
+  const Accuracy a = tumble(sc, 20.0);
+  INFO("|Δω| " << a.rate << " rad/s, attitude " << a.angle << " rad, |ΔH|/H " << a.momentum << ", |ΔT|/T " << a.energy);
+  CHECK(a.rate < 1e-9);
+  CHECK(a.angle < 1e-9);
+  CHECK(a.momentum < 1e-10);
+  CHECK(a.energy < 1e-10);
+}
+
+TEST_CASE("free flight: a spin near the intermediate axis (unstable: it flips) follows the reference too",
+          "[plant][world][free_flight]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;  // a full tensor
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(s.vehicle.inertia);  // ascending: column 1 is the intermediate axis
+  s.initial.rate = 0.4 * eig.eigenvectors().col(1) + 1e-3 * eig.eigenvectors().col(2);
+  s.initial.attitude = normalized(Quaternion(0.1, -0.2, 0.3, 0.9));
+  const Accuracy a = tumble(sc, 30.0);
+  INFO("|Δω| " << a.rate << " rad/s, attitude " << a.angle << " rad, |ΔH|/H " << a.momentum << ", |ΔT|/T " << a.energy);
+  CHECK(a.rate < 1e-9);
+  CHECK(a.angle < 1e-9);
+  CHECK(a.momentum < 1e-10);
+  CHECK(a.energy < 1e-10);
+}
+
+TEST_CASE("free flight: a pulse's Δv is F t / m and a couple's Δω its torque integral, to 1e-9", "[plant][world][free_flight]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia = Vec3(0.023, 0.024, 0.021).asDiagonal();  // principal body axes: ω stays along x
+  s.vehicle.center_of_mass = Vec3::Zero();                       // the origin is the centre of mass
+  World world(sc.testbed, sc.spheres);
+  const double m = s.vehicle.mass, F = 0.098, t = 0.25;
+  const Vec3 c = s.vehicle.center_of_mass;
+  for (int k = 0; k < 250; ++k) {
+    world.add_body_force(0, Vec3(0.0, 0.0, F), c + Vec3(0.0, 0.0965, 0.0));   // a couple about body x:
+    world.add_body_force(0, Vec3(0.0, 0.0, -F), c - Vec3(0.0, 0.0965, 0.0));  // no net force
+    world.add_body_force(0, Vec3(F, 0.0, 0.0), c);                            // and a push through the centre of mass
+    world.step(0.001);
+  }
+  const plant::BodyState& b = world.state(0);
+  // T = 2 · 0.0965 m · F about −x (r × F with r = +y, F = +z gives +x; the pair doubles it).
+  const double dw_expected = 2.0 * 0.0965 * F * t / s.vehicle.inertia(0, 0);
+  INFO("rate " << b.rate.transpose() << " vs " << dw_expected);
+  CHECK(std::fabs(b.rate.x() - dw_expected) <= 1e-9 * dw_expected);
+  CHECK(b.rate.tail<2>().norm() <= 1e-12);
+  // The push stays along body x, which turns about x only: Δv = F t / m along global x.
+  INFO("velocity " << b.velocity.transpose());
+  CHECK(std::fabs(theta(b.attitude).transpose().col(0).dot(Vec3::UnitX()) - 1.0) < 1e-12);
+  CHECK(std::fabs(b.velocity.x() - F * t / m) <= 1e-9 * F * t / m);
+  CHECK(b.velocity.tail<2>().norm() <= 1e-12);
+}
