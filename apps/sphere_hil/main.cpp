@@ -232,9 +232,12 @@ int run(RunOptions o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   children.stop_all(std::chrono::milliseconds(5000));
-  // An executive killed on purpose (--restart-exec) left its Fast DDS files; every process of this
-  // session has ended, so what is stale now is theirs.
-  if (!o.restarts.empty()) hilnode::clean_stale_shm();
+  // A child that ended by a signal — an executive killed on purpose (--restart-exec), or one that
+  // did not stop within the grace and got SIGKILL — left its Fast DDS files; every process of this
+  // session has ended, so what is stale now is theirs (clean_stale_shm touches nothing in use).
+  bool signalled = !o.restarts.empty();
+  for (const auto& c : children.all()) signalled = signalled || c.status > 128;
+  if (signalled) hilnode::clean_stale_shm();
   for (const auto& c : children.all())
     if (c.status != 0 && !c.killed && failure.empty()) failure = c.name + " exited with status " + std::to_string(c.status);
 
