@@ -343,16 +343,6 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
   return r;
 }
 
-// sphere_hil next to this sphere_sim (build tree: ../sphere_hil/; installed: the same bin/).
-std::string sphere_hil_exe() {
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    for (const fs::path& p : {exe.parent_path() / "sphere_hil", exe.parent_path().parent_path() / "sphere_hil" / "sphere_hil"})
-      if (fs::is_regular_file(p, ec)) return p.string();
-  }
-  return "sphere_hil";
-}
 
 // --hil: the same flight over DDS, one sphere_exec per sphere against sphere_plant (sphere_hil
 // run --realtime, shared memory on this host). Each executive is its own process, so the tasks'
@@ -364,7 +354,7 @@ LoadResult fly_hil_under_load(const JitterOptions& o, const std::string& load, c
   const std::string out_dir = tmp.path + "/hil-" + load;
   const bool fifo_allowed = fifo_permitted();
   MachineLoad machine(load, o.seconds, tmp, fifo_allowed);
-  ChildProcess hil({sphere_hil_exe(), "run", table, "--realtime", "--quiet", "--out", out_dir, "--domain", std::to_string(o.domain)},
+  ChildProcess hil({sphere_hil_program(), "run", table, "--realtime", "--quiet", "--out", out_dir, "--domain", std::to_string(o.domain)},
                    tmp.path + "/sphere_hil-" + load + ".txt");
   const int rc = hil.wait(o.seconds + 60.0);
   const CyclicResult cy = machine.finish();

@@ -277,19 +277,6 @@ int write_results(const fs::path& dir, std::vector<std::string> rows) {
   return 0;
 }
 
-// sphere_hil for --hil: $SPHERES_HIL_BIN, next to this program (installed), or the build tree's.
-std::string find_sphere_hil(const std::string& self) {
-  std::vector<fs::path> candidates;
-  if (const char* dir = std::getenv("SPHERES_HIL_BIN")) candidates.push_back(fs::path(dir) / "sphere_hil");
-  const fs::path own = fs::path(self).parent_path();
-  candidates.push_back(own / "sphere_hil");
-  candidates.push_back(own.parent_path() / "sphere_hil" / "sphere_hil");
-  for (const fs::path& c : candidates)
-    if (fs::exists(c) && access(c.c_str(), X_OK) == 0) return c.string();
-  throw std::runtime_error("--hil: cannot find sphere_hil (looked in $SPHERES_HIL_BIN, " + own.string() + ", " +
-                           (own.parent_path() / "sphere_hil").string() + ")");
-}
-
 int campaign(const CampaignOptions& o) {
   const std::vector<Fault> faults = read_faults_file(o.faults);
   for (const Fault& f : faults)
@@ -305,7 +292,7 @@ int campaign(const CampaignOptions& o) {
     tables.push_back(table_with(o.table, faults[k], (dir / "tables" / ("fault" + std::to_string(k + 1) + ".yaml")).string()));
   // Every table is checked once here (`validate`), so a bad fault is one located error, not N runs.
   const std::string exe = self_exe();
-  const std::string hil = o.hil ? find_sphere_hil(exe) : std::string();
+  const std::string hil = o.hil ? sphere_hil_program() : std::string();
   for (std::size_t k = 0; k < faults.size(); ++k) {
     ChildProcess v({exe, "validate", tables[k]}, (dir / "tables" / ("fault" + std::to_string(k + 1) + ".validate.txt")).string());
     if (v.wait(120.0) != 0) {

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <stdexcept>
 #include <thread>
+#include <vector>
 
 extern char** environ;
 
@@ -96,6 +97,23 @@ bool on_path(const std::string& program) {
     start = colon + 1;
   }
   return false;
+}
+
+std::string sphere_hil_program() {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> candidates;
+  if (const char* dir = std::getenv("SPHERES_HIL_BIN")) candidates.push_back(fs::path(dir) / "sphere_hil");
+  std::error_code ec;
+  const fs::path own = fs::read_symlink("/proc/self/exe", ec).parent_path();
+  if (!ec) {
+    candidates.push_back(own / "sphere_hil");
+    candidates.push_back(own.parent_path() / "sphere_hil" / "sphere_hil");
+  }
+  for (const fs::path& c : candidates)
+    if (fs::is_regular_file(c, ec) && access(c.c_str(), X_OK) == 0) return c.string();
+  if (on_path("sphere_hil")) return "sphere_hil";
+  throw std::runtime_error("cannot find sphere_hil (looked in $SPHERES_HIL_BIN, " + own.string() + ", " +
+                           (own.parent_path() / "sphere_hil").string() + " and PATH)");
 }
 
 }  // namespace spheres::app

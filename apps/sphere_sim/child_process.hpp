@@ -39,4 +39,9 @@ class ChildProcess {
 /// True when `program` is an executable on PATH.
 bool on_path(const std::string& program);
 
+/// sphere_hil for the commands that fly over the HIL (bench jitter --hil, campaign --hil):
+/// $SPHERES_HIL_BIN/sphere_hil, next to this sphere_sim (installed: the same bin/), the build
+/// tree's ../sphere_hil/sphere_hil, then PATH; throws std::runtime_error naming where it looked.
+std::string sphere_hil_program();
+
 }  // namespace spheres::app
