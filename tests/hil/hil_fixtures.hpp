@@ -54,6 +54,45 @@ inline bool held_by_this_process(const std::string& name) {
   return held;
 }
 
+/// The /dev/shm files some live process (any this user can inspect) has open or mapped.
+inline std::set<std::string> shm_files_in_use() {
+  std::set<std::string> out;
+  const std::string prefix = "/dev/shm/";
+  DIR* proc = opendir("/proc");
+  if (!proc) return out;
+  while (dirent* p = readdir(proc)) {
+    if (!std::isdigit(static_cast<unsigned char>(p->d_name[0]))) continue;
+    const std::string base = std::string("/proc/") + p->d_name;
+    std::ifstream maps(base + "/maps");
+    for (std::string line; std::getline(maps, line);) {
+      const auto at = line.find(prefix);
+      if (at != std::string::npos) out.insert(line.substr(at + prefix.size()));
+    }
+    if (DIR* fds = opendir((base + "/fd").c_str())) {
+      while (dirent* e = readdir(fds)) {
+        char target[512] = {};
+        const std::string link = base + "/fd/" + e->d_name;
+        const std::string t = readlink(link.c_str(), target, sizeof target - 1) > 0 ? target : "";
+        if (t.compare(0, prefix.size(), prefix) == 0) out.insert(t.substr(prefix.size()));
+      }
+      closedir(fds);
+    }
+  }
+  closedir(proc);
+  return out;
+}
+
+/// Fast DDS files in /dev/shm that were not there at `before` and that no live process holds: what
+/// a finished session left behind. Files a concurrent session (another test, a user's run) holds
+/// are alive, not left behind, so the check stays true under ctest -j.
+inline std::set<std::string> left_behind_since(const std::set<std::string>& before) {
+  const auto in_use = shm_files_in_use();
+  std::set<std::string> out;
+  for (const auto& n : fastdds_shm_files())
+    if (!before.count(n) && !in_use.count(n)) out.insert(n);
+  return out;
+}
+
 /// The DDS domain of a shared-memory port file (fastrtps_port<N>..., sem.fastrtps_port<N>_mutex):
 /// Fast DDS's port N = 7400 + 250 domain + offset (offset < 250); -1 for other files.
 inline int port_file_domain(const std::string& name) {

@@ -93,7 +93,7 @@ TEST_CASE("campaign --hil: an executive killed and restarted is seen gone within
   CHECK(std::stod(rows[2][secs]) == Approx(8.0).margin(0.01));  // the run went on to its end
   // Nothing of the campaign runs on, and the killed executive's Fast DDS files are gone.
   CHECK(processes_mentioning(dir) == 0);
-  for (const auto& f : fastdds_shm_files()) CHECK(before.count(f) == 1);
+  CHECK(left_behind_since(before).empty());
 }
 
 TEST_CASE("campaign: exec_restart without --hil, or sphere_hil --restart-exec in lockstep, is refused with exit 2",

@@ -104,7 +104,7 @@ TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear mess
   // The others end on their own once the plant is gone (the end of the run, or its heartbeat).
   CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
   CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
-  for (const auto& f : fastdds_shm_files()) CHECK(before.count(f) == 1);  // nothing new in /dev/shm over UDP
+  CHECK(left_behind_since(before).empty());  // nothing new in /dev/shm over UDP
 }
 
 namespace {

@@ -39,13 +39,6 @@ std::set<std::string> csvs(const std::string& dir) {
   return out;
 }
 
-/// Nothing new in /dev/shm since `before` (sphere_hil may have removed stale files meanwhile).
-bool no_new_files(const std::set<std::string>& before) {
-  for (const auto& f : fastdds_shm_files())
-    if (!before.count(f)) return false;
-  return true;
-}
-
 /// sphere_sim run and sphere_hil run of `table`: the same CSV files, byte for byte.
 void check_identical(const std::string& table, int domain, const std::string& transport,
                      const std::vector<std::string>& extra = {}) {
@@ -83,7 +76,7 @@ TEST_CASE("sphere_hil run over shared memory writes telemetry byte-identical to 
   SECTION("example 2, two spheres in formation") { check_identical("example2_formation.yaml", 102, "shm"); }
   SECTION("example 3, three spheres") { check_identical("example3_triangle.yaml", 103, "shm"); }
   // A clean run leaves nothing in /dev/shm (every DDS entity deleted in order).
-  CHECK(no_new_files(before));
+  CHECK(left_behind_since(before).empty());
 }
 
 TEST_CASE("sphere_hil run over UDP on 127.0.0.1 writes the same telemetry", "[hil][process]") {
@@ -109,7 +102,7 @@ TEST_CASE("secure sessions: under DDS Security sphere_hil run writes the same te
     check_identical("example2_formation.yaml", 146, "udp", {"--secure"});
     CHECK(session_sets() == sets_before);  // the session's keys went with it
   }
-  CHECK(no_new_files(before));
+  CHECK(left_behind_since(before).empty());
 }
 
 TEST_CASE("a thruster stuck open over the HIL: the executive names it as in process, summary.json says so", "[hil][process]") {
@@ -188,7 +181,7 @@ TEST_CASE("SIGTERM to sphere_hil stops every child it started, by PID, and leave
   REQUIRE(ended);
   CHECK(p.status == 128 + SIGTERM);
   for (pid_t c : pids) CHECK_FALSE(pid_alive(c));
-  CHECK(no_new_files(before));
+  CHECK(left_behind_since(before).empty());
 }
 
 TEST_CASE("a lockstep node with nothing to do waits as long as the plant flies on: only a plant that stands still is hung",
