@@ -78,7 +78,11 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     return t;
   }
   exec::LockstepScheduler& lockstep_scheduler() {
-    if (!lockstep) lockstep = std::make_unique<exec::LockstepScheduler>(*this, tasks());
+    if (!lockstep) {
+      lockstep = std::make_unique<exec::LockstepScheduler>(*this, tasks());
+      lockstep->set_profile(opt.profile);
+      for (auto& v : vehicles) v->set_profile(opt.profile);
+    }
     return *lockstep;
   }
   void start_wall() {
@@ -107,7 +111,13 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   std::vector<int> expected;
 
   void step_1ms() override {
-    plant->step();
+    if (opt.profile) {
+      const std::int64_t t0 = exec::CpuProfile::now_ns();
+      plant->step();
+      opt.profile->add(exec::ProfilePart::Plant, exec::CpuProfile::now_ns() - t0);
+    } else {
+      plant->step();
+    }
     ground->tick(plant->time());
     const hal::Millis now = plant->tick();
     for (std::size_t i = 0; i < vehicles.size(); ++i) {

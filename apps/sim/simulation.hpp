@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "spheres/estimation/pads_config.hpp"
+#include "spheres/executive/cpu_profile.hpp"
 #include "spheres/executive/realtime_scheduler.hpp"
 #include "spheres/executive/session_recorder.hpp"
 #include "spheres/executive/tasks.hpp"
@@ -59,6 +60,9 @@ struct SimOptions {
   std::optional<double> duration_limit;
   /// Real time only: keeps every propulsion tick's lateness here (reserved by the caller).
   exec::LatenessTrace* lateness_trace = nullptr;
+  /// Lockstep only (sphere_sim bench speed): where the flight's time goes, part by part
+  /// (cpu_profile.hpp). Owned by the caller; ignored in real time.
+  exec::CpuProfile* profile = nullptr;
 };
 
 /// The simulation's judgement of a flight with the truth it has (the flight software cannot see it).

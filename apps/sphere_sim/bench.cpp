@@ -12,6 +12,7 @@ void add_bench_command(CLI::App& app, Action& action) {
   add_bench_calibration_command(*bench, action);
   add_bench_jitter_command(*bench, action);
   add_bench_soak_command(*bench, action);
+  add_bench_speed_command(*bench, action);
 }
 
 }  // namespace spheres::app

@@ -101,6 +101,8 @@ nlohmann::json run_case(int n, double seconds) {
 
 }  // namespace
 
+double plant_speedup(int spheres, double seconds) { return run_case(spheres, seconds)["speedup"].get<double>(); }
+
 int bench_plant(const BenchPlantOptions& o) {
   std::vector<int> cases = o.spheres ? std::vector<int>{*o.spheres} : std::vector<int>{1, 3};
   nlohmann::json all = nlohmann::json::array();

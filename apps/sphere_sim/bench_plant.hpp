@@ -14,4 +14,7 @@ struct BenchPlantOptions {
 /// rate (IMU 100 Hz, global updates 8 Hz) and thrusters pulsing every control period.
 int bench_plant(const BenchPlantOptions& options);
 
+/// The plant alone, `spheres` spheres, `seconds` simulated: real-time factor, best of three runs.
+double plant_speedup(int spheres, double seconds);
+
 }  // namespace spheres::app

@@ -21,6 +21,7 @@ void add_bench_pads_command(CLI::App& bench, Action& action);   // bench_pads.cp
 void add_bench_calibration_command(CLI::App& bench, Action& action);  // bench_calibration.cpp
 void add_bench_jitter_command(CLI::App& bench, Action& action);  // bench_jitter.cpp
 void add_bench_soak_command(CLI::App& bench, Action& action);    // bench_soak.cpp
+void add_bench_speed_command(CLI::App& bench, Action& action);   // bench_speed.cpp
 void add_validate_command(CLI::App& app, Action& action);     // validate.cpp: check a maneuver table, print the plan
 void add_run_command(CLI::App& app, Action& action);          // run.cpp
 void add_campaign_command(CLI::App& app, Action& action);     // campaign.cpp: campaign and merge

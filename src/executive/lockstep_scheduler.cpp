@@ -13,6 +13,10 @@ std::int64_t thread_cpu_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
+// The profile part of each task, in TaskId order.
+constexpr ProfilePart kProfilePartOf[kTaskCount] = {ProfilePart::Propulsion, ProfilePart::Pads, ProfilePart::Control,
+                                                    ProfilePart::Background};
+
 }  // namespace
 
 LockstepScheduler::LockstepScheduler(hal::SteppedHardware& hardware, std::vector<VehicleTasks*> vehicles)
@@ -27,8 +31,17 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
   // every run). The figures go to the summary only, never into telemetry or the flight, so runs
   // stay bit-reproducible.
   constexpr std::uint64_t kSampleEvery = 16;
-  auto job = [](VehicleTasks& v, TaskId id, auto&& body) {
+  CpuProfile* const profile = profile_;
+  auto job = [profile](VehicleTasks& v, TaskId id, auto&& body) {
     TimingStats& t = v.timing(id);
+    if (profile) {  // every job timed with the profile's cheap clock instead of sampled
+      const std::int64_t t0 = CpuProfile::now_ns();
+      body();
+      const std::int64_t dt = CpuProfile::now_ns() - t0;
+      profile->add(kProfilePartOf[static_cast<std::size_t>(id)], dt);
+      t.record(0, dt, false);
+      return;
+    }
     if (id != TaskId::Control && t.samples() % kSampleEvery != 0) {
       body();
       t.record_unmeasured();
@@ -38,6 +51,7 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
     body();
     t.record(0, thread_cpu_ns() - t0, false);
   };
+  const std::int64_t loop0 = profile ? CpuProfile::now_ns() : 0;
   while (ran < max_ms && !(stop && stop())) {
     hw_.step_1ms();
     const hal::Millis now = hw_.now_ms();
@@ -57,6 +71,7 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
     if (after_tick_) after_tick_(now);
     ++ran;
   }
+  if (profile) profile->total_ns += CpuProfile::now_ns() - loop0;
   return ran;
 }
 

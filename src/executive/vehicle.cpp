@@ -414,7 +414,7 @@ void Vehicle::run_step(hal::Millis now, const State& est) {
     lost_control_jobs_.fetch_add(1, std::memory_order_relaxed);
   }
   command_thrusters(out.on_times_ms, now);
-  push_telemetry(now, est);
+  timed_telemetry(now, est);
 
   if (ctrl_.special_running && !ctrl_.test_done) {  // station keeping: runs until told otherwise
     ctrl_.maneuver_time += period;
@@ -474,7 +474,7 @@ void Vehicle::control_task(hal::Millis now) {
     if (ctrl_.do_control) disable_control(now);
   }
   if (!ctrl_.do_control) {
-    push_telemetry(now, est);
+    timed_telemetry(now, est);
     publish_status(est);
     return;
   }
@@ -663,7 +663,29 @@ void Vehicle::background_task(hal::Millis now) {
   }
   OutgoingMessage o;
   while (tx_ring_.pop(o)) transmit(o);
-  if (!telemetry_outside_) drain_telemetry();
+  if (telemetry_outside_) return;
+  if (!profile_) return drain_telemetry();
+  const std::int64_t t0 = CpuProfile::now_ns();
+  drain_telemetry();
+  profile_->move(ProfilePart::Background, ProfilePart::Telemetry, CpuProfile::now_ns() - t0);
+}
+
+void Vehicle::set_profile(CpuProfile* profile) {
+  profile_ = profile;
+  module_times_.fill(0);
+  program_.set_module_times(profile ? &module_times_ : nullptr);
+}
+
+// The control task's telemetry record, and (profiling) the mixer modules' time of this job: both
+// leave the Control part.
+void Vehicle::timed_telemetry(hal::Millis now, const State& est) {
+  if (!profile_) return push_telemetry(now, est);
+  const std::int64_t t0 = CpuProfile::now_ns();
+  push_telemetry(now, est);
+  profile_->move(ProfilePart::Control, ProfilePart::Telemetry, CpuProfile::now_ns() - t0);
+  std::int64_t& mixing = module_times_[static_cast<std::size_t>(sci::ModuleKind::Mixer)];
+  profile_->move(ProfilePart::Control, ProfilePart::Mixing, mixing);
+  mixing = 0;
 }
 
 void Vehicle::flush() {

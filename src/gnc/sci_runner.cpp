@@ -1,4 +1,5 @@
 // Maneuver execution and validation mode (4.3, 4.5, B.3.6).
+#include <chrono>
 #include <cstring>
 #include <stdexcept>
 
@@ -109,7 +110,7 @@ void Maneuver::reset() {
   first_step_ = true;
 }
 
-void Maneuver::step(const ControlInputs& in, ControlOutputs& out, ContractLog* log) {
+void Maneuver::step(const ControlInputs& in, ControlOutputs& out, ContractLog* log, ModuleKindTimes* times) {
   if (first_step_) {
     State hold;
     hold.position = in.estimate.position;
@@ -136,15 +137,22 @@ void Maneuver::step(const ControlInputs& in, ControlOutputs& out, ContractLog* l
       throw_module_error(s.who, s.where, "step");
     }
   };
+  auto timed_run = [&](Slot& s, detail::StepFrame& frame) {
+    if (!times) return run(s, frame);
+    const auto t0 = std::chrono::steady_clock::now();
+    run(s, frame);
+    (*times)[static_cast<std::size_t>(s.kind)] +=
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+  };
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     Slot& s = slots_[i];
     detail::StepFrame frame{&in, &out, 0};
     if (!log) {
-      run(s, frame);
+      timed_run(s, frame);
       continue;
     }
     const ControlOutputs before = out;
-    run(s, frame);
+    timed_run(s, frame);
     const unsigned wrote = frame.written | changes(before, out);
     auto report = [&](const char* rule) {
       log->record(ContractViolation{test_, number_, static_cast<int>(i), s.name.c_str(), s.kind, rule});
@@ -210,7 +218,7 @@ const Maneuver& ManeuverRunner::current() const {
 }
 
 void ManeuverRunner::step(const ControlInputs& in, ControlOutputs& out) {
-  if (current_) current_->step(in, out, log_);
+  if (current_) current_->step(in, out, log_, times_);
 }
 
 int ManeuverRunner::clamp_to_test(int maneuver) const {

@@ -8,6 +8,7 @@
 #include <functional>
 #include <vector>
 
+#include "spheres/executive/cpu_profile.hpp"
 #include "spheres/executive/tasks.hpp"
 
 namespace spheres::exec {
@@ -20,6 +21,10 @@ class LockstepScheduler {
   hal::Millis run(hal::Millis max_ms, const std::function<bool()>& stop);
   /// Called every millisecond after the tasks (ground station, progress display, …).
   void set_after_tick(std::function<void(hal::Millis)> f) { after_tick_ = std::move(f); }
+  /// Profiling (sphere_sim bench speed): every job is timed with the profile's clock into its
+  /// task's part, and the loop's whole time into total_ns; the hardware step's share is the
+  /// hardware's to record (the simulation harness puts its plant step in Plant). Null: off.
+  void set_profile(CpuProfile* profile) { profile_ = profile; }
   /// The millisecond vehicle `index` (constructor order) runs its next control job.
   hal::Millis next_control_ms(std::size_t index) const { return next_control_[index]; }
 
@@ -28,6 +33,7 @@ class LockstepScheduler {
   std::vector<VehicleTasks*> vehicles_;
   std::vector<hal::Millis> next_control_;
   std::function<void(hal::Millis)> after_tick_;
+  CpuProfile* profile_ = nullptr;
 };
 
 }  // namespace spheres::exec

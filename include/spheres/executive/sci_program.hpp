@@ -26,8 +26,12 @@ class SciProgram final : public ManeuverProgram {
     special_->reset();
   }
   void step(const sci::ControlInputs& in, sci::ControlOutputs& out) override {
-    if (special_) special_->step(in, out, log_);
+    if (special_) special_->step(in, out, log_, times_);
     else runner_.step(in, out);
+  }
+  void set_module_times(sci::ModuleKindTimes* times) override {
+    times_ = times;
+    runner_.set_module_times(times);
   }
   /// Validation mode: contract violations of every module go here (tests).
   void set_contract_log(sci::ContractLog* log) {
@@ -41,6 +45,7 @@ class SciProgram final : public ManeuverProgram {
   sci::Maneuver null_velocity_;
   sci::Maneuver* special_ = nullptr;
   sci::ContractLog* log_ = nullptr;
+  sci::ModuleKindTimes* times_ = nullptr;
 };
 
 }  // namespace spheres::exec

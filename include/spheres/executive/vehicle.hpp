@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "spheres/estimation/estimator.hpp"
+#include "spheres/executive/cpu_profile.hpp"
 #include "spheres/executive/propulsion.hpp"
 #include "spheres/executive/radio_protocol.hpp"
 #include "spheres/executive/tasks.hpp"
@@ -22,6 +23,7 @@
 #include "spheres/hal/hardware.hpp"
 #include "spheres/model/testbed.hpp"
 #include "spheres/model/vehicle.hpp"
+#include "spheres/sci/runner.hpp"
 #include "spheres/sci/types.hpp"
 #include "spheres/util/seqlock.hpp"
 #include "spheres/util/spsc_ring.hpp"
@@ -39,6 +41,8 @@ class ManeuverProgram {
   virtual void start(int test, int maneuver) = 0;  ///< resets every module of the maneuver
   virtual void start_special(Special which) = 0;
   virtual void step(const sci::ControlInputs& in, sci::ControlOutputs& out) = 0;
+  /// Profiling (lockstep): every module's time goes to its kind's entry; null switches it off.
+  virtual void set_module_times(sci::ModuleKindTimes* /*times*/) {}
 };
 
 struct VehicleSetup {
@@ -159,6 +163,10 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void set_telemetry_drained_outside(bool outside) { telemetry_outside_ = outside; }
   /// Writes every record waiting in the telemetry ring to the sink (one consumer at a time).
   void drain_telemetry();
+  /// Lockstep profiling (sphere_sim bench speed; one thread): the time the control task spends on
+  /// mixer modules and building telemetry records, and the background task on writing them, moves
+  /// from those tasks' parts to Mixing and Telemetry. Null switches it off.
+  void set_profile(CpuProfile* profile);
 
   State estimate() const { return published_state_.load(); }
   const CtrlData& ctrl() const { return ctrl_; }
@@ -192,6 +200,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
 
  private:
   static hal::ValveCommand valve_command(const Propulsion& prop, hal::Millis now);
+  void timed_telemetry(hal::Millis now, const State& est);
   static bool valve_command_changes(const hal::ValveCommand& next, const hal::ValveCommand& sent);
   struct PropulsionCommand {
     std::array<int, hal::kThrusters> on_ms{};
@@ -321,6 +330,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
 
   class Wakeup* pads_wakeup_ = nullptr;
   TelemetrySink* sink_ = nullptr;
+  CpuProfile* profile_ = nullptr;          // lockstep profiling only (set_profile)
+  sci::ModuleKindTimes module_times_{};    // … the modules' share of it, per kind
 };
 
 }  // namespace spheres::exec

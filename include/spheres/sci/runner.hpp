@@ -58,6 +58,10 @@ class ContractLog {
   int lost_ = 0;
 };
 
+/// Time spent in modules of each kind [ns], indexed by ModuleKind (profiling: sphere_sim bench
+/// speed). step() reads the clock only when it is given one.
+using ModuleKindTimes = std::array<std::int64_t, kModuleKindCount>;
+
 /// One module sequence with its instances.
 class Maneuver {
  public:
@@ -83,7 +87,7 @@ class Maneuver {
   /// maneuver, frequency request, outbox); target and error persist within the maneuver and
   /// start as the estimate (zero velocity and rate) and zero error. Throws ModuleError when a
   /// module throws.
-  void step(const ControlInputs& in, ControlOutputs& out, ContractLog* log = nullptr);
+  void step(const ControlInputs& in, ControlOutputs& out, ContractLog* log = nullptr, ModuleKindTimes* times = nullptr);
 
  private:
   struct Slot {
@@ -126,6 +130,8 @@ class ManeuverRunner {
   void step(const ControlInputs& in, ControlOutputs& out);
   /// Validation mode for every step (null switches it off).
   void set_contract_log(ContractLog* log) { log_ = log; }
+  /// Profiling: each module's time is added to its kind's entry (null switches it off).
+  void set_module_times(ModuleKindTimes* times) { times_ = times; }
 
   /// B.3.6: the maneuver after the current one terminated with `out`. A force_next request
   /// (shared.forced, not terminate_now) takes precedence over out.next_maneuver, which takes
@@ -146,6 +152,7 @@ class ManeuverRunner {
   std::vector<TestSet> tests_;
   Maneuver* current_ = nullptr;
   ContractLog* log_ = nullptr;
+  ModuleKindTimes* times_ = nullptr;
 };
 
 /// Gains of the housekeeping maneuvers (B.3.6 uses 0.10/0.04 and 0.5/0.2 in cm units; these are

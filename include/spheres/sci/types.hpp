@@ -19,6 +19,7 @@ namespace spheres::sci {
 /// The five module types of 4.3.2–4.3.6, the multi-type modules of 4.3.7 and data sharing
 /// (the reference's telemetry(...) call, 4.4.2).
 enum class ModuleKind { Command, Controller, Mixer, Terminator, FlowControl, MultiType, DataSharing };
+constexpr int kModuleKindCount = 7;
 
 const char* kind_name(ModuleKind kind);  ///< "command", "controller", ...
 

@@ -1,0 +1,50 @@
+// The lockstep's profile (sphere_sim bench speed): it accounts for the loop's time part by part
+// and changes nothing of the flight.
+#include <catch2/catch.hpp>
+
+#include "scenario_support.hpp"
+#include "spheres/executive/cpu_profile.hpp"
+
+using namespace spheres;
+
+TEST_CASE("a profiled lockstep run flies the same bytes and puts every part's time in its place",
+          "[executive][lockstep][profile]") {
+  auto fly = [](exec::CpuProfile* profile) {
+    auto o = test::lockstep_options(test::config_table("example2_formation.yaml"));
+    o.profile = profile;
+    o.duration_limit = 30.0;
+    sim::Simulation s(o);
+    const sim::SimSummary sum = s.run();
+    REQUIRE(sum.error.empty());
+    return std::make_pair(s.memory(1).records, s.memory(2).records);
+  };
+  exec::CpuProfile profile;
+  const auto plain = fly(nullptr);
+  const auto profiled = fly(&profile);
+  REQUIRE(plain.first.size() > 100);
+  REQUIRE(plain.first.size() == profiled.first.size());
+  REQUIRE(plain.second.size() == profiled.second.size());
+  auto same = [](const exec::TelemetryRecord& x, const exec::TelemetryRecord& y) {
+    return x.time == y.time && x.flags == y.flags && x.estimate == y.estimate && x.control == y.control &&
+           x.on_ms == y.on_ms && x.truth == y.truth;
+  };
+  for (std::size_t i = 0; i < plain.first.size(); ++i) REQUIRE(same(plain.first[i], profiled.first[i]));
+  for (std::size_t i = 0; i < plain.second.size(); ++i) REQUIRE(same(plain.second[i], profiled.second[i]));
+
+  // Every part that runs in this flight took time; none is negative after the moves (telemetry
+  // and mixing taken out of the control and background jobs that ran them), and together they
+  // are at most the loop's whole time (the harness is what is left).
+  std::int64_t sum = 0;
+  for (int i = 0; i < exec::kProfileParts; ++i) {
+    const auto part = static_cast<exec::ProfilePart>(i);
+    INFO(exec::profile_part_name(part));
+    if (part == exec::ProfilePart::Harness) {
+      CHECK(profile.part(part) == 0);  // the loop does not time itself: bench speed derives it
+      continue;
+    }
+    CHECK(profile.part(part) > 0);
+    sum += profile.part(part);
+  }
+  CHECK(profile.total_ns > 0);
+  CHECK(sum <= profile.total_ns);
+}
