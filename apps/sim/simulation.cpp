@@ -60,7 +60,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   std::vector<std::unique_ptr<exec::Vehicle>> vehicles;
   std::vector<std::unique_ptr<exec::CsvSink>> csv;
   std::vector<std::unique_ptr<exec::MemorySink>> memory;
-  std::unique_ptr<TruthHistory> truth = std::make_unique<TruthHistory>();  // joined into telemetry here
+  std::unique_ptr<TruthHistory> truth;  // joined into telemetry here
   std::vector<std::unique_ptr<TruthJoiningSink>> joined;
   std::vector<std::unique_ptr<exec::DecimatingSink>> decimated;
   std::unique_ptr<exec::GroundStation> ground;
@@ -108,6 +108,14 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     double est_err_max = 0.0;
   };
   std::vector<Stats> stats;
+  // Each vehicle's status as last read, and its version: it changes at the control rate, and the
+  // harness looks at it every millisecond (SeqLock::version says when to read it again).
+  std::vector<exec::VehicleStatus> statuses;
+  std::vector<std::uint32_t> status_versions;
+  const exec::VehicleStatus& status(std::size_t i) {
+    if (vehicles[i]->status_version() != status_versions[i]) statuses[i] = vehicles[i]->status(status_versions[i]);
+    return statuses[i];
+  }
   std::vector<int> expected;
 
   void step_1ms() override {
@@ -126,7 +134,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
       truth->record(id, now, t.to_array());
       if (!truth_logs.empty() && now % kTruthPeriodMs == 0) truth_logs[i]->record({now * 1000, t.to_array()});
       Stats& st = stats[i];
-      const exec::VehicleStatus vs = vehicles[i]->status();
+      const exec::VehicleStatus& vs = status(i);
       if (vs.tests_completed != st.seen_tests) {  // a test just ended: how close to its target?
         st.seen_tests = vs.tests_completed;
         const State target = State::from_array(vs.last_test_target);
@@ -185,9 +193,9 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     if (done_at < 0 && all_tests_done()) done_at = plant->tick();
     return done_at >= 0 && plant->tick() >= done_at + 1000;
   }
-  bool all_tests_done() const {
+  bool all_tests_done() {
     for (std::size_t i = 0; i < vehicles.size(); ++i) {
-      const exec::VehicleStatus vs = vehicles[i]->status();
+      const exec::VehicleStatus& vs = status(i);
       if (vs.tests_completed < expected[i]) return false;
       if (vs.phase == exec::Phase::Test || vs.phase == exec::Phase::NullingVelocity) return false;
     }
@@ -198,6 +206,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
 Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.opt = options;
+  m.truth = std::make_unique<TruthHistory>(options.realtime ? TruthHistory::kRealtimeMillis : TruthHistory::kLockstepMillis);
   const config::Node root = config::Node::load_file(options.table);
   m.flight = std::make_unique<exec::FlightSoftware>(root);
   m.scenario = plant::parse_plant_scenario(root);
@@ -263,6 +272,8 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
     m.expected.push_back(m.flight->tests_expected(ss.id));
   }
   m.stats.resize(m.vehicles.size());
+  m.statuses.resize(m.vehicles.size());
+  m.status_versions.assign(m.vehicles.size(), UINT32_MAX);  // odd: never a version read, so the first look reads
   for (auto& st : m.stats) st.tracking.reserve(4096);  // no allocation while flying
 }
 

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstdint>
+#include <vector>
 
 #include "spheres/executive/telemetry.hpp"
 #include "spheres/hal/types.hpp"
@@ -17,16 +18,20 @@ namespace spheres::sim {
 
 class TruthHistory {
  public:
-  static constexpr int kMillis = 4096;  ///< ≈ 4 s: the telemetry ring drains within 10 ms (lockstep: at once)
+  /// Milliseconds kept: in real time ≈ 4 s (the background thread drains the telemetry ring within
+  /// 10 ms, with room for a stall); in lockstep the background task drains it every 10 ms, so 64
+  /// are plenty, and a history that small stays in the cache the plant's step works in.
+  static constexpr int kRealtimeMillis = 4096, kLockstepMillis = 64;
+  explicit TruthHistory(int millis) : millis_(millis), slots_(4 * static_cast<std::size_t>(millis)) {}
 
   /// Hardware thread: the truth of sphere `id` (1..3) at onboard millisecond `ms`.
   void record(int id, hal::Millis ms, const std::array<double, kStateSize>& state) {
-    slots_[static_cast<std::size_t>(id)][slot(ms)].store(Entry{ms, state});
+    slots_[slot(id, ms)].store(Entry{ms, state});
   }
   /// The truth at `ms`, if it is still in the history.
   bool find(int id, hal::Millis ms, std::array<double, kStateSize>& out) const {
     if (id < 1 || id > 3 || ms < 0) return false;
-    const Entry e = slots_[static_cast<std::size_t>(id)][slot(ms)].load();
+    const Entry e = slots_[slot(id, ms)].load();
     if (e.ms != ms) return false;
     out = e.state;
     return true;
@@ -37,8 +42,11 @@ class TruthHistory {
     hal::Millis ms = -1;
     std::array<double, kStateSize> state{};
   };
-  static std::size_t slot(hal::Millis ms) { return static_cast<std::size_t>(ms % kMillis); }
-  std::array<std::array<util::SeqLock<Entry>, kMillis>, 4> slots_{};
+  std::size_t slot(int id, hal::Millis ms) const {
+    return static_cast<std::size_t>(id) * static_cast<std::size_t>(millis_) + static_cast<std::size_t>(ms % millis_);
+  }
+  int millis_;
+  std::vector<util::SeqLock<Entry>> slots_;  // [sphere id][ms % millis_], allocated before flight
 };
 
 /// A telemetry sink that fills the truth, then hands the record on.

@@ -26,13 +26,13 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
   const int bg_period = kPriorityTable[static_cast<std::size_t>(TaskId::Background)].period_ms;
   hal::Millis ran = 0;
   // Virtual time: lateness is zero by construction; a job's cost is its thread CPU time. Reading
-  // that clock is a system call (≈ 0.2 µs here, as much as a propulsion tick), so run times are
-  // sampled: every control job, one in kSampleEvery of the others, chosen by count (the same jobs
-  // every run). The figures go to the summary only, never into telemetry or the flight, so runs
-  // stay bit-reproducible.
-  constexpr std::uint64_t kSampleEvery = 16;
+  // that clock is a system call (0.2–0.5 µs here, more than a propulsion tick), so run times are
+  // sampled: every control job, one in 64 propulsion ticks, one in 16 of the others, chosen by
+  // count (the same jobs every run). The figures go to the summary only, never into telemetry or
+  // the flight, so runs stay bit-reproducible.
+  auto sample_every = [](TaskId id) -> std::uint64_t { return id == TaskId::Propulsion ? 64 : 16; };
   CpuProfile* const profile = profile_;
-  auto job = [profile](VehicleTasks& v, TaskId id, auto&& body) {
+  auto job = [profile, sample_every](VehicleTasks& v, TaskId id, auto&& body) {
     TimingStats& t = v.timing(id);
     if (profile) {  // every job timed with the profile's cheap clock instead of sampled
       const std::int64_t t0 = CpuProfile::now_ns();
@@ -42,7 +42,7 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
       t.record(0, dt, false);
       return;
     }
-    if (id != TaskId::Control && t.samples() % kSampleEvery != 0) {
+    if (id != TaskId::Control && t.samples() % sample_every(id) != 0) {
       body();
       t.record_unmeasured();
       return;

@@ -107,14 +107,17 @@ void Vehicle::on_radio(const hal::RadioPacket& p) {
 // Propulsion task (1 kHz, highest priority).
 
 void Vehicle::propulsion_task(hal::Millis now) {
-  const PropulsionCommand cmd = prop_command_.load();
-  if (cmd.seq != prop_seen_seq_) {
-    prop_seen_seq_ = cmd.seq;
-    prop_.command(cmd.on_ms, cmd.start_ms);
+  if (prop_command_.version() != prop_command_version_) {
+    const PropulsionCommand cmd = prop_command_.load(prop_command_version_);
+    if (cmd.seq != prop_seen_seq_) {
+      prop_seen_seq_ = cmd.seq;
+      prop_.command(cmd.on_ms, cmd.start_ms);
+    }
   }
   // 4.2.4 rule 2: leaving the test volume disables the thrusters, within this very tick.
-  if (sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire) &&
-      outside_volume(published_state_.load()))
+  if (published_state_.version() != prop_state_version_)
+    prop_state_outside_ = outside_volume(published_state_.load(prop_state_version_));
+  if (prop_state_outside_ && sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire))
     left_volume_.store(true, std::memory_order_release);
   const bool enabled = propulsion_enabled(left_volume_.load());
   if (enabled != prop_.enabled()) prop_.set_enabled(enabled);

@@ -123,9 +123,11 @@ TEST_CASE("lockstep summaries give each task's measured CPU time and no lateness
     INFO(task);
     const auto& t = j["spheres"][0]["timing"][task];
     REQUIRE(t["jobs"].get<std::uint64_t>() > 0);
-    // Run times are sampled by count (every control job, one in 16 of the others).
+    // Run times are sampled by count (every control job, one in 64 propulsion ticks, one in 16 of
+    // the others).
     const auto jobs = t["jobs"].get<std::uint64_t>(), measured = t["run_measured_jobs"].get<std::uint64_t>();
     if (std::string(task) == "control") REQUIRE(measured == jobs);
+    else if (std::string(task) == "propulsion") REQUIRE(measured == (jobs + 63) / 64);
     else REQUIRE(measured == (jobs + 15) / 16);
     // Virtual time has no lateness and no overruns: absent, not zeros that look measured.
     REQUIRE_FALSE(t.contains("lateness_p99_us"));

@@ -174,6 +174,10 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   const CommData& comm() const { return comm_; }
   VehicleReport report() const;
   VehicleStatus status() const { return status_.load(); }
+  /// As status(), with the version of what was read (SeqLock::load); status_version() is
+  /// unchanged while the status is.
+  VehicleStatus status(std::uint32_t& version) const { return status_.load(version); }
+  std::uint32_t status_version() const { return status_.version(); }
   bool powered() const { return sys_.powered.load(); }
   bool thrusters_enabled() const { return thrusters_enabled_.load(); }
   double spheres_time() const;  ///< test-bed clock [s]
@@ -282,6 +286,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
    public:
     void store(const State& s) { lock_.store(s.to_array()); }
     State load() const { return State::from_array(lock_.load()); }
+    State load(std::uint32_t& version) const { return State::from_array(lock_.load(version)); }
+    std::uint32_t version() const { return lock_.version(); }
 
    private:
     util::SeqLock<std::array<double, kStateSize>> lock_;
@@ -292,6 +298,11 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   std::atomic<std::uint8_t> peer_valid_{0};
   std::atomic<std::uint32_t> prop_seq_{0};
   std::uint32_t prop_seen_seq_ = 0;
+  // Propulsion task: the versions of the command and the estimate it last read, and whether that
+  // estimate was outside the volume (both change at most at the control and PADS rates, so the
+  // 1 kHz tick reads them only when they did).
+  std::uint32_t prop_command_version_ = UINT32_MAX, prop_state_version_ = UINT32_MAX;  // odd: never a version read
+  bool prop_state_outside_ = false;
   hal::Millis last_command_ms_ = 0;  // control task: start of the last command
   hal::ValveCommand sent_valves_{};
   bool telemetry_outside_ = false;  // propulsion task: valve command last sent to the hardware

@@ -24,15 +24,26 @@ class SeqLock {
     seq_.store(s + 2, std::memory_order_release);
   }
   T load() const {
+    std::uint32_t version = 0;
+    return load(version);
+  }
+  /// As load(), and `version` gets the version of the value read: while version() still returns
+  /// it, the value is the same, so a reader that polls often can skip the copy.
+  T load(std::uint32_t& version) const {
     T out;
     for (;;) {
       const std::uint32_t s0 = seq_.load(std::memory_order_acquire);
       if (s0 & 1U) continue;
       std::memcpy(&out, &data_, sizeof(T));
       std::atomic_thread_fence(std::memory_order_acquire);
-      if (seq_.load(std::memory_order_relaxed) == s0) return out;
+      if (seq_.load(std::memory_order_relaxed) == s0) {
+        version = s0;
+        return out;
+      }
     }
   }
+  /// The number of stores begun so far (odd while one is in progress).
+  std::uint32_t version() const { return seq_.load(std::memory_order_acquire); }
 
  private:
   std::atomic<std::uint32_t> seq_{0};
