@@ -37,6 +37,14 @@ struct World::Impl {
     Mat3 inertia = Mat3::Identity();      // about the centre of mass, body axes
     Mat3 inertia_inv = Mat3::Identity();
     bool near_contact = false;            // this step: a wall or a sphere within the contact margin
+    // Where the body's state lives: in ODE's body (in_ode: near a contact, always on the lab table)
+    // or in `free` (flying free). It moves only when the body changes sides, so a body far from
+    // everything never pays for ODE's setters (each one recomputes its rotation matrix and moves
+    // its geometry) nor its getters.
+    bool in_ode = true;
+    FreeBody free;
+    Vec3 force = Vec3::Zero(), torque = Vec3::Zero();  // this step's, global, about the CoM (free only)
+    Mat3 rotation = Mat3::Identity();     // body → global of the state last read
     Vec3 prev_com_velocity = Vec3::Zero();
     Vec3 prev_rate = Vec3::Zero();
     BodyState state;
@@ -56,41 +64,72 @@ struct World::Impl {
 
   explicit Impl(const Testbed& tb) : testbed(tb) {}
 
+  // The body state (pose, velocities) from wherever it lives, with the frame conversions: ODE's
+  // body and `free` hold the centre of mass; BodyState the body origin.
   void read_state(Sphere& s) {
-    const Quaternion q = from_ode(dBodyGetQuaternion(s.body));
-    const dReal* R = dBodyGetRotation(s.body);  // body → global, rows of 4 (ODE already has it)
-    Mat3 theta_t;
-    theta_t << R[0], R[1], R[2], R[4], R[5], R[6], R[8], R[9], R[10];
-    const Mat3 th = theta_t.transpose();
-    const Vec3 p_com = vec(dBodyGetPosition(s.body)) + offset;
-    const Vec3 v_com = vec(dBodyGetLinearVel(s.body));
-    const Vec3 w_global = vec(dBodyGetAngularVel(s.body));
-    const Vec3 arm = -(theta_t * s.com);  // centre of mass → body origin, global
-    s.state.attitude = q;
+    Vec3 p_com, v_com, w_global;
+    if (s.in_ode) {
+      s.state.attitude = from_ode(dBodyGetQuaternion(s.body));
+      const dReal* R = dBodyGetRotation(s.body);  // body → global, rows of 4 (ODE already has it)
+      s.rotation << R[0], R[1], R[2], R[4], R[5], R[6], R[8], R[9], R[10];
+      p_com = vec(dBodyGetPosition(s.body)) + offset;
+      v_com = vec(dBodyGetLinearVel(s.body));
+      w_global = vec(dBodyGetAngularVel(s.body));
+      s.state.rate = s.rotation.transpose() * w_global;
+    } else {
+      const Eigen::Quaterniond& q = s.free.q;
+      s.state.attitude = normalized(Quaternion(q.x(), q.y(), q.z(), q.w()));  // as from_ode
+      s.rotation = q.toRotationMatrix();
+      p_com = s.free.position + offset;
+      v_com = s.free.velocity;
+      w_global = s.rotation * s.free.omega_body;
+      s.state.rate = s.free.omega_body;
+    }
+    const Vec3 arm = -(s.rotation * s.com);  // centre of mass → body origin, global
     s.state.position = p_com + arm;
     s.state.velocity = v_com + w_global.cross(arm);
-    s.state.rate = th * w_global;
     s.state.center_of_mass = s.com;
   }
 
-  // A body that touches nothing this step, in the zero-g volume: stepped outside ODE
-  // (free_flight.hpp), then handed back to ODE's body so contacts and the truth read it as before.
-  void fly_free(Sphere& s, double dt) {
-    FreeBody b;
-    b.position = vec(dBodyGetPosition(s.body));
-    b.velocity = vec(dBodyGetLinearVel(s.body));
-    const dReal* q = dBodyGetQuaternion(s.body);
-    b.q = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
-    b.omega_body = b.q.conjugate() * vec(dBodyGetAngularVel(s.body));
-    free_flight_step(b, s.mass, s.inertia, s.inertia_inv, vec(dBodyGetForce(s.body)), vec(dBodyGetTorque(s.body)), dt);
+  // A body changes sides: its state (and this step's force and torque so far) moves with it.
+  void hand_to_ode(Sphere& s) {
+    if (s.in_ode) return;
+    const FreeBody& b = s.free;
     dBodySetPosition(s.body, b.position.x(), b.position.y(), b.position.z());
     dBodySetLinearVel(s.body, b.velocity.x(), b.velocity.y(), b.velocity.z());
     const dQuaternion qn = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
     dBodySetQuaternion(s.body, qn);
     const Vec3 w_global = b.q * b.omega_body;
     dBodySetAngularVel(s.body, w_global.x(), w_global.y(), w_global.z());
+    dBodySetForce(s.body, s.force.x(), s.force.y(), s.force.z());
+    dBodySetTorque(s.body, s.torque.x(), s.torque.y(), s.torque.z());
+    s.force.setZero();
+    s.torque.setZero();
+    dBodyEnable(s.body);
+    s.in_ode = true;
+  }
+  void take_from_ode(Sphere& s) {
+    if (!s.in_ode) return;
+    FreeBody& b = s.free;
+    b.position = vec(dBodyGetPosition(s.body));
+    b.velocity = vec(dBodyGetLinearVel(s.body));
+    const dReal* q = dBodyGetQuaternion(s.body);
+    b.q = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+    b.omega_body = b.q.conjugate() * vec(dBodyGetAngularVel(s.body));
+    s.force = vec(dBodyGetForce(s.body));
+    s.torque = vec(dBodyGetTorque(s.body));
     dBodySetForce(s.body, 0.0, 0.0, 0.0);
     dBodySetTorque(s.body, 0.0, 0.0, 0.0);
+    dBodyDisable(s.body);  // ODE's steps leave it alone while it flies free
+    s.in_ode = false;
+  }
+
+  // A body that touches nothing this step, in the zero-g volume: stepped outside ODE
+  // (free_flight.hpp).
+  void fly_free(Sphere& s, double dt) {
+    free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force, s.torque, dt);
+    s.force.setZero();
+    s.torque.setZero();
   }
 
   void add_contacts(dGeomID a, dGeomID b) {
@@ -200,7 +239,11 @@ std::uint64_t World::contacts() const { return impl_->contacts; }
 void World::add_body_force(int i, const Vec3& f, const Vec3& point) {
   Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
   const Vec3 r = point - s.com;  // ODE's relative positions are from the centre of mass
-  dBodyAddRelForceAtRelPos(s.body, f.x(), f.y(), f.z(), r.x(), r.y(), r.z());
+  if (s.in_ode) return dBodyAddRelForceAtRelPos(s.body, f.x(), f.y(), f.z(), r.x(), r.y(), r.z());
+  // As ODE does it: the body-frame force and arm turned into the global frame at the step's start.
+  const Vec3 fg = s.rotation * f;
+  s.force += fg;
+  s.torque += (s.rotation * r).cross(fg);
 }
 
 void World::set_mass_properties(int i, double mass, const Mat3& I, const Vec3& center_of_mass) {
@@ -209,7 +252,9 @@ void World::set_mass_properties(int i, double mass, const Mat3& I, const Vec3& c
   Vec3 com = center_of_mass;
   if (w.lab) com.z() = s.com.z();  // planar: the attitude is a yaw, body z is vertical (see header)
   const Vec3 shift = com - s.com;  // body frame
+  const bool was_free = !s.in_ode;
   if (shift.squaredNorm() > 0.0) {
+    w.hand_to_ode(s);  // the shift below works on ODE's body (rare: every 0.1 g of propellant)
     // ODE integrates the body about its position, which must be the centre of mass (ODE's dMass
     // centre is at the body origin). Keeping ODE's body at the centre of mass and offsetting the
     // shell geometry and every force point by it is exact; applying forces about a shifted centre
@@ -230,6 +275,7 @@ void World::set_mass_properties(int i, double mass, const Mat3& I, const Vec3& c
     dGeomSetOffsetPosition(s.geom, -com.x(), -com.y(), -com.z());  // the shell stays centred on the origin
   }
   set_mass_properties(i, mass, I);
+  if (was_free) w.take_from_ode(s);
   w.read_state(s);
 }
 
@@ -249,23 +295,38 @@ void World::step(double dt) {
     dAllocateODEDataForThread(dAllocateMaskAll);
     w.stepping_thread = std::this_thread::get_id();
   }
-  // Contacts: a cheap distance test first, ODE's collider only for pairs about to touch.
+  // Contacts: a cheap distance test first, ODE's collider only for pairs about to touch (after the
+  // bodies near one are in ODE, so their geometry is where they are).
   for (Impl::Sphere& s : w.spheres) s.near_contact = w.lab;  // the table's Plane2D and friction are ODE's
   for (std::size_t i = 0; i < w.spheres.size(); ++i) {
     Impl::Sphere& s = w.spheres[i];
+    for (const Vec4& pl : w.wall_planes)
+      if (pl.head<3>().dot(s.state.position) - pl[3] < s.radius + kContactMargin) s.near_contact = true;
+    for (std::size_t j = i + 1; j < w.spheres.size(); ++j) {
+      Impl::Sphere& o = w.spheres[j];
+      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin)
+        s.near_contact = o.near_contact = true;
+    }
+  }
+  bool any_in_ode = false;
+  for (Impl::Sphere& s : w.spheres) {
+    if (s.near_contact) {
+      w.hand_to_ode(s);
+      any_in_ode = true;
+    } else {
+      w.take_from_ode(s);
+    }
+  }
+  for (std::size_t i = 0; i < w.spheres.size(); ++i) {
+    Impl::Sphere& s = w.spheres[i];
+    if (!s.near_contact) continue;
     for (std::size_t k = 0; k < w.walls.size(); ++k) {
       const Vec4& pl = w.wall_planes[k];
-      if (pl.head<3>().dot(s.state.position) - pl[3] < s.radius + kContactMargin) {
-        w.add_contacts(s.geom, w.walls[k]);
-        s.near_contact = true;
-      }
+      if (pl.head<3>().dot(s.state.position) - pl[3] < s.radius + kContactMargin) w.add_contacts(s.geom, w.walls[k]);
     }
     for (std::size_t j = i + 1; j < w.spheres.size(); ++j) {
       Impl::Sphere& o = w.spheres[j];
-      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin) {
-        w.add_contacts(s.geom, o.geom);
-        s.near_contact = o.near_contact = true;
-      }
+      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin) w.add_contacts(s.geom, o.geom);
     }
     if (w.lab && w.testbed.table.friction > 0.0) {
       // Residual Coulomb friction of the air bearing, smoothed below 1 mm/s so it cannot chatter.
@@ -277,22 +338,13 @@ void World::step(double dt) {
   }
   // ODE steps only the bodies that may touch something this step; the others fly free, exactly
   // (free_flight.hpp), disabled in ODE meanwhile so its step leaves them alone.
-  bool any_in_ode = false;
-  for (Impl::Sphere& s : w.spheres) {
-    if (s.near_contact) {
-      any_in_ode = true;
-      continue;
-    }
-    w.fly_free(s, dt);
-    dBodyDisable(s.body);
-  }
-  if (any_in_ode) dWorldStep(w.world, dt);
   for (Impl::Sphere& s : w.spheres)
-    if (!s.near_contact) dBodyEnable(s.body);
+    if (!s.in_ode) w.fly_free(s, dt);
+  if (any_in_ode) dWorldStep(w.world, dt);
   dJointGroupEmpty(w.contact_group);
   for (Impl::Sphere& s : w.spheres) {
     w.read_state(s);
-    const Vec3 v_com = vec(dBodyGetLinearVel(s.body));
+    const Vec3 v_com = s.in_ode ? vec(dBodyGetLinearVel(s.body)) : s.free.velocity;
     s.state.com_acceleration = (v_com - s.prev_com_velocity) / dt;
     s.state.angular_acceleration = (s.state.rate - s.prev_rate) / dt;
     s.prev_com_velocity = v_com;
