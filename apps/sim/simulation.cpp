@@ -17,6 +17,7 @@
 #include "spheres/executive/lockstep_scheduler.hpp"
 #include "spheres/executive/realtime_scheduler.hpp"
 #include "spheres/executive/sci_program.hpp"
+#include "spheres/executive/telemetry_writer.hpp"
 #include "spheres/plant/plant.hpp"
 #include "spheres/sci/plan.hpp"
 #include "spheres/sci/plan_checks.hpp"
@@ -60,6 +61,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   std::vector<std::unique_ptr<exec::Vehicle>> vehicles;
   std::vector<std::unique_ptr<exec::CsvSink>> csv;
   std::vector<std::unique_ptr<exec::MemorySink>> memory;
+  std::vector<std::unique_ptr<exec::ThreadedSink>> writers;  // in front of csv (lockstep); joined before it goes
   std::unique_ptr<TruthHistory> truth;  // joined into telemetry here
   std::vector<std::unique_ptr<TruthJoiningSink>> joined;
   std::vector<std::unique_ptr<exec::DecimatingSink>> decimated;
@@ -258,6 +260,10 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
     } else if (!options.out_dir.empty()) {
       m.csv.push_back(std::make_unique<exec::CsvSink>(options.out_dir));
       sink = m.csv.back().get();
+      if (!options.realtime) {  // lockstep: rows are formatted and written on a thread of their own
+        m.writers.push_back(std::make_unique<exec::ThreadedSink>(*sink));
+        sink = m.writers.back().get();
+      }
     }
     if (sink) {  // the truth joins the telemetry here, outside flight code
       m.joined.push_back(std::make_unique<TruthJoiningSink>(*m.truth, *sink));
@@ -384,6 +390,7 @@ SimSummary Simulation::run() {
   const auto wall1 = std::chrono::steady_clock::now();
   if (m.opt.progress) std::fprintf(stderr, "\n");
   for (auto& v : m.vehicles) attempt([&] { v->flush(); });
+  for (auto& w : m.writers) attempt([&] { w->close(); });  // waits for its thread, then closes the file
   for (auto& c : m.csv) {
     attempt([&] { c->close(); });
     out.telemetry_files.insert(out.telemetry_files.end(), c->files().begin(), c->files().end());
