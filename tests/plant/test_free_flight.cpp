@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "plant_fixtures.hpp"
+#include "spheres/plant/free_flight.hpp"
 #include "spheres/plant/world.hpp"
 
 using namespace spheres;
@@ -17,20 +18,22 @@ using plant::World;
 
 namespace {
 
-// y = [ω (body, 3), q (scalar last, global → body, 4)], torque-free: J ω̇ = −ω × Jω; q̇ = ½ Ω(ω) q (A.27).
+// y = [ω (body, 3), q (scalar last, global → body, 4)]: J ω̇ = Θ T − ω × Jω for a torque T constant in the
+// global frame (zero: torque-free); q̇ = ½ Ω(ω) q (A.27).
 using Y = Eigen::Matrix<double, 7, 1>;
 
-Y rhs(const Mat3& J, const Mat3& J_inv, const Y& y) {
+Y rhs(const Mat3& J, const Mat3& J_inv, const Y& y, const Vec3& torque_global) {
   const Vec3 w = y.head<3>();
   const Vec4 q = y.tail<4>();
   Y d;
-  d.head<3>() = J_inv * (-w.cross(J * w));
+  const Vec3 torque_body = theta(normalized(Quaternion(q))) * torque_global;  // Θ: global → body
+  d.head<3>() = J_inv * (torque_body - w.cross(J * w));
   d.tail<4>() = 0.5 * omega_matrix(w) * q;
   return d;
 }
 
 // Dormand–Prince 5(4) with the classic step-size control; integrates to exactly t_end.
-Y dopri(const Mat3& J, const Y& y0, double t_end, double tol) {
+Y dopri(const Mat3& J, const Y& y0, double t_end, double tol, const Vec3& torque = Vec3::Zero()) {
   static constexpr double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
   static constexpr double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9,
                           a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
@@ -42,16 +45,16 @@ Y dopri(const Mat3& J, const Y& y0, double t_end, double tol) {
   const Mat3 J_inv = J.inverse();
   Y y = y0;
   double t = 0.0, h = 1e-3;
-  Y k1 = rhs(J, J_inv, y);
+  Y k1 = rhs(J, J_inv, y, torque);
   while (t < t_end) {
     if (t + h > t_end) h = t_end - t;
-    const Y k2 = rhs(J, J_inv, y + h * (a21 * k1));
-    const Y k3 = rhs(J, J_inv, y + h * (a31 * k1 + a32 * k2));
-    const Y k4 = rhs(J, J_inv, y + h * (a41 * k1 + a42 * k2 + a43 * k3));
-    const Y k5 = rhs(J, J_inv, y + h * (a51 * k1 + a52 * k2 + a53 * k3 + a54 * k4));
-    const Y k6 = rhs(J, J_inv, y + h * (a61 * k1 + a62 * k2 + a63 * k3 + a64 * k4 + a65 * k5));
+    const Y k2 = rhs(J, J_inv, y + h * (a21 * k1), torque);
+    const Y k3 = rhs(J, J_inv, y + h * (a31 * k1 + a32 * k2), torque);
+    const Y k4 = rhs(J, J_inv, y + h * (a41 * k1 + a42 * k2 + a43 * k3), torque);
+    const Y k5 = rhs(J, J_inv, y + h * (a51 * k1 + a52 * k2 + a53 * k3 + a54 * k4), torque);
+    const Y k6 = rhs(J, J_inv, y + h * (a61 * k1 + a62 * k2 + a63 * k3 + a64 * k4 + a65 * k5), torque);
     const Y y5 = y + h * (b1 * k1 + b3 * k3 + b4 * k4 + b5 * k5 + b6 * k6);
-    const Y k7 = rhs(J, J_inv, y5);
+    const Y k7 = rhs(J, J_inv, y5, torque);
     const Y err = h * (e1 * k1 + e3 * k3 + e4 * k4 + e5 * k5 + e6 * k6 + e7 * k7);
     double e = 0.0;
     for (int i = 0; i < 7; ++i) e = std::max(e, std::fabs(err[i]) / (tol + tol * std::max(std::fabs(y[i]), std::fabs(y5[i]))));
@@ -150,4 +153,32 @@ TEST_CASE("free flight: a pulse's Δv is F t / m and a couple's Δω its torque 
   CHECK(std::fabs(theta(b.attitude).transpose().col(0).dot(Vec3::UnitX()) - 1.0) < 1e-12);
   CHECK(std::fabs(b.velocity.x() - F * t / m) <= 1e-9 * F * t / m);
   CHECK(b.velocity.tail<2>().norm() <= 1e-12);
+}
+
+TEST_CASE("free flight: under a torque fixed in the global frame the body follows the reference too",
+          "[plant][free_flight]") {
+  // A full tensor, a tilted start and a tumble, so that the torque's body components change all the
+  // time (it is not along a principal axis and the body turns under it).
+  Mat3 J;
+  J << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  const Quaternion q0 = normalized(Quaternion(0.3, -0.1, 0.2, 0.9));  // ours: global → body, scalar last
+  const Vec3 w0(0.2, -0.1, 0.15), torque(0.002, -0.001, 0.0015);     // [rad/s], [N m] global
+  plant::FreeBody b;
+  b.q = Eigen::Quaterniond(q0.q4(), q0.q1(), q0.q2(), q0.q3());  // Hamilton body → global: the same axis-angle
+  b.omega_body = w0;
+  Y y;
+  y << w0, q0.v;
+  double worst_rate = 0.0, worst_angle = 0.0;
+  for (int sec = 1; sec <= 5; ++sec) {
+    for (int k = 0; k < 1000; ++k) plant::free_flight_step(b, 4.0, J, J.inverse(), Vec3::Zero(), torque, 0.001);
+    y = dopri(J, y, 1.0, 1e-13, torque);
+    y.tail<4>().normalize();
+    const Quaternion q(b.q.x(), b.q.y(), b.q.z(), b.q.w());
+    worst_rate = std::max(worst_rate, (b.omega_body - y.head<3>()).norm());
+    worst_angle = std::max(worst_angle, rotation_angle(attitude_error(normalized(q), Quaternion(Vec4(y.tail<4>())))));
+  }
+  INFO("|Δω| " << worst_rate << " rad/s, attitude " << worst_angle << " rad");
+  CHECK((b.omega_body - w0).norm() > 0.1);  // the torque changed the motion a lot in 5 s
+  CHECK(worst_rate < 1e-9);
+  CHECK(worst_angle < 1e-9);
 }
