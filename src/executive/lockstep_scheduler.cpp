@@ -27,10 +27,10 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
   hal::Millis ran = 0;
   // Virtual time: lateness is zero by construction; a job's cost is its thread CPU time. Reading
   // that clock is a system call (0.2–0.5 µs here, more than a propulsion tick), so run times are
-  // sampled: every control job, one in 64 propulsion ticks, one in 16 of the others, chosen by
+  // sampled: every control job, one in 128 propulsion ticks, one in 32 of the others, chosen by
   // count (the same jobs every run). The figures go to the summary only, never into telemetry or
   // the flight, so runs stay bit-reproducible.
-  auto sample_every = [](TaskId id) -> std::uint64_t { return id == TaskId::Propulsion ? 64 : 16; };
+  auto sample_every = [](TaskId id) -> std::uint64_t { return id == TaskId::Propulsion ? 128 : 32; };
   CpuProfile* const profile = profile_;
   auto job = [profile, sample_every](VehicleTasks& v, TaskId id, auto&& body) {
     TimingStats& t = v.timing(id);

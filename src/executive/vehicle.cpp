@@ -122,6 +122,9 @@ void Vehicle::propulsion_task(hal::Millis now) {
   const bool enabled = propulsion_enabled(left_volume_.load());
   if (enabled != prop_.enabled()) prop_.set_enabled(enabled);
   prop_.tick(now);
+  // Most ticks of a flight have every valve closed, before and after, with closed valves already
+  // sent: nothing was charged, nothing opened, nothing to send.
+  if (prop_.mask() == 0 && prop_last_mask_ == 0 && sent_valves_.open_mask == 0 && prop_.stats().ticks != 1) return;
   const std::array<int, hal::kThrusters> used = prop_.take_used();  // open ms charged by this tick
   for (std::size_t j = 0; j < used.size(); ++j)
     if (used[j] != 0) thruster_open_ms_[j].fetch_add(used[j], std::memory_order_relaxed);

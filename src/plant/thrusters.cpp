@@ -55,6 +55,7 @@ void ThrusterBank::apply_faults(double t) {
     if (!now && was) {
       level_at_close_[jj] = level(j, t);
       closed_at_[jj] = t;
+      last_close_ = std::max(last_close_, t);
     }
   }
   valves_ = mask;
@@ -102,6 +103,10 @@ void ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCoun
     return;
   }
   if (!faults_.empty()) apply_faults(t0);
+  if (valves_ == 0 && t0 >= last_close_ + valve_fall_time_) {  // every valve closed and its thrust gone
+    out.fill(0.0);
+    return;
+  }
   const double dt = t1 - t0;
   double total = 0.0;
   for (int j = 0; j < kThrusterCount; ++j) {

@@ -68,6 +68,7 @@ class ThrusterBank {
   std::uint16_t valves_ = 0;        // what the valves do (faults applied)
   std::array<double, kThrusterCount> opened_at_{};   // t_o of the current/last opening
   std::array<double, kThrusterCount> closed_at_{};   // t_c of the last closing (< t_o while open)
+  double last_close_ = -1e300;                       // the latest of closed_at_: all idle after it + fall
   std::array<double, kThrusterCount> level_at_close_{};
   std::array<double, kThrusterCount> weak_factor_{};
   std::array<double, kThrusterCount> open_seconds_{};
