@@ -7,7 +7,7 @@
 #                            SECONDS (default 60), two at a time (tests/fuzz/README.md)
 #   cmake/spheres.sh soak [HOURS]  three spheres for HOURS simulated hours (default 24): memory,
 #                            counters and telemetry size (tests/soak)
-#   cmake/spheres.sh deps    only install missing packages
+#   cmake/spheres.sh deps    only install missing packages (Debian's, and the pinned PyPI ones in .venv)
 # Package installation is idempotent and silent when nothing is missing.
 set -euo pipefail
 
@@ -22,6 +22,7 @@ PACKAGES=(
   catch2 libyaml-cpp-dev libmuparser-dev
   libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
   python3 python3-matplotlib
+  python3-venv python3-pytest python3-yaml  # the project virtualenv (.venv) and its tests (tests/python)
   iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
   openssl  # apps/sphere_security/sphere_security: the DDS Security set of the HIL (issue 13 item 12)
   stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates, issue 12)
@@ -38,13 +39,30 @@ install_deps() {
       missing+=("$p")
     fi
   done
-  [ ${#missing[@]} -eq 0 ] && return 0
+  [ ${#missing[@]} -eq 0 ] && { python_env; return 0; }
   echo "spheres: installing missing Debian packages: ${missing[*]}"
   local sudo=()
   [ "$(id -u)" -ne 0 ] && sudo=(sudo)
   "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -qq
   "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
     "${missing[@]}" >/dev/null
+  python_env
+}
+
+# The project virtualenv: Debian's python3 with its packages (--system-site-packages: pytest, yaml,
+# matplotlib) plus exactly the pinned PyPI packages of apps/python/requirements.txt (MCAP writer
+# and reader). This is the setup's one pip step; it runs again only when the requirements change.
+python_env() {
+  local venv="$ROOT/.venv" req="$ROOT/apps/python/requirements.txt"
+  if [ ! -x "$venv/bin/python" ]; then
+    echo "spheres: creating the project virtualenv .venv"
+    python3 -m venv --system-site-packages "$venv"
+  fi
+  if ! cmp -s "$req" "$venv/.spheres-requirements"; then
+    echo "spheres: installing apps/python/requirements.txt into .venv (pinned)"
+    "$venv/bin/pip" install -q --disable-pip-version-check --no-input -r "$req"
+    cp "$req" "$venv/.spheres-requirements"
+  fi
 }
 
 JOBS="${SPHERES_JOBS:-$(nproc)}"
