@@ -111,13 +111,21 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   };
   std::vector<Stats> stats;
   // Each vehicle's status as last read, and its version: it changes at the control rate, and the
-  // harness looks at it every millisecond (SeqLock::version says when to read it again).
-  std::vector<exec::VehicleStatus> statuses;
-  std::vector<std::uint32_t> status_versions;
-  const exec::VehicleStatus& status(std::size_t i) {
-    if (vehicles[i]->status_version() != status_versions[i]) statuses[i] = vehicles[i]->status(status_versions[i]);
-    return statuses[i];
-  }
+  // harness looks at it every millisecond (SeqLock::version says when to read it again). One cache
+  // per reader: in real time step_1ms runs on the plant's thread and done() on the caller's.
+  struct StatusCache {
+    std::vector<exec::VehicleStatus> status;
+    std::vector<std::uint32_t> version;
+    void resize(std::size_t n) {
+      status.resize(n);
+      version.assign(n, UINT32_MAX);  // odd: never a version read, so the first look reads
+    }
+    const exec::VehicleStatus& get(const exec::Vehicle& v, std::size_t i) {
+      if (v.status_version() != version[i]) status[i] = v.status(version[i]);
+      return status[i];
+    }
+  };
+  StatusCache step_statuses, done_statuses;
   std::vector<int> expected;
 
   void step_1ms() override {
@@ -136,7 +144,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
       truth->record(id, now, t.to_array());
       if (!truth_logs.empty() && now % kTruthPeriodMs == 0) truth_logs[i]->record({now * 1000, t.to_array()});
       Stats& st = stats[i];
-      const exec::VehicleStatus& vs = status(i);
+      const exec::VehicleStatus& vs = step_statuses.get(*vehicles[i], i);
       if (vs.tests_completed != st.seen_tests) {  // a test just ended: how close to its target?
         st.seen_tests = vs.tests_completed;
         const State target = State::from_array(vs.last_test_target);
@@ -197,7 +205,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   }
   bool all_tests_done() {
     for (std::size_t i = 0; i < vehicles.size(); ++i) {
-      const exec::VehicleStatus& vs = status(i);
+      const exec::VehicleStatus& vs = done_statuses.get(*vehicles[i], i);
       if (vs.tests_completed < expected[i]) return false;
       if (vs.phase == exec::Phase::Test || vs.phase == exec::Phase::NullingVelocity) return false;
     }
@@ -278,8 +286,8 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
     m.expected.push_back(m.flight->tests_expected(ss.id));
   }
   m.stats.resize(m.vehicles.size());
-  m.statuses.resize(m.vehicles.size());
-  m.status_versions.assign(m.vehicles.size(), UINT32_MAX);  // odd: never a version read, so the first look reads
+  m.step_statuses.resize(m.vehicles.size());
+  m.done_statuses.resize(m.vehicles.size());
   for (auto& st : m.stats) st.tracking.reserve(4096);  // no allocation while flying
 }
 

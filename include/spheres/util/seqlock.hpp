@@ -3,6 +3,8 @@
 // from a higher-priority task to lower ones (DESIGN.md §3: no lock an interrupt task can block on).
 #pragma once
 
+#include <time.h>
+
 #include <atomic>
 #include <cstdint>
 #include <cstring>
@@ -31,9 +33,16 @@ class SeqLock {
   /// it, the value is the same, so a reader that polls often can skip the copy.
   T load(std::uint32_t& version) const {
     T out;
-    for (;;) {
+    for (unsigned spins = 0;; ++spins) {
       const std::uint32_t s0 = seq_.load(std::memory_order_acquire);
-      if (s0 & 1U) continue;
+      if (s0 & 1U) {
+        // A write in progress. Under SCHED_FIFO a reader of higher priority that preempted the
+        // writer on its core would spin for ever (the writer never runs again there), so after a
+        // few hundred tries it sleeps a microsecond, which lets the writer finish. A write copies a
+        // few hundred bytes: a reader that does not preempt its writer never gets here.
+        if (spins >= 256) backoff();
+        continue;
+      }
       std::memcpy(&out, &data_, sizeof(T));
       std::atomic_thread_fence(std::memory_order_acquire);
       if (seq_.load(std::memory_order_relaxed) == s0) {
@@ -46,6 +55,10 @@ class SeqLock {
   std::uint32_t version() const { return seq_.load(std::memory_order_acquire); }
 
  private:
+  static void backoff() {
+    timespec ts{0, 1000};
+    nanosleep(&ts, nullptr);
+  }
   std::atomic<std::uint32_t> seq_{0};
   T data_{};
 };
