@@ -407,6 +407,11 @@ void Vehicle::run_step(hal::Millis now, const State& est) {
   const sci::ControlInputs in{sys_.id, ctrl_.test, ctrl_.maneuver, ctrl_.test_time, ctrl_.maneuver_time, period,
                               est, ctrl_.shared, *setup_.model, 0, spheres_time()};
   program_.step(in, out);
+  if (profile_) {  // the mixer modules' time of this step leaves the Control part
+    std::int64_t& mixing = module_times_[static_cast<std::size_t>(sci::ModuleKind::Mixer)];
+    profile_->move(ProfilePart::Control, ProfilePart::Mixing, mixing);
+    mixing = 0;
+  }
   if (ctrl_.test > 0 && !ctrl_.test_done) sci::after_step(out, sys_.id, ctrl_.maneuver, ctrl_.shared);
   for (const sci::SciMessage& m : out.outbox) send_sci(m);
   if (out.control_frequency) {
@@ -682,16 +687,12 @@ void Vehicle::set_profile(CpuProfile* profile) {
   program_.set_module_times(profile ? &module_times_ : nullptr);
 }
 
-// The control task's telemetry record, and (profiling) the mixer modules' time of this job: both
-// leave the Control part.
+// The control task's telemetry record; profiling, its time leaves the Control part.
 void Vehicle::timed_telemetry(hal::Millis now, const State& est) {
   if (!profile_) return push_telemetry(now, est);
   const std::int64_t t0 = CpuProfile::now_ns();
   push_telemetry(now, est);
   profile_->move(ProfilePart::Control, ProfilePart::Telemetry, CpuProfile::now_ns() - t0);
-  std::int64_t& mixing = module_times_[static_cast<std::size_t>(sci::ModuleKind::Mixer)];
-  profile_->move(ProfilePart::Control, ProfilePart::Mixing, mixing);
-  mixing = 0;
 }
 
 void Vehicle::flush() {
