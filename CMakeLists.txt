@@ -50,6 +50,10 @@ add_subdirectory(src/estimation/calibration)
 add_subdirectory(src/plant)
 add_subdirectory(src/plant/hil)
 add_subdirectory(src/executive)
+# The project virtualenv (.venv: Debian's python3 with --system-site-packages, plus the pinned
+# packages of apps/python/requirements.txt; cmake/spheres.sh deps makes it): the Python module is
+# built for it and the python:* tests run in it.
+set(SPHERES_PYTHON "${PROJECT_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH "the project virtualenv's python")
 add_subdirectory(apps)
 
 if(SPHERES_BUILD_TESTS)

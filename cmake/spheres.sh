@@ -23,6 +23,7 @@ PACKAGES=(
   libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
   python3 python3-matplotlib
   python3-venv python3-pytest python3-yaml  # the project virtualenv (.venv) and its tests (tests/python)
+  pybind11-dev python3-dev python3-numpy python3-pandas python3-distributed  # the spheres Python module, campaigns on Dask
   iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
   openssl  # apps/sphere_security/sphere_security: the DDS Security set of the HIL (issue 13 item 12)
   stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates, issue 12)
@@ -56,7 +57,7 @@ python_env() {
   local venv="$ROOT/.venv" req="$ROOT/apps/python/requirements.txt"
   if [ ! -x "$venv/bin/python" ]; then
     echo "spheres: creating the project virtualenv .venv"
-    python3 -m venv --system-site-packages "$venv"
+    /usr/bin/python3 -m venv --system-site-packages "$venv"  # Debian's python: its packages, its headers (pybind11)
   fi
   if ! cmp -s "$req" "$venv/.spheres-requirements"; then
     echo "spheres: installing apps/python/requirements.txt into .venv (pinned)"

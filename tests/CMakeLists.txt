@@ -119,14 +119,23 @@ set_tests_properties(apps:plot_telemetry PROPERTIES TIMEOUT 120)
 
 # Python tools, run in the project virtualenv (.venv: Debian's python3-venv with --system-site-packages
 # for pytest and yaml, plus apps/python/requirements.txt; cmake/spheres.sh deps makes it).
-set(SPHERES_PYTHON "${PROJECT_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH "the project virtualenv's python")
 if(NOT EXISTS "${SPHERES_PYTHON}")
   message(WARNING "${SPHERES_PYTHON} is missing: run `bash cmake/spheres.sh deps` (the python:* tests need it)")
 endif()
 add_test(NAME python:run_to_mcap
-         COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+         COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_run_to_mcap.py)
 set_tests_properties(python:run_to_mcap PROPERTIES TIMEOUT 300 LABELS python
   ENVIRONMENT "SPHERE_SIM=$<TARGET_FILE:sphere_sim>;SPHERES_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
+# The spheres Python module and its Dask campaigns (apps/python; not built with the sanitizers).
+if(TARGET spheres_python)
+  foreach(t module campaign gain_sweep)
+    add_test(NAME python:${t}
+             COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)
+    set_tests_properties(python:${t} PROPERTIES TIMEOUT 300 LABELS python
+      ENVIRONMENT "SPHERE_SIM=$<TARGET_FILE:sphere_sim>;SPHERES_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONPATH=${SPHERES_PYTHONPATH};PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+  set_tests_properties(python:campaign python:gain_sweep PROPERTIES RUN_SERIAL TRUE)  # a worker on every core
+endif()
 
 # SIGINT stops a real-time run cleanly (files flushed and closed, exit 1).
 add_test(NAME apps:run_sigint

@@ -218,6 +218,7 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
   m.opt = options;
   m.truth = std::make_unique<TruthHistory>(options.realtime ? TruthHistory::kRealtimeMillis : TruthHistory::kLockstepMillis);
   const config::Node root = config::Node::load_file(options.table);
+  config::apply_overrides(root, options.overrides);
   m.flight = std::make_unique<exec::FlightSoftware>(root);
   m.scenario = plant::parse_plant_scenario(root);
   const sci::Plan& plan = m.flight->plan();

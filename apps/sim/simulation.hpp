@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spheres/config/overrides.hpp"
 #include "spheres/estimation/pads_config.hpp"
 #include "spheres/executive/cpu_profile.hpp"
 #include "spheres/executive/realtime_scheduler.hpp"
@@ -39,6 +40,8 @@ namespace spheres::sim {
 
 struct SimOptions {
   std::string table;                       ///< maneuver table path
+  /// Values set at key paths of the table before it is read (config/overrides.hpp: --set).
+  std::vector<config::Override> overrides;
   std::optional<std::uint64_t> seed;       ///< overrides simulation.seed
   bool realtime = false;                   ///< real-time scheduler instead of lockstep
   std::string out_dir;                     ///< telemetry CSVs and summary.json; empty: none

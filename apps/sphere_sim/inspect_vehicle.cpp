@@ -7,9 +7,9 @@
 #include <vector>
 
 #include <fmt/core.h>
-#include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "vehicle_report.hpp"
 
 #include "spheres/config/paths.hpp"
 #include "spheres/gnc/thruster_mixing.hpp"
@@ -18,20 +18,7 @@
 namespace spheres::app {
 namespace {
 
-double clean(double x) { return std::fabs(x) < 1e-12 ? 0.0 : x; }  // no "-0" or 1e-17 noise
-
-template <typename M>
-nlohmann::json to_json(const M& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(clean(m(r, c)));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-nlohmann::json vec_json(const Vec3& v) { return {clean(v.x()), clean(v.y()), clean(v.z())}; }
+using sim::clean_zero;
 
 std::string ids(const std::vector<int>& v) {
   std::string s;
@@ -46,7 +33,7 @@ void print_matrix(const M& m, const std::vector<std::string>& col_names, const s
   fmt::print("\n");
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     fmt::print("{:>8}", row_names[static_cast<std::size_t>(r)]);
-    for (Eigen::Index c = 0; c < m.cols(); ++c) fmt::print("{:9.4f}", clean(m(r, c)));
+    for (Eigen::Index c = 0; c < m.cols(); ++c) fmt::print("{:9.4f}", clean_zero(m(r, c)));
     fmt::print("\n");
   }
 }
@@ -66,28 +53,7 @@ int inspect_vehicle(const InspectVehicleOptions& o) {
   for (const auto& p : v.pairs) pair_names.push_back("f" + std::to_string(p.positive) + "," + std::to_string(p.negative));
 
   if (o.json) {
-    nlohmann::json j;
-    j["vehicle"] = v.name;
-    j["source"] = v.source;
-    j["geometry"] = v.geometry;
-    j["thrust_n"] = thrust;
-    j["moment_arm_m"] = pm.moment_arm;
-    j["center_of_mass_m"] = vec_json(com);
-    nlohmann::json table = nlohmann::json::array();
-    for (const Thruster& t : v.thrusters)
-      table.push_back({{"id", t.id}, {"position_m", vec_json(t.position)}, {"direction", vec_json(t.direction)}});
-    j["thrusters"] = table;
-    nlohmann::json pairs = nlohmann::json::array();
-    for (const auto& p : v.pairs) pairs.push_back({p.positive, p.negative});
-    j["pairs"] = pairs;
-    j["pair_effectiveness"] = to_json(pm.pair_effectiveness);
-    j["mixing_matrix"] = to_json(pm.mixing);
-    j["effectiveness"] = to_json(eff);
-    j["max_force_n"] = vec_json(auth.max_force);
-    j["max_torque_nm"] = vec_json(auth.max_torque);
-    j["torque_thrusters"] = {auth.torque_thrusters[0], auth.torque_thrusters[2], auth.torque_thrusters[4]};
-    j["force_thrusters"] = {auth.force_thrusters[0], auth.force_thrusters[2], auth.force_thrusters[4]};
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}\n", sim::vehicle_report(o.vehicle, o.thrust, o.center_of_mass).dump(2));
     return 0;
   }
 
@@ -104,8 +70,8 @@ int inspect_vehicle(const InspectVehicleOptions& o) {
       if (p.positive == t.id || p.negative == t.id)
         pair = std::string(p.positive == t.id ? "+" : "-") + "(" + std::to_string(p.positive) + "," + std::to_string(p.negative) + ")";
     fmt::print("{:>3}  {:8.4f}{:8.4f}{:8.4f}  {:4.0f}{:4.0f}{:4.0f}  {:7.3f}{:7.3f}{:7.3f}  {}\n", t.id,
-               t.position.x(), t.position.y(), t.position.z(), clean(t.direction.x()), clean(t.direction.y()),
-               clean(t.direction.z()), clean(td.x()), clean(td.y()), clean(td.z()), pair);
+               t.position.x(), t.position.y(), t.position.z(), clean_zero(t.direction.x()), clean_zero(t.direction.y()),
+               clean_zero(t.direction.z()), clean_zero(td.x()), clean_zero(td.y()), clean_zero(td.z()), pair);
   }
   fmt::print("\nPair effectiveness M^-1: pair forces -> [f; m/r] (Eq. {})\n", v.geometry == "prototype" ? "2.12-2.13" : "2.22-2.23");
   print_matrix(pm.pair_effectiveness, pair_names, wrench_names);

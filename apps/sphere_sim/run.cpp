@@ -1,4 +1,4 @@
-// `sphere_sim run FILE [--out DIR] [--force] [--seed N] [--realtime] [--record DIR] [--quiet]`:
+// `sphere_sim run FILE [--set KEY.PATH=VALUE]... [--out DIR] [--force] [--seed N] [--realtime] [--record DIR] [--quiet]`:
 // flies a maneuver table with the plant in lockstep (default) or real time; writes telemetry CSVs
 // and summary.json to DIR; with --record, raw session logs (src/core/RAWLOG.md) per sphere.
 // DIR must be empty or new unless --force (then an earlier run's files in it are removed first);
@@ -19,6 +19,7 @@
 #include <fmt/core.h>
 
 #include "command.hpp"
+#include "set_option.hpp"
 #include "simulation.hpp"
 
 namespace spheres::app {
@@ -96,6 +97,8 @@ void add_run_command(CLI::App& app, Action& action) {
   auto quiet = std::make_shared<bool>(false);
   auto force = std::make_shared<bool>(false);
   cmd->add_option("file", opt->table, "maneuver table (config/tests/*.yaml)")->required()->check(CLI::ExistingFile);
+  auto overrides = std::make_shared<std::vector<config::Override>>();
+  add_set_option(*cmd, overrides);
   cmd->add_option("--out", opt->out_dir,
                   "folder for telemetry CSVs and summary.json, new or empty (default: out/<table name>, reused)");
   cmd->add_flag("--force", *force, "write into a non-empty --out (and --record): an earlier run's files there are removed first");
@@ -107,8 +110,9 @@ void add_run_command(CLI::App& app, Action& action) {
   auto rate = std::make_shared<double>(0.0);
   auto* rate_opt = cmd->add_option("--telemetry-rate", *rate, "telemetry rows per second at most (default: one per control job)")
                        ->check(CLI::Range(0.001, 1000.0));
-  cmd->callback([&action, opt, seed, quiet, seed_opt, force, rate, rate_opt] {
-    action = [opt, seed, quiet, seed_opt, force, rate, rate_opt]() -> int {
+  cmd->callback([&action, opt, seed, quiet, seed_opt, force, rate, rate_opt, overrides] {
+    action = [opt, seed, quiet, seed_opt, force, rate, rate_opt, overrides]() -> int {
+      opt->overrides = *overrides;
       if (*seed_opt) opt->seed = static_cast<std::uint64_t>(*seed);
       if (*rate_opt) opt->telemetry_rate_hz = *rate;
       opt->out_reuse = *force ? util::RunDirectory::Reuse::ReplaceOurs : util::RunDirectory::Reuse::RefuseNonEmpty;

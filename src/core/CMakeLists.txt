@@ -8,7 +8,8 @@ add_library(spheres_core
   testbed_config.cpp
   rawlog.cpp
   output_file.cpp
-  run_directory.cpp)
+  run_directory.cpp
+  overrides.cpp)
 add_library(spheres::core ALIAS spheres_core)
 target_include_directories(spheres_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

@@ -36,16 +36,25 @@ CsvSink::~CsvSink() {
   if (file_) std::fclose(file_);  // unchecked only here: a caller that cares has called close()
 }
 
-std::string CsvSink::header() {
-  std::string h = "time,command_ms,sphere,test,maneuver,phase,test_time,maneuver_time,flags";
+std::vector<TelemetryColumn> telemetry_columns() {
+  using K = ColumnKind;
+  std::vector<TelemetryColumn> c{{"time", K::Real},        {"command_ms", K::Integer}, {"sphere", K::Integer},
+                                 {"test", K::Integer},     {"maneuver", K::Integer},   {"phase", K::Text},
+                                 {"test_time", K::Real},   {"maneuver_time", K::Real}, {"flags", K::Integer}};
   for (const char* prefix : {"est_", "tgt_", "err_"})
-    for (const char* n : kStateNames) h += std::string(",") + prefix + n;
-  for (const char* n : {"fx", "fy", "fz", "tx", "ty", "tz"}) h += std::string(",u_") + n;
-  for (int i = 1; i <= 12; ++i) h += ",on" + std::to_string(i);
-  for (const char* t : {"propulsion", "pads", "control", "background"}) h += std::string(",overruns_") + t;
-  for (const char* t : {"propulsion", "pads", "control", "background"}) h += std::string(",skipped_") + t;
-  h += ",reacquisitions";
-  for (const char* n : kStateNames) h += std::string(",true_") + n;
+    for (const char* n : kStateNames) c.push_back({std::string(prefix) + n, K::Real});
+  for (const char* n : {"fx", "fy", "fz", "tx", "ty", "tz"}) c.push_back({std::string("u_") + n, K::Real});
+  for (int i = 1; i <= 12; ++i) c.push_back({"on" + std::to_string(i), K::Integer});
+  for (const char* t : {"propulsion", "pads", "control", "background"}) c.push_back({std::string("overruns_") + t, K::Integer});
+  for (const char* t : {"propulsion", "pads", "control", "background"}) c.push_back({std::string("skipped_") + t, K::Integer});
+  c.push_back({"reacquisitions", K::Integer});
+  for (const char* n : kStateNames) c.push_back({std::string("true_") + n, K::Real});
+  return c;
+}
+
+std::string CsvSink::header() {
+  std::string h;
+  for (const TelemetryColumn& c : telemetry_columns()) h += (h.empty() ? "" : ",") + c.name;
   return h;
 }
 

@@ -104,6 +104,16 @@ class MemorySink final : public TelemetrySink {
   std::vector<TelemetryRecord> records;
 };
 
+/// What a telemetry CSV column holds, for readers that type the columns (the Python module):
+/// Real numbers may be empty (the truth columns of a record without truth), Integer ones never.
+enum class ColumnKind { Real, Integer, Text };
+struct TelemetryColumn {
+  std::string name;
+  ColumnKind kind;
+};
+/// Every column of CsvSink's files, in order; CsvSink::header() is their names joined by commas.
+std::vector<TelemetryColumn> telemetry_columns();
+
 /// One CSV file per begin-test: <dir>/sphere<S>_test<T>_<n>.csv (n counts repeats of a test),
 /// header of named columns, flushed on flush() and closed on close() or destruction. Each file is
 /// new (util::create_new_file: an existing name or a symlink is refused), and a write, flush or
