@@ -24,12 +24,12 @@
 #include "spheres/sci/plugin.hpp"
 #include "spheres/sci/registry.hpp"
 #include "spheres/util/output_file.hpp"
+#include "spheres/math/constants.hpp"
 
 namespace spheres::sim {
 namespace {
 
 constexpr double kDefaultDurationLimit = 600.0;  // [s] when simulation.duration_limit is absent
-constexpr double kPi = 3.14159265358979323846;
 
 std::string fmt_s(double seconds) {
   char buf[32];

@@ -26,13 +26,13 @@
 #include "spheres/plant/plant.hpp"
 #include "spheres/util/run_directory.hpp"
 #include "telemetry_wire.hpp"
+#include "spheres/math/constants.hpp"
 
 namespace spheres::hilnode {
 namespace {
 
 using hal::Millis;
 constexpr Millis kNever = std::numeric_limits<Millis>::max();
-constexpr double kPi = 3.14159265358979323846;
 
 [[noreturn]] void protocol_error(const std::string& what) { throw std::runtime_error("lockstep: " + what); }
 

@@ -30,11 +30,11 @@
 #include "spheres/gnc/pulse_modulation.hpp"
 #include "spheres/gnc/thruster_mixing.hpp"
 #include "spheres/plant/plant.hpp"
+#include "spheres/math/constants.hpp"
 
 namespace spheres::app {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 using Clock = std::chrono::steady_clock;
 
 struct BenchPadsOptions {

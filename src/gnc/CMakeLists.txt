@@ -7,6 +7,7 @@ pkg_check_modules(MUPARSER REQUIRED IMPORTED_TARGET muparser)
 add_library(spheres_gnc
   thruster_mixing.cpp
   pulse_modulation.cpp
+  thruster_output.cpp
   sci_registry.cpp
   sci_modules_motion.cpp
   sci_modules_flow.cpp

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "spheres/sci/registry.hpp"
+#include "spheres/math/constants.hpp"
 
 namespace spheres::sci::builtin {
 
@@ -9,6 +10,5 @@ void register_motion_modules(Registry& r);  // sci_modules_motion.cpp: commands,
 void register_flow_modules(Registry& r);    // sci_modules_flow.cpp: terminators, flow control, multi-type, telemetry
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
-constexpr double kPi = 3.1415926535897932384626433832795;
 
 }  // namespace spheres::sci::builtin

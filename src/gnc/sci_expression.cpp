@@ -7,10 +7,10 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include "spheres/math/constants.hpp"
 
 namespace spheres::sci::detail {
 namespace {
-constexpr double kPi = 3.1415926535897932384626433832795;
 const char* const kReserved[] = {"pi", "_pi", "_e", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh",
                                  "tanh", "asinh", "acosh", "atanh", "log2", "log10", "log", "ln", "exp", "sqrt",
                                  "sign", "rint", "abs", "min", "max", "sum", "avg"};

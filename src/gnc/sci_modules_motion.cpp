@@ -7,6 +7,7 @@
 #include "sci_builtins.hpp"
 #include "spheres/gnc/pulse_modulation.hpp"
 #include "spheres/gnc/thruster_mixing.hpp"
+#include "spheres/gnc/thruster_output.hpp"
 #include "spheres/math/quaternion.hpp"
 #include "spheres/sci/module.hpp"
 
@@ -230,31 +231,17 @@ class ControlAttitudeNLPD final : public ControllerModule {
 /// solenoid delay in this one (Eq. 2.3).
 class MixSimple final : public MixerModule {
  public:
-  explicit MixSimple(const ParamValues& p) : min_pulse_ms_(p.integer("min_pulse_ms")) {}
-  void reset() override { held_open_.fill(false); }
+  explicit MixSimple(const ParamValues& p) : output_(p.integer("min_pulse_ms")) {}
+  void reset() override { output_.reset(); }
   void step(MixerContext& c) override {
     const VehicleModel& v = c.vehicle();
-    const gnc::PairMixing mixing = gnc::pair_mixing(v);
-    Vec6 wrench;
-    wrench.head<3>() = theta(normalized(c.estimate().attitude)) * c.control().head<3>();
-    wrench.tail<3>() = c.control().tail<3>();
-    const ThrusterVector force = gnc::split_pairs(v, gnc::pair_forces(mixing, wrench));
-    gnc::PulseModulation pm;
-    pm.period = c.control_period();
-    pm.delay = v.solenoid_delay;
-    pm.min_pulse_ms = min_pulse_ms_;
-    const int full = gnc::period_ms(pm);
-    std::array<int, kThrusterCount> on{};
-    for (std::size_t j = 0; j < on.size(); ++j) {
-      on[j] = gnc::on_time_ms(force[static_cast<Eigen::Index>(j)], v.thrust, pm, held_open_[j]);
-      held_open_[j] = on[j] >= full;
-    }
-    c.set_on_times(on);
+    const Vec6 wrench = gnc::body_wrench(c.estimate().attitude, c.control());
+    const ThrusterVector force = gnc::split_pairs(v, gnc::pair_forces(gnc::pair_mixing(v), wrench));
+    c.set_on_times(output_.on_times(force, v, c.control_period()));
   }
 
  private:
-  int min_pulse_ms_;
-  std::array<bool, kThrusterCount> held_open_{};
+  gnc::ThrusterOutput output_;
 };
 
 // --- plan checks (plan_checks.hpp): what each module's parameters must satisfy in this room ----

@@ -4,6 +4,7 @@
 #include "spheres/plant/hardware_model.hpp"
 
 #include <string>
+#include "spheres/math/constants.hpp"
 
 namespace spheres::plant {
 
@@ -11,7 +12,6 @@ using config::Node;
 using config::Range;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 }  // namespace
 
 HardwareModel parse_hardware_model(const Node& root, const VehicleModel& nominal) {

@@ -9,7 +9,15 @@ trap 'rm -rf "$tmp"' EXIT
 out="$tmp/run"
 "$sim" run "$src/tests/data/exec_rt.yaml" --realtime --quiet --out "$out" > "$tmp/stdout.txt" 2>&1 &
 pid=$!
-sleep 3
+# Wait for what the checks below need, a test under way with rows written (a dozen lines of its
+# CSV), rather than a fixed time; give up after 60 s or when the run ends on its own.
+csv="$out/sphere1_test1_1.csv"
+for _ in $(seq 1200); do
+  kill -0 "$pid" 2>/dev/null || { echo "the run ended before it was interrupted"; cat "$tmp/stdout.txt"; exit 1; }
+  [ -f "$csv" ] && [ "$(wc -l < "$csv")" -ge 12 ] && break
+  sleep 0.05
+done
+[ -f "$csv" ] && [ "$(wc -l < "$csv")" -ge 12 ] || { kill -KILL "$pid"; echo "no telemetry rows within 60 s"; exit 1; }
 kill -INT "$pid"
 set +e
 wait "$pid"
@@ -23,7 +31,6 @@ r = json.load(open(sys.argv[1]))["run"]
 assert r["interrupted"] is True and r["interrupt_reason"] == "SIGINT" and r["exit_code"] == 130, r
 PY
 grep -q "interrupted by SIGINT" "$tmp/stdout.txt" || { echo "no interruption message"; exit 1; }
-csv="$out/sphere1_test1_1.csv"
 test -s "$csv" || { echo "no telemetry"; exit 1; }
 [ "$(tail -c 1 "$csv" | od -An -tx1 | tr -d ' ')" = "0a" ] || { echo "last line not terminated"; exit 1; }
 fields=$(head -1 "$csv" | awk -F, '{print NF}')

@@ -4,12 +4,12 @@
 
 #include "../support/random.hpp"
 #include "spheres/math/quaternion.hpp"
+#include "spheres/math/constants.hpp"
 
 using namespace spheres;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Eq. 3.5 / A.12, typed in element by element.
 Mat3 theta_expanded(const Quaternion& q) {

@@ -8,12 +8,12 @@
 
 #include "scenario_support.hpp"
 #include "spheres/plant/plant.hpp"
+#include "spheres/math/constants.hpp"
 
 using namespace spheres;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 Vec3 truth_position(const exec::TelemetryRecord& r) { return {r.truth[0], r.truth[1], r.truth[2]}; }
 Quaternion truth_attitude(const exec::TelemetryRecord& r) { return {r.truth[6], r.truth[7], r.truth[8], r.truth[9]}; }

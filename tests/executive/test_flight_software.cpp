@@ -1,6 +1,7 @@
 // The flight side of a table, assembled without the plant (flight_software.hpp): what sphere_sim
 // and sphere_exec both build their vehicles from.
 #include <catch2/catch.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "../support/temp_file.hpp"
 #include "scenario_support.hpp"
@@ -35,10 +36,13 @@ TEST_CASE("the flight side of example 3: setups from the table's init, never fro
 }
 
 TEST_CASE("the flight side honours init, the PADS section and a per-sphere vehicle", "[executive][flight]") {
-  std::string text = test::read_text(test::data_table("exec_hold.yaml"));
-  text.replace(text.find("simulation:"), 11, "pads: {global_rate: 4}\nsimulation:");
-  text.replace(text.find("    pads_master: true\n"), 22, "    vehicle: prototype\n");
-  const test::TempFile table("flight_side.yaml", text);
+  YAML::Node doc = YAML::LoadFile(test::data_table("exec_hold.yaml"));
+  doc["pads"]["global_rate"] = 4;
+  REQUIRE(doc["spheres"][0].remove("pads_master"));  // the only sphere: the master by default
+  doc["spheres"][0]["vehicle"] = "prototype";
+  YAML::Emitter e;
+  e << doc;
+  const test::TempFile table("flight_side.yaml", e.c_str());
   const exec::FlightSoftware fs(config::Node::load_file(table.path()));
   const exec::VehicleSetup s = fs.setup(1);
   REQUIRE(s.pads_master);                          // the only sphere flashes (4.3.10 rule 3)

@@ -8,12 +8,12 @@
 
 #include "scenario_support.hpp"
 #include "spheres/plant/plant.hpp"
+#include "spheres/math/constants.hpp"
 
 using namespace spheres;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 double attitude_error_deg(const exec::TelemetryRecord& r) {
   const Quaternion e(r.estimate[6], r.estimate[7], r.estimate[8], r.estimate[9]);

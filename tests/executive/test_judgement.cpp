@@ -7,25 +7,23 @@
 #include <catch2/catch.hpp>
 
 #include "../support/config_error.hpp"
-#include "../support/temp_file.hpp"
 #include "scenario_support.hpp"
 
 using namespace spheres;
 
 namespace {
 
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const auto at = text.find(from);
-  REQUIRE(at != std::string::npos);
-  return text.replace(at, from.size(), to);
+// exec_hold.yaml with values set at key paths (sphere_sim run --set), as a user would vary it.
+sim::SimOptions hold_with(std::initializer_list<const char*> sets) {
+  sim::SimOptions o = test::lockstep_options(test::data_table("exec_hold.yaml"));
+  for (const char* s : sets) o.overrides.push_back(config::parse_override(s));
+  return o;
 }
 
 bool has_failure(const sim::SimSummary& s, const std::string& words) {
   return std::any_of(s.failures.begin(), s.failures.end(),
                      [&](const std::string& f) { return f.find(words) != std::string::npos; });
 }
-
-const std::string kHold = test::read_text(test::data_table("exec_hold.yaml"));
 
 }  // namespace
 
@@ -41,10 +39,7 @@ TEST_CASE("a run that flies well exits 0 with no failures", "[executive][judgeme
 
 TEST_CASE("an estimate that stays 0.3 m off the truth is judged diverged and the run fails", "[executive][judgement]") {
   // No IR flashes: PADS can never correct the initial estimate, 0.3 m off the true position.
-  const test::TempFile table("lost.yaml",
-                             replaced(replaced(kHold, "init: {position: [1.0, 1.0, 1.0]", "init: {position: [1.28, 1.02, 1.0]"),
-                                      "simulation:", "pads: {global_rate: 0}\nsimulation:"));
-  sim::Simulation s(test::lockstep_options(table.path()));
+  sim::Simulation s(hold_with({"spheres[0].init.position=[1.28, 1.02, 1.0]", "pads={global_rate: 0}"}));
   const sim::SimSummary sum = s.run();
   INFO(sim::to_json(sum).dump(1));
   REQUIRE(sum.spheres[0].tests_completed == 1);  // the flight software thinks all went well
@@ -67,9 +62,7 @@ TEST_CASE("a sphere whose true centre reaches a wall is judged to have left the 
 }
 
 TEST_CASE("simulation.target_tolerance sets how close to its target a sphere must end", "[executive][judgement]") {
-  const test::TempFile strict(
-      "strict.yaml", replaced(kHold, "duration_limit: 60,", "duration_limit: 60, target_tolerance: 0.0001,"));
-  sim::Simulation s(test::lockstep_options(strict.path()));
+  sim::Simulation s(hold_with({"simulation.target_tolerance=0.0001"}));
   const sim::SimSummary sum = s.run();
   INFO(sim::to_json(sum).dump(1));
   REQUIRE(sum.completed);
@@ -78,7 +71,6 @@ TEST_CASE("simulation.target_tolerance sets how close to its target a sphere mus
   REQUIRE(has_failure(sum, "sphere 1: ended"));
   REQUIRE(has_failure(sum, "(tolerance 0.000 m)"));
 
-  const test::TempFile bad("bad.yaml", replaced(kHold, "duration_limit: 60,", "duration_limit: 60, target_tolerance: -1,"));
-  const auto e = test::expect_config_error([&] { sim::Simulation x(test::lockstep_options(bad.path())); });
+  const auto e = test::expect_config_error([&] { sim::Simulation x(hold_with({"simulation.target_tolerance=-1"})); });
   REQUIRE(std::string(e.what()).find("simulation.target_tolerance") != std::string::npos);
 }

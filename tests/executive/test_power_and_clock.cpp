@@ -100,12 +100,10 @@ TEST_CASE("spheresTime is set to the announced tstampNextIR when the IR flash ar
 }
 
 TEST_CASE("the PADS master flashes at pads.global_rate (default 1 Hz, here 4 Hz)", "[executive][pads]") {
-  const std::string base = test::read_text(test::data_table("exec_hold.yaml"));
   for (double rate : {1.0, 4.0}) {
-    std::string text = base;
-    if (rate != 1.0) text.insert(text.find("ground:"), "pads: {global_rate: 4.0}\n");
-    test::TempFile f("exec_rate.yaml", text);
-    sim::Simulation s(test::lockstep_options(f.path()));
+    sim::SimOptions o = test::lockstep_options(test::data_table("exec_hold.yaml"));
+    if (rate != 1.0) o.overrides.push_back(config::parse_override("pads={global_rate: 4.0}"));
+    sim::Simulation s(o);
     s.advance(3000);
     const auto before = s.plant().counters().flashes;
     s.advance(5000);

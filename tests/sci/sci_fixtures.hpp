@@ -17,10 +17,10 @@
 #include "spheres/math/quaternion.hpp"
 #include "spheres/model/vehicle.hpp"
 #include "spheres/sci/sci.hpp"
+#include "spheres/math/constants.hpp"
 
 namespace spheres::test {
 
-constexpr double kPi = 3.14159265358979323846;
 
 inline const VehicleModel& flight() {
   static const VehicleModel v = load_vehicle(std::string(SPHERES_SOURCE_CONFIG_DIR) + "/vehicles/flight.yaml");

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "spheres/math/constants.hpp"
 #include "spheres/math/types.hpp"
 
 namespace spheres {
@@ -51,7 +52,7 @@ struct InertialSensor {
 
 struct ImuMounting {
   double max_sample_rate = 100.0;                 ///< [Hz] (DESIGN.md §1: IMU up to 100 Hz)
-  double gyro_range = 50.0 * 3.14159265358979323846 / 180.0;  ///< [rad/s] saturation, ±50°/s
+  double gyro_range = 50.0 * kRadPerDeg;  ///< [rad/s] saturation, ±50°/s
   std::array<InertialSensor, 3> accelerometers;   ///< off-centre, parallel to the body axes
   std::array<InertialSensor, 3> gyros;            ///< aligned with the body axes
 };

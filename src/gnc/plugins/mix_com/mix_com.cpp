@@ -15,8 +15,8 @@
 
 #include <Eigen/LU>
 
-#include "spheres/gnc/pulse_modulation.hpp"
 #include "spheres/gnc/thruster_mixing.hpp"
+#include "spheres/gnc/thruster_output.hpp"
 #include "spheres/sci/plugin.hpp"
 
 namespace {
@@ -26,8 +26,8 @@ using namespace spheres::sci;
 
 class MixCom final : public MixerModule {
  public:
-  explicit MixCom(const ParamValues& p) : min_pulse_ms_(p.integer("min_pulse_ms")), offset_(p.vec3("com_offset")) {}
-  void reset() override { held_open_.fill(false); }
+  explicit MixCom(const ParamValues& p) : output_(p.integer("min_pulse_ms")), offset_(p.vec3("com_offset")) {}
+  void reset() override { output_.reset(); }
 
   void step(MixerContext& c) override {
     const VehicleModel& v = c.vehicle();
@@ -36,34 +36,17 @@ class MixCom final : public MixerModule {
     const Effectiveness e = gnc::effectiveness(v, 1.0, com);
     Mat6 pairs;
     for (int i = 0; i < kPairCount; ++i) pairs.col(i) = e.col(v.pairs[static_cast<std::size_t>(i)].positive - 1);
-
-    Vec6 wrench;  // body frame: force rotated by Θ(q) (Eq. 3.3), torque as commanded
-    wrench.head<3>() = theta(normalized(c.estimate().attitude)) * c.control().head<3>();
-    wrench.tail<3>() = c.control().tail<3>();
-    Vec6 x = pairs.partialPivLu().solve(wrench);
-
-    gnc::PulseModulation pm;
-    pm.period = c.control_period();
-    pm.delay = v.solenoid_delay;
-    pm.min_pulse_ms = min_pulse_ms_;
-    const double f_max = v.thrust * (pm.period - pm.delay) / pm.period;  // Eq. 2.4 saturation
+    Vec6 x = pairs.partialPivLu().solve(gnc::body_wrench(c.estimate().attitude, c.control()));
+    const double f_max = gnc::ThrusterOutput::saturation_force(v, c.control_period());
     const double peak = x.cwiseAbs().maxCoeff();
     if (peak > f_max) x *= f_max / peak;  // keep the wrench's direction
-
-    const ThrusterVector f = gnc::split_pairs(v, x);
-    const int full = gnc::period_ms(pm);
-    std::array<int, kThrusterCount> on{};
-    for (std::size_t j = 0; j < on.size(); ++j) {
-      on[j] = gnc::on_time_ms(f[static_cast<Eigen::Index>(j)], v.thrust, pm, held_open_[j]);
-      held_open_[j] = on[j] >= full;
-    }
-    c.set_on_times(on);
+    // The library's output stage: pulse modulation, saturation, hold-open (thruster_output.hpp).
+    c.set_on_times(output_.on_times(gnc::split_pairs(v, x), v, c.control_period()));
   }
 
  private:
-  int min_pulse_ms_;
+  gnc::ThrusterOutput output_;
   Vec3 offset_;
-  std::array<bool, kThrusterCount> held_open_{};
 };
 
 void register_modules(Registry& registry) {
