@@ -117,6 +117,7 @@ void fill_summary(hil::wire::Summary& s, exec::Vehicle& vehicle, int expected) {
   s.global_updates(r.global_updates);
   s.global_rejected(r.global_rejected);
   s.imu_dropped(r.imu_dropped);
+  s.tof_dropped(r.tof_dropped);
   s.reacquisitions(r.reacquisitions);
   s.gyro_saturated_samples(r.gyro_saturated_samples);
   s.fault_residual_peak(r.fault_residual_peak);

@@ -12,7 +12,6 @@ namespace spheres::exec {
 namespace {
 
 constexpr std::int64_t kNextIrLeadMs = 20;  // tstampNextIR goes out this long before the flash
-constexpr double kAliveTimeout = 3.0;       // [s] a sphere not heard for this long is not alive
 
 FaultDetectorConfig fault_config(const Testbed& tb) {
   FaultDetectorConfig c;
@@ -56,7 +55,6 @@ Vehicle::Vehicle(const VehicleSetup& setup, hal::Hardware& hardware, ManeuverPro
   control_frequency_.store(setup.control_frequency);
   ctrl_.shared.participants = setup.participants;
   published_state_.store(setup.initial_estimate);
-  for (auto& a : sys_.last_heard) a.store(-1e9);
   const Effectiveness e = gnc::effectiveness(*setup.model, setup.model->thrust, setup.model->center_of_mass);
   for (int j = 0; j < hal::kThrusters; ++j) thruster_torque_[static_cast<std::size_t>(j)] = e.col(j).tail<3>();
   hw_.set_listener(this);
@@ -87,7 +85,7 @@ void Vehicle::on_tof(const hal::TofFrame& f) {
   hal::TofFrame& c = tof_scratch_;
   c = f;
   if (!sensor_clock_.other(f.flash_t_us, hw_.now_us(), 1000000, c.flash_t_us)) return;
-  tof_ring_.push(c);
+  if (!tof_ring_.push(c)) tof_dropped_.fetch_add(1, std::memory_order_relaxed);
   if (pads_wakeup_) pads_wakeup_->post();
 }
 
@@ -600,7 +598,7 @@ void Vehicle::send_sci(const sci::SciMessage& s) {
   send(hal::Channel::STS, s.to_mask, m);
 }
 
-void Vehicle::radio_in(hal::Millis now) {
+void Vehicle::radio_in() {
   hal::RadioPacket p;
   while (rx_ring_.pop(p)) {
     ++comm_.received;
@@ -609,7 +607,6 @@ void Vehicle::radio_in(hal::Millis now) {
       ++comm_.malformed;
       continue;
     }
-    if (p.from <= 3) sys_.last_heard[p.from].store(static_cast<double>(now) * 1e-3);
     ControlEvent e;
     e.from = p.from;
     switch (m->type) {
@@ -650,7 +647,7 @@ void Vehicle::radio_in(hal::Millis now) {
 }
 
 void Vehicle::background_task(hal::Millis now) {
-  radio_in(now);
+  radio_in();
   // The PADS master schedules the global updates (3.2.2) and announces each flash's test-bed
   // time beforehand (tstampNextIR, B.2.3).
   if (sys_.pads_master && sys_.powered.load() && setup_.global_period > 0.0) {
@@ -722,6 +719,7 @@ VehicleReport Vehicle::report() const {
   r.global_updates = global_updates_.load();
   r.global_rejected = global_rejected_.load();
   r.imu_dropped = imu_dropped_.load();
+  r.tof_dropped = tof_dropped_.load();
   r.telemetry_dropped = telemetry_dropped_.load();
   r.reacquisitions = reacquisitions_.load();
   r.gyro_saturated_samples = gyro_saturated_samples_.load();

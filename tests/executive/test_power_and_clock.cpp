@@ -154,3 +154,38 @@ TEST_CASE("the control frequency can be changed at run time, within 1-25 Hz", "[
   v.control_task(373);
   REQUIRE(v.control_period_ms() == 40);
 }
+
+TEST_CASE("sensor data PADS has not taken yet is counted when its ring overflows, IMU and ToF alike", "[executive][rings]") {
+  BareVehicle bare;
+  ClockOnlyHardware& hw = bare.hw;
+  IdleProgram program;
+  exec::Vehicle v(bare.setup(1), hw, program);
+  hw.t = 1000000;
+  // Off, nothing is queued (and nothing is lost).
+  for (int i = 0; i < 100; ++i) v.on_imu(hal::ImuSample{hw.t});
+  REQUIRE(v.report().imu_dropped == 0);
+  exec::Message m;
+  m.type = exec::MsgType::PowerOn;
+  hal::RadioPacket p;
+  p.channel = hal::Channel::STL;
+  p.from = 0;
+  p.to_mask = hal::sphere_mask(1);
+  exec::encode(m, p);
+  v.on_radio(p);
+  v.background_task(1000);
+  REQUIRE(v.powered());
+  // PADS never runs here: the rings fill, then every further item is one more drop.
+  const int imu = 100, tof = 10;
+  for (int i = 0; i < imu; ++i) {
+    hw.t += 1000;
+    v.on_imu(hal::ImuSample{hw.t});
+  }
+  for (int i = 0; i < tof; ++i) {
+    hal::TofFrame f;
+    f.flash_t_us = hw.t - 1000;  // a flash just before now: a frame the sensor clock places
+    v.on_tof(f);
+  }
+  const exec::VehicleReport r = v.report();
+  CHECK(r.imu_dropped == static_cast<std::uint64_t>(imu - 64));  // the IMU ring holds 64 samples
+  CHECK(r.tof_dropped == static_cast<std::uint64_t>(tof - 4));   // the ToF ring 4 frames
+}

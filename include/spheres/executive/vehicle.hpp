@@ -79,7 +79,6 @@ struct SysData {
   std::atomic<bool> powered{false};
   std::atomic<std::int64_t> spheres_time_offset_ms{0};  ///< spheresTime = onboard + offset
   std::atomic<std::int64_t> tstamp_next_ir_ms{-1};      ///< tstampNextIR, from the master
-  std::array<std::atomic<double>, 4> last_heard{};      ///< fAlive: onboard time last heard [s]
 };
 
 /// comm: radio counters (background task).
@@ -110,7 +109,8 @@ struct VehicleReport {
   bool velocity_nulled = false;     ///< the post-test nulling terminated (velocity held) or timed out
   std::uint64_t telemetry_dropped = 0;
   std::uint64_t global_updates = 0, global_rejected = 0;
-  std::uint64_t imu_dropped = 0;
+  std::uint64_t imu_dropped = 0;  ///< IMU samples lost to a full hardware → PADS ring
+  std::uint64_t tof_dropped = 0;  ///< ToF frames lost the same way
   std::uint64_t reacquisitions = 0;  ///< PADS restarts from its memoryless fix (lost lock)
   std::uint64_t gyro_saturated_samples = 0;  ///< IMU samples with a gyro at its range
   /// The thruster fault the detector confirmed (thruster_fault_detector.hpp); thruster 0: none.
@@ -240,7 +240,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void publish_status(const State& est);
   Phase phase() const;  ///< control task: the housekeeping phase now
   void send_sci(const sci::SciMessage& m);
-  void radio_in(hal::Millis now);
+  void radio_in();
   /// The volume rule's test (4.2.4 rule 2) on an estimate: true when the shell would touch a wall.
   bool outside_volume(const State& est) const;
   /// The propulsion task's enable condition with `left_volume` for the latch.
@@ -268,7 +268,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   std::array<double, kStateSize> last_test_target_{};
   util::SeqLock<VehicleStatus> status_;
   std::atomic<std::uint64_t> global_updates_{0}, global_rejected_{0};
-  std::atomic<std::uint64_t> imu_dropped_{0};
+  std::atomic<std::uint64_t> imu_dropped_{0}, tof_dropped_{0};
   std::atomic<std::uint64_t> telemetry_dropped_{0};
   std::atomic<std::uint32_t> power_epoch_{0};
   std::atomic<std::uint64_t> dropped_rx_{0}, dropped_tx_{0};  // ring overflows of other threads
