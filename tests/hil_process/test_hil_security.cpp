@@ -9,9 +9,11 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <functional>
 
 #include "../hil/hil_fixtures.hpp"
 #include "process.hpp"
+#include "shm_cleanup.hpp"
 #include "spheres/hil/participant.hpp"
 
 namespace fs = std::filesystem;
@@ -40,7 +42,10 @@ struct Intrusion {
   int commands_written = 0;
 };
 
-Intrusion intrude(int domain, Proc& hil, bool write_valves, bool stop_when_heard) {
+// The intruder's participant and endpoints exist before the session starts (`start` spawns it),
+// so they are discovered while the session's nodes are still starting: a lockstep session flies
+// example 1 in a quarter of a second, and an intruder created after it could miss it entirely.
+Intrusion intrude(int domain, const std::function<Proc()>& start, Proc& hil, bool write_valves, bool stop_when_heard) {
   hil::ParticipantOptions po;
   po.domain_id = domain;
   po.name = "intruder";
@@ -52,6 +57,7 @@ Intrusion intrude(int domain, Proc& hil, bool write_valves, bool stop_when_heard
   open_all.sphere(1);
   open_all.open_mask(0x0FFF);
   Intrusion seen;
+  hil = start();
   const auto until = Clock::now() + kRunTimeout;
   while (!wait_for(hil, std::chrono::milliseconds(5)) && Clock::now() < until) {
     if (write_valves) {
@@ -78,9 +84,14 @@ TEST_CASE("secure sessions: a participant without a certificate reads no telemet
   const std::string set = base + "/set";
   REQUIRE(run({SPHERE_SECURITY_SCRIPT, set, "--quiet"}, base + "/set.out", base + "/set.err", kRunTimeout) == 0);
   REQUIRE(run({kSim, "run", table, "--out", base + "/sim", "--quiet"}, base + "/sim.out", base + "/sim.err", kRunTimeout) == 0);
-  Proc hil = spawn({kHil, "run", table, "--out", base + "/hil", "--quiet", "--domain", "143", "--secure", "--security-dir", set},
-                   base + "/hil.out", base + "/hil.err");
-  const Intrusion seen = intrude(143, hil, true, false);
+  Proc hil;
+  const Intrusion seen = intrude(
+      143,
+      [&] {
+        return spawn({kHil, "run", table, "--out", base + "/hil", "--quiet", "--domain", "143", "--secure", "--security-dir", set},
+                     base + "/hil.out", base + "/hil.err");
+      },
+      hil, true, false);
   const bool ended = wait_for(hil, kRunTimeout);
   kill_and_reap(hil);
   INFO(read_file(base + "/hil.err"));
@@ -103,9 +114,14 @@ TEST_CASE("without --secure the same intruder hears telemetry and its valve comm
   const std::string base = scratch("intruder_open");
   const std::string table = kConfig + "/tests/example1_waypoints.yaml";
   SECTION("listening: matched, and telemetry within seconds") {
-    Proc hil = spawn({kHil, "run", table, "--out", base + "/hil", "--quiet", "--domain", "144"}, base + "/hil.out",
-                     base + "/hil.err");
-    const Intrusion seen = intrude(144, hil, false, true);
+    Proc hil;
+    const Intrusion seen = intrude(
+        144,
+        [&] {
+          return spawn({kHil, "run", table, "--out", base + "/hil", "--quiet", "--domain", "144"}, base + "/hil.out",
+                       base + "/hil.err");
+        },
+        hil, false, true);
     kill(hil.pid, SIGTERM);  // sphere_hil stops its children by PID
     CHECK(wait_for(hil, std::chrono::seconds(15)));
     kill_and_reap(hil);
@@ -113,9 +129,14 @@ TEST_CASE("without --secure the same intruder hears telemetry and its valve comm
     CHECK(seen.telemetry > 0);
   }
   SECTION("writing valve commands: matched by the plant, which takes them and fails the run") {
-    Proc hil = spawn({kHil, "run", table, "--out", base + "/hil2", "--quiet", "--domain", "139"}, base + "/hil2.out",
-                     base + "/hil2.err");
-    const Intrusion seen = intrude(139, hil, true, false);
+    Proc hil;
+    const Intrusion seen = intrude(
+        139,
+        [&] {
+          return spawn({kHil, "run", table, "--out", base + "/hil2", "--quiet", "--domain", "139"}, base + "/hil2.out",
+                       base + "/hil2.err");
+        },
+        hil, true, false);
     REQUIRE(wait_for(hil, kRunTimeout));
     const std::string err = read_file(base + "/hil2.err");
     INFO(err);
@@ -123,6 +144,11 @@ TEST_CASE("without --secure the same intruder hears telemetry and its valve comm
     CHECK(hil.status != 0);
     CHECK(err.find("sphere 1 sent a valve command") != std::string::npos);
   }
+  // The intruder's participant (this process's) sometimes leaves its own port segments and its
+  // writer's data-sharing pool in /dev/shm when the session it wrote to failed under it (Fast DDS
+  // 2.9; seen in about one run in ten, more often under ASan). Every process of the session has
+  // ended and the intruder is gone, so whatever is left is no one's.
+  hilnode::clean_stale_shm("/dev/shm", 0.0);
 }
 
 TEST_CASE("secure sessions without a usable set: the HIL programs say so in one line and exit 2", "[hil][process][security]") {
