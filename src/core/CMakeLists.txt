@@ -9,7 +9,8 @@ add_library(spheres_core
   rawlog.cpp
   output_file.cpp
   run_directory.cpp
-  overrides.cpp)
+  overrides.cpp
+  table_keys.cpp)
 add_library(spheres::core ALIAS spheres_core)
 target_include_directories(spheres_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

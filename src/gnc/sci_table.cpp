@@ -11,19 +11,9 @@
 #include "spheres/sci/plugin.hpp"
 #include "spheres/sci/plugin_boundary.hpp"
 #include "spheres/sci/plugin_policy.hpp"
+#include "spheres/config/table_keys.hpp"
 
 namespace spheres::sci {
-
-const std::vector<std::string>& table_keys() {
-  static const std::vector<std::string> keys = {"format", "name", "testbed", "vehicle", "plugins",
-                                                "simulation", "ground", "spheres", "pads"};
-  return keys;
-}
-const std::vector<std::string>& table_sphere_keys() {
-  static const std::vector<std::string> keys = {"id", "pads_master", "true_initial_state", "init",
-                                                "tests", "faults", "vehicle"};
-  return keys;
-}
 
 const char* ground_command_name(GroundCommandType c) {
   switch (c) {
@@ -186,7 +176,7 @@ class TableLoader {
       : root_(root), registry_(registry), plugins_(plugins), mode_(mode) {}
 
   Plan run() {
-    root_.expect_keys(table_keys());
+    root_.expect_keys(config::table_keys());
     const Node format = root_.at("format");
     if (format.as_string() != "spheres/1") format.fail("unsupported format '" + format.as_string() + "' (expected spheres/1)");
     const Node name = root_.at("name");
@@ -237,7 +227,7 @@ class TableLoader {
     std::vector<Node> masters;
     for (const Node& s : spheres.elements()) {
       if (!s.is_map()) s.fail("expected a sphere (a map with id, init, tests, ...)");
-      s.expect_keys(table_sphere_keys());
+      s.expect_keys(config::table_sphere_keys());
       SpherePlan sp;
       const Node id = s.at("id");
       sp.id = id.as_int(1, kMaxSpheres);

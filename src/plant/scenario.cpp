@@ -5,16 +5,12 @@
 #include <set>
 
 #include "spheres/config/paths.hpp"
+#include "spheres/config/table_keys.hpp"
 
 namespace spheres::plant {
 
 using config::Node;
 using config::Range;
-
-const std::vector<std::string> kTableTopLevelKeys = {"format", "name", "testbed", "vehicle", "plugins",
-                                                     "simulation", "ground", "spheres", "pads"};
-const std::vector<std::string> kTableSphereKeys = {"id", "pads_master", "true_initial_state", "init",
-                                                   "tests", "faults", "vehicle"};
 
 namespace {
 
@@ -125,7 +121,7 @@ void load_plant_vehicle(const std::string& path, SphereSetup& s) {
 }
 
 PlantScenario parse_plant_scenario(const Node& root) {
-  root.expect_keys(kTableTopLevelKeys);
+  root.expect_keys(config::table_keys());
   PlantScenario sc;
   const Node tb_node = root.at("testbed");
   load_plant_testbed(config::resolve_reference(tb_node, "testbeds"), sc);
@@ -167,7 +163,7 @@ PlantScenario parse_plant_scenario(const Node& root) {
   if (!spheres.is_sequence() || spheres.size() < 1 || spheres.size() > 3) spheres.fail("expected a list of 1 to 3 spheres");
   std::set<int> ids;
   for (const Node& s : spheres.elements()) {
-    s.expect_keys(kTableSphereKeys);
+    s.expect_keys(config::table_sphere_keys());
     SphereSetup setup;
     const Node id = s.at("id");
     setup.id = id.as_int(1, 3);

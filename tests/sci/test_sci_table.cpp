@@ -5,6 +5,8 @@
 
 #include "sci_fixtures.hpp"
 #include "spheres/plant/scenario.hpp"
+#include "spheres/config/overrides.hpp"
+#include "../support/config_error.hpp"
 
 using namespace spheres;
 using namespace spheres::test;
@@ -327,9 +329,27 @@ spheres:
   REQUIRE(order == std::vector<int>{1, 3, 2, 3});
 }
 
-TEST_CASE("the SCI loader and the plant reader accept the same table keys", "[sci][table]") {
-  REQUIRE(sci::table_keys() == plant::kTableTopLevelKeys);
-  REQUIRE(sci::table_sphere_keys() == plant::kTableSphereKeys);
+TEST_CASE("the SCI loader and the plant reader refuse the same misspelt keys and pass each other's", "[sci][table]") {
+  const std::string table = config_dir() + "/tests/example1_waypoints.yaml";
+  // Each reader passes the keys only the other reads: example 1 has ground/spheres[].tests (the
+  // SCI's) and true_initial_state/simulation (the plant's); both read it whole.
+  {
+    Builtins b;
+    sci::PluginLoader loader;
+    REQUIRE_NOTHROW(load(table, b, loader));
+    REQUIRE_NOTHROW(plant::load_plant_scenario(table));
+  }
+  for (const char* key : {"spheres[0].tets", "simulatoin"}) {
+    INFO(key);
+    const config::Node root = config::Node::load_file(table);
+    config::apply_overrides(root, {config::parse_override(std::string(key) + "=1")});
+    Builtins b;
+    sci::PluginLoader loader;
+    const auto sci_error = expect_config_error([&] { sci::parse_table(root, b.registry, loader); });
+    const auto plant_error = expect_config_error([&] { plant::parse_plant_scenario(root); });
+    CHECK(sci_error.message() == plant_error.message());  // one list of keys: the same refusal and hint
+    CHECK_THAT(sci_error.message(), Catch::Contains("unknown key"));
+  }
 }
 
 TEST_CASE("every shipped table in config/tests loads", "[sci][table][example]") {

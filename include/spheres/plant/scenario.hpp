@@ -77,11 +77,6 @@ struct PlantScenario {
   std::vector<SphereSetup> spheres;
 };
 
-/// Keys of a maneuver table's top level and of each sphere entry that belong to other parts of
-/// the system; the plant reader lets them through (their own loaders check them).
-extern const std::vector<std::string> kTableTopLevelKeys;
-extern const std::vector<std::string> kTableSphereKeys;
-
 /// Reads testbed + radio (or simulation.true_testbed), vehicle, simulation.seed/gravity and the spheres' true initial states
 /// and faults. Rejects beacons outside the volume, spheres starting in a wall or in each other,
 /// unknown fault types, and so on, naming the key.

@@ -29,10 +29,6 @@ namespace spheres::sci {
 
 class PluginLoader;
 
-/// Top-level keys of a table and keys of a sphere entry (the union over all loaders; the same
-/// lists as plant::kTableTopLevelKeys / kTableSphereKeys, which gnc cannot include).
-const std::vector<std::string>& table_keys();
-const std::vector<std::string>& table_sphere_keys();
 
 /// One entry of a module sequence, with its parameters resolved.
 struct ModuleSpec {
