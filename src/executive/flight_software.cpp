@@ -68,8 +68,9 @@ VehicleSetup FlightSoftware::setup(int id) const {
   const sci::SpherePlan& sp = sphere(id);
   VehicleSetup vs;
   vs.id = id;
-  // 4.3.10 rule 3: one PADS master; with none named the first sphere of the table flashes.
-  vs.pads_master = sp.pads_master || (plan_->pads_master() == 0 && plan_->spheres().front().id == id);
+  // 4.3.10 rule 3: one PADS master. The table loader has settled who (a lone sphere always is;
+  // of several, exactly one must be named), so the plan's word is final.
+  vs.pads_master = sp.pads_master;
   vs.control_frequency = sp.init.control_frequency;
   vs.global_period = pads_.global_rate > 0.0 ? 1.0 / pads_.global_rate : 0.0;
   vs.participants = plan_->participants();
