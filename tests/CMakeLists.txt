@@ -86,7 +86,7 @@ if(TARGET test_sci)
                    spheres_test_plugin_throw_int spheres_test_plugin_throw_std spheres_test_plugin_misbehaving
                    spheres_test_plugin_constructor)
   add_dependencies(test_sci ${_sci_plugins} sphere_sim)
-  target_link_libraries(test_sci PRIVATE spheres_plant)  # only to compare the table key lists
+  target_link_libraries(test_sci PRIVATE spheres_plant)  # the plant reader: both readers refuse a misspelt key alike
   target_compile_definitions(test_sci PRIVATE
     SPHERES_EXAMPLE_PLUGIN="$<TARGET_FILE:spheres_mix_com>"
     SPHERES_TEST_PLUGIN_NO_ENTRY="$<TARGET_FILE:spheres_test_plugin_no_entry>"
@@ -154,10 +154,16 @@ add_test(NAME test_names_have_no_semicolon
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/support/check_test_names.py
                  ${CMAKE_CURRENT_SOURCE_DIR}/core ${CMAKE_CURRENT_SOURCE_DIR}/gnc ${CMAKE_CURRENT_SOURCE_DIR}/plant
                  ${CMAKE_CURRENT_SOURCE_DIR}/estimation ${CMAKE_CURRENT_SOURCE_DIR}/sci
-                 ${CMAKE_CURRENT_SOURCE_DIR}/executive ${CMAKE_CURRENT_SOURCE_DIR}/apps ${CMAKE_CURRENT_SOURCE_DIR}/hil)
+                 ${CMAKE_CURRENT_SOURCE_DIR}/executive ${CMAKE_CURRENT_SOURCE_DIR}/apps ${CMAKE_CURRENT_SOURCE_DIR}/hil
+                 ${CMAKE_CURRENT_SOURCE_DIR}/calibration ${CMAKE_CURRENT_SOURCE_DIR}/hil_process
+                 ${CMAKE_CURRENT_SOURCE_DIR}/stress ${CMAKE_CURRENT_SOURCE_DIR}/soak)
 add_test(NAME test_names_have_no_semicolon_catches_one
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/support/check_test_names.py
                  ${CMAKE_CURRENT_SOURCE_DIR}/data/test_names)
 set_tests_properties(test_names_have_no_semicolon_catches_one PROPERTIES WILL_FAIL TRUE)
+add_test(NAME test_names_have_no_leading_dash_catches_one
+         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/support/check_test_names.py
+                 ${CMAKE_CURRENT_SOURCE_DIR}/data/test_names_dash)
+set_tests_properties(test_names_have_no_leading_dash_catches_one PROPERTIES WILL_FAIL TRUE)
 # Offline beacon calibration (issue 11): the Ceres smoother, its inputs and outputs, sphere_calibrate.
 spheres_test_folder(test_calibration calibration spheres_calibration spheres_simulation spheres_plant Ceres::ceres)
