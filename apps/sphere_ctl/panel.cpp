@@ -68,6 +68,9 @@ const char* phase_of(int p) {
 
 }  // namespace
 
+// How long after matching the plant the panel holds its first command (see run_panel) [ms].
+constexpr long long kDiscoverySettleMs = 500;
+
 int run_panel(hil::Participant& participant, std::istream& in, const std::atomic<bool>& stop, double wait_peers_s) {
   GroundLink link(participant, true);
   std::array<std::unique_ptr<hil::Reader<hil::Stream::status>>, hal::kMaxSpheres + 1> status{};
@@ -80,6 +83,12 @@ int run_panel(hil::Participant& participant, std::istream& in, const std::atomic
     std::fprintf(stderr, "sphere_ctl: no sphere_plant within %.0f s\n", wait_peers_s);
     return 1;
   }
+  // Matching is seen from each side on its own: this panel has matched the plant's reader of its
+  // commands, but the plant may not have matched this writer yet, and a volatile reliable reader
+  // that matches a writer late never gets what it sent before. A command sent at once was lost
+  // that way (the plant's sphere stayed off, about one session in tens under load), so the first
+  // command waits until discovery has had time to settle both ways.
+  const auto first_send_at = std::chrono::steady_clock::now() + std::chrono::milliseconds(kDiscoverySettleMs);
   // The ground node of a real-time session: the plant's start grant gives the time.
   std::mutex mutex;
   std::atomic<bool> done{false};
@@ -113,7 +122,7 @@ int run_panel(hil::Participant& participant, std::istream& in, const std::atomic
         }
       }
       if (to_mask == kEverySphere && flying > 0) missing = 0;  // a broadcast goes to whoever flies
-      if (missing == 0) return 0;
+      if (missing == 0 && std::chrono::steady_clock::now() >= first_send_at) return 0;
       if (std::chrono::steady_clock::now() >= until || done.load() || stop.load()) return missing;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
