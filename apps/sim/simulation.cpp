@@ -231,7 +231,7 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
 
   m.plant = std::make_unique<plant::Plant>(m.scenario);
   const std::uint8_t participants = plan.participants();
-  m.ground = std::make_unique<exec::GroundStation>(exec::ground_schedule(plan), m, participants);
+  m.ground = std::make_unique<exec::GroundStation>(plan.ground(), m, participants);
   m.plant->set_ground_listener(m.ground.get());
 
   // The folders first (created, locked, checked or cleared): a bad --out stops here, before anything flies.

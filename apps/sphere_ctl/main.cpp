@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
     hil::Participant participant(wires.participant("sphere_ctl", "ground"));
     hilnode::GroundLink link(participant, realtime);
     link.set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
-    exec::GroundStation station(exec::ground_schedule(flight.plan()), link, flight.plan().participants());
+    exec::GroundStation station(flight.plan().ground(), link, flight.plan().participants());
     if (!link.wait_plant(std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0)))) {
       return hilnode::bad_environment("sphere_ctl", fmt::format("no sphere_plant on domain {} within {} s", wires.domain, wait_peers));
     }

@@ -21,7 +21,7 @@ namespace {
 constexpr std::uint8_t kEverySphere = 0x0E;  ///< radio mask of spheres 1..3
 
 struct Command {
-  exec::MsgType type = exec::MsgType::PowerOn;
+  sci::GroundCommandType type = sci::GroundCommandType::PowerOn;
   int test = 0;
   std::uint8_t to_mask = 0;
 };
@@ -35,14 +35,14 @@ bool parse(const std::string& line, Command& c, std::string& error, bool& status
   if (word.empty()) return false;
   if (word == "quit" || word == "exit") return quit = true, false;
   if (word == "status") return status = true, false;
-  if (word == "on") c.type = exec::MsgType::PowerOn;
-  else if (word == "enable") c.type = exec::MsgType::Enable;
-  else if (word == "abort") c.type = exec::MsgType::Abort;
-  else if (word == "off") c.type = exec::MsgType::PowerOff;
+  if (word == "on") c.type = sci::GroundCommandType::PowerOn;
+  else if (word == "enable") c.type = sci::GroundCommandType::Enable;
+  else if (word == "abort") c.type = sci::GroundCommandType::Abort;
+  else if (word == "off") c.type = sci::GroundCommandType::PowerOff;
   else if (word == "begin") {
-    c.type = exec::MsgType::BeginTest;
-    if (!(s >> c.test) || c.test < 1 || c.test > 255) {
-      error = "begin needs a test number 1-255";
+    c.type = sci::GroundCommandType::BeginTest;
+    if (!(s >> c.test) || c.test < 1 || c.test > 200) {
+      error = "begin needs a test number 1-200";
       return false;
     }
   } else {
@@ -179,10 +179,7 @@ int run_panel(hil::Participant& participant, std::istream& in, const std::atomic
                    wait_peers_s, line.c_str());
       continue;
     }
-    exec::Message m;
-    m.type = c.type;
-    m.test = static_cast<std::uint8_t>(c.test);
-    m.stamp_ms = static_cast<std::int32_t>(link.now_ms());
+    const exec::Message m = exec::ground_message(c.type, c.test, static_cast<std::int32_t>(link.now_ms()));
     hal::RadioPacket p;
     p.channel = hal::Channel::STL;
     p.to_mask = c.to_mask;

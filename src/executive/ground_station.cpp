@@ -6,29 +6,10 @@
 
 namespace spheres::exec {
 
-GroundStation::GroundStation(std::vector<GroundCommand> schedule, GroundLink& link, std::uint8_t sphere_mask)
+GroundStation::GroundStation(std::vector<sci::GroundCommand> schedule, GroundLink& link, std::uint8_t sphere_mask)
     : schedule_(std::move(schedule)), link_(link), mask_(sphere_mask) {
   std::stable_sort(schedule_.begin(), schedule_.end(),
-                   [](const GroundCommand& a, const GroundCommand& b) { return a.at < b.at; });
-}
-
-namespace {
-MsgType to_msg(sci::GroundCommandType c) {
-  switch (c) {
-    case sci::GroundCommandType::PowerOn: return MsgType::PowerOn;
-    case sci::GroundCommandType::Enable: return MsgType::Enable;
-    case sci::GroundCommandType::BeginTest: return MsgType::BeginTest;
-    case sci::GroundCommandType::Abort: return MsgType::Abort;
-    case sci::GroundCommandType::PowerOff: return MsgType::PowerOff;
-  }
-  return MsgType::Abort;
-}
-}  // namespace
-
-std::vector<GroundCommand> ground_schedule(const sci::Plan& plan) {
-  std::vector<GroundCommand> out;
-  for (const sci::GroundCommand& g : plan.ground()) out.push_back({g.at, to_msg(g.cmd), g.test});
-  return out;
+                   [](const sci::GroundCommand& a, const sci::GroundCommand& b) { return a.at < b.at; });
 }
 
 double GroundStation::next_due() const {
@@ -37,13 +18,10 @@ double GroundStation::next_due() const {
 
 void GroundStation::tick(double t) {
   while (next_ < schedule_.size() && schedule_[next_].at <= t + 1e-9) {
-    const GroundCommand& c = schedule_[next_++];
-    if (c.command == MsgType::PowerOn) powered_ = true;
-    if (c.command == MsgType::PowerOff) powered_ = false;
-    Message m;
-    m.type = c.command;
-    m.stamp_ms = static_cast<std::int32_t>(std::lround(t * 1000.0));
-    m.test = static_cast<std::uint8_t>(c.test);
+    const sci::GroundCommand& c = schedule_[next_++];
+    if (c.cmd == sci::GroundCommandType::PowerOn) powered_ = true;
+    if (c.cmd == sci::GroundCommandType::PowerOff) powered_ = false;
+    const Message m = ground_message(c.cmd, c.test, static_cast<std::int32_t>(std::lround(t * 1000.0)));
     hal::RadioPacket p;
     p.channel = hal::Channel::STL;
     p.to_mask = mask_;

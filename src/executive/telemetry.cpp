@@ -30,6 +30,40 @@ const char* phase_name(Phase p) {
   return "off";
 }
 
+TelemetryRecord make_record(const RecordSource& s, const State& estimate, const sci::ControlOutputs& out) {
+  TelemetryRecord r;
+  r.time = s.time;
+  r.command_ms = s.command_ms;
+  r.onboard_ms = s.onboard_ms;
+  r.test_time = s.test_time;
+  r.maneuver_time = s.maneuver_time;
+  r.sphere = static_cast<std::uint8_t>(s.sphere);
+  r.test = static_cast<std::uint8_t>(s.test);
+  r.phase = s.phase;
+  r.maneuver = static_cast<std::uint8_t>(s.phase == Phase::Test ? s.maneuver : 0);
+  std::uint32_t f = 0;
+  if (s.phase == Phase::StationKeeping || s.phase == Phase::Test || s.phase == Phase::NullingVelocity) f |= kFlagControlEnabled;
+  if (s.thrusters_enabled) f |= kFlagThrustersEnabled;
+  if (s.phase == Phase::Test) f |= kFlagTestRunning;
+  if (s.phase == Phase::NullingVelocity) f |= kFlagTestDone;
+  if (s.phase == Phase::StationKeeping) f |= kFlagStationKeeping;
+  if (s.left_volume) f |= kFlagLeftVolume;
+  if (s.aborted) f |= kFlagAborted;
+  if (out.terminate) f |= kFlagManeuverTerminated;
+  if (s.global_fix) f |= kFlagGlobalFix;
+  if (s.gyro_saturated) f |= kFlagGyroSaturated;
+  r.flags = f;
+  r.reacquisitions = static_cast<std::uint32_t>(s.reacquisitions);
+  r.estimate = estimate.to_array();
+  r.target = out.target.to_array();
+  r.error = out.error.to_array();
+  for (int i = 0; i < kControlSize; ++i) r.control[static_cast<std::size_t>(i)] = out.control[i];
+  for (std::size_t j = 0; j < r.on_ms.size(); ++j) r.on_ms[j] = static_cast<std::int16_t>(out.on_times_ms[j]);
+  r.overruns = s.overruns;
+  r.skipped = s.skipped;
+  return r;
+}
+
 CsvSink::CsvSink(std::string directory) : dir_(std::move(directory)) { std::filesystem::create_directories(dir_); }
 
 CsvSink::~CsvSink() {

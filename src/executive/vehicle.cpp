@@ -23,24 +23,6 @@ FaultDetectorConfig fault_config(const Testbed& tb) {
   return c;
 }
 
-sci::SciMessage to_sci(const Message& m) {
-  sci::SciMessage s;
-  switch (m.type) {
-    case MsgType::Ready: s.type = sci::SciMessage::Ready; break;
-    case MsgType::TerminateCommand: s.type = sci::SciMessage::TerminateCommand; break;
-    case MsgType::ForceTerminate: s.type = sci::SciMessage::ForceTerminate; break;
-    case MsgType::ForceNext: s.type = sci::SciMessage::ForceNext; break;
-    default: s.type = sci::SciMessage::StateShare; break;
-  }
-  s.maneuver = m.maneuver;
-  // On the wire the action time travels as one absolute test time in ms (send_terminate, B.3.4).
-  s.test_time = m.time_ms * 1e-3;
-  s.delay = 0.0;
-  s.sent_at = m.stamp_ms * 1e-3;  // every message's header carries the sender's spheresTime
-  s.state = m.state;
-  return s;
-}
-
 }  // namespace
 
 Vehicle::Vehicle(const VehicleSetup& setup, hal::Hardware& hardware, ManeuverProgram& program)
@@ -321,7 +303,6 @@ void Vehicle::command_thrusters(const std::array<int, hal::kThrusters>& on, hal:
 void Vehicle::start_maneuver(int maneuver) {
   ctrl_.maneuver = maneuver;
   ctrl_.maneuver_time = 0.0;
-  ctrl_.special_running = false;
   sci::begin_maneuver(ctrl_.shared, maneuver);
   program_.start(ctrl_.test, maneuver);
   ++maneuvers_run_;
@@ -329,25 +310,48 @@ void Vehicle::start_maneuver(int maneuver) {
 
 void Vehicle::start_special(ManeuverProgram::Special which) {
   ctrl_.maneuver_time = 0.0;
-  ctrl_.special_running = true;
   program_.start_special(which);
 }
 
-void Vehicle::disable_control(hal::Millis now) {
+// The entry actions of each phase; which phase an event leads to is housekeeping_next()'s alone.
+void Vehicle::apply(HousekeepingEvent e, hal::Millis now) {
+  const std::optional<Phase> to = housekeeping_next(ctrl_.phase, e);
+  if (!to) return;
+  const Phase from = ctrl_.phase;
+  ctrl_.phase = *to;
+  switch (*to) {
+    case Phase::Off: break;  // the background task has switched the thrusters off
+    case Phase::Idle:
+      if (controlling(from)) stop_control(now);
+      break;
+    case Phase::StationKeeping:  // 4.2.4 rule 1: where the sphere is now
+      ctrl_.test = 0;
+      ctrl_.maneuver = 0;
+      thrusters_enabled_.store(true);
+      start_special(ManeuverProgram::Special::StationKeep);
+      break;
+    case Phase::Test:  // ctrl_.test is the test begun (handle_event)
+      thrusters_enabled_.store(true);
+      ctrl_.test_time = 0.0;
+      start_maneuver(1);
+      break;
+    case Phase::NullingVelocity: finish_test(); break;
+  }
+}
+
+void Vehicle::stop_control(hal::Millis now) {
   // Out of any test or maneuver: no stale numbers or frozen clocks in the rows that follow.
-  ctrl_.do_control = false;
+  ctrl_.test = 0;
   ctrl_.maneuver = 0;
   ctrl_.test_time = 0.0;
   ctrl_.maneuver_time = 0.0;
-  ctrl_.special_running = false;
-  ctrl_.test_done = false;
   thrusters_enabled_.store(false);
   ctrl_.out.on_times_ms.fill(0);
   ctrl_.out.control.setZero();
   command_thrusters({}, now);
 }
 
-void Vehicle::finish_test(hal::Millis) {
+void Vehicle::finish_test() {
   // 4.2.4 rule 3: notify the laptop, null residual velocity, then disable the thrusters.
   Message m;
   m.type = MsgType::TestDone;
@@ -355,7 +359,6 @@ void Vehicle::finish_test(hal::Millis) {
   send(hal::Channel::STL, hal::kGroundMask, m);
   ++tests_completed_;
   last_test_target_ = ctrl_.out.target.to_array();
-  ctrl_.test_done = true;
   start_special(ManeuverProgram::Special::NullVelocity);
 }
 
@@ -365,30 +368,23 @@ void Vehicle::handle_event(const ControlEvent& e, hal::Millis now) {
     return;
   }
   switch (e.cmd) {
-    case GroundCmd::PowerOn:
-    case GroundCmd::PowerOff: break;  // handled by the background task
-    case GroundCmd::Enable:
-      // 4.2.4 rule 1: enable → station keeping where the sphere is.
-      ctrl_.do_control = true;
+    case sci::GroundCommandType::PowerOn:
+    case sci::GroundCommandType::PowerOff: break;  // handled by the background task
+    case sci::GroundCommandType::Enable:
       aborted_.store(false);
       left_volume_.store(false);
-      thrusters_enabled_.store(true);
-      if (ctrl_.test == 0) start_special(ManeuverProgram::Special::StationKeep);
+      apply(HousekeepingEvent::Enable, now);
       break;
-    case GroundCmd::BeginTest:
+    case sci::GroundCommandType::BeginTest:
       if (program_.maneuver_count(e.test) == 0) break;  // not a test of this sphere
-      ctrl_.do_control = true;
-      thrusters_enabled_.store(true);
       ctrl_.test = e.test;
-      ctrl_.test_reset = true;
       ctrl_.shared.commanded = {};
       ctrl_.shared.forced = {};
+      apply(HousekeepingEvent::BeginTest, now);
       break;
-    case GroundCmd::Abort:
-      // Thrusters off, drift; state determination goes on.
+    case sci::GroundCommandType::Abort:  // thrusters off, drift; state determination goes on
       aborted_.store(true);
-      ctrl_.test = 0;
-      disable_control(now);
+      apply(HousekeepingEvent::Abort, now);
       break;
   }
 }
@@ -410,8 +406,9 @@ void Vehicle::run_step(hal::Millis now, const State& est) {
     profile_->move(ProfilePart::Control, ProfilePart::Mixing, mixing);
     mixing = 0;
   }
-  if (ctrl_.test > 0 && !ctrl_.test_done) sci::after_step(out, sys_.id, ctrl_.maneuver, ctrl_.shared);
-  for (const sci::SciMessage& m : out.outbox) send_sci(m);
+  if (ctrl_.phase == Phase::Test) sci::after_step(out, sys_.id, ctrl_.maneuver, ctrl_.shared);
+  for (const sci::SciMessage& m : out.outbox)
+    send(hal::Channel::STS, m.to_mask, from_sci(m, static_cast<std::int32_t>(std::lround(spheres_time() * 1000.0))));
   if (out.control_frequency) {
     ctrl_.control_frequency = std::clamp(*out.control_frequency, sci::kMinControlFrequency, sci::kMaxControlFrequency);
     control_frequency_.store(ctrl_.control_frequency);
@@ -425,19 +422,21 @@ void Vehicle::run_step(hal::Millis now, const State& est) {
   command_thrusters(out.on_times_ms, now);
   timed_telemetry(now, est);
 
-  if (ctrl_.special_running && !ctrl_.test_done) {  // station keeping: runs until told otherwise
-    ctrl_.maneuver_time += period;
-    return;
-  }
-  if (ctrl_.test_done) {  // nulling residual velocity (terminate_hold_vel or its timeout)
-    ctrl_.maneuver_time += period;
-    ctrl_.test_time += period;
-    if (out.terminate) {
-      velocity_nulled_ = true;
-      ctrl_.test = 0;
-      disable_control(now);
-    }
-    return;
+  switch (ctrl_.phase) {
+    case Phase::StationKeeping:  // runs until told otherwise
+      ctrl_.maneuver_time += period;
+      return;
+    case Phase::NullingVelocity:  // terminate_hold_vel or its timeout ends it
+      ctrl_.maneuver_time += period;
+      ctrl_.test_time += period;
+      if (out.terminate) {
+        velocity_nulled_ = true;
+        apply(HousekeepingEvent::VelocityNulled, now);
+      }
+      return;
+    case Phase::Test: break;
+    case Phase::Off:
+    case Phase::Idle: return;  // not reached: run_step runs while controlling
   }
   if (out.terminate) {
     int next = ctrl_.maneuver + 1;
@@ -450,7 +449,7 @@ void Vehicle::run_step(hal::Millis now, const State& est) {
       next = out.next_maneuver;
     }
     ctrl_.test_time += period;
-    if (next <= 0 || next > program_.maneuver_count(ctrl_.test)) finish_test(now);
+    if (next <= 0 || next > program_.maneuver_count(ctrl_.test)) apply(HousekeepingEvent::SequenceFinished, now);
     else start_maneuver(next);
     return;
   }
@@ -459,62 +458,51 @@ void Vehicle::run_step(hal::Millis now, const State& est) {
 }
 
 void Vehicle::control_task(hal::Millis now) {
-  if (!sys_.powered.load()) return;
+  if (!sys_.powered.load()) {
+    apply(HousekeepingEvent::PowerOff, now);
+    return;
+  }
   if (const std::uint32_t epoch = power_epoch_.load(); epoch != seen_power_epoch_) {  // just powered on
     seen_power_epoch_ = epoch;
-    const sci::SphereShared fresh{};
     ctrl_ = CtrlData{};
-    ctrl_.shared = fresh;
     ctrl_.shared.participants = setup_.participants;
     ctrl_.control_frequency = setup_.control_frequency;
     control_frequency_.store(setup_.control_frequency);
     left_volume_.store(false);
     aborted_.store(false);
+    apply(HousekeepingEvent::PowerOn, now);
   }
   ControlEvent e;
   while (control_events_.pop(e)) handle_event(e, now);
   const State est = published_state_.load();
-  if (left_volume_.load() && ctrl_.do_control) disable_control(now);
+  if (left_volume_.load()) apply(HousekeepingEvent::LeftVolume, now);
   // A confirmed thruster fault ends the test as an abort does: thrusters off, drift, PADS goes on.
   if (!fault_handled_ && fault_thruster_.load(std::memory_order_acquire) != 0) {
     fault_handled_ = true;
     aborted_.store(true);
-    ctrl_.test = 0;
-    if (ctrl_.do_control) disable_control(now);
+    apply(HousekeepingEvent::ThrusterFault, now);
   }
-  if (!ctrl_.do_control) {
+  if (!controlling(ctrl_.phase)) {
     timed_telemetry(now, est);
     publish_status(est);
     return;
   }
   // Forced maneuver from another sphere (force_terminate), B.3.6.
   sci::SphereShared& sh = ctrl_.shared;
-  if (ctrl_.test > 0 && !ctrl_.test_done && sh.forced.valid && sh.forced.terminate_now &&
+  if (ctrl_.phase == Phase::Test && sh.forced.valid && sh.forced.terminate_now &&
       ctrl_.test_time + 1e-9 >= sh.forced.at_test_time) {
     const int m = sh.forced.maneuver == sci::kNextManeuver ? ctrl_.maneuver + 1 : sh.forced.maneuver;
     sh.forced.valid = false;
-    if (m > program_.maneuver_count(ctrl_.test)) finish_test(now);
+    if (m > program_.maneuver_count(ctrl_.test)) apply(HousekeepingEvent::SequenceFinished, now);
     else start_maneuver(m);
-  }
-  if (ctrl_.test_reset) {
-    ctrl_.test_reset = false;
-    ctrl_.test_done = false;
-    ctrl_.test_time = 0.0;
-    start_maneuver(1);
   }
   run_step(now, est);
   publish_status(est);
 }
 
-Phase Vehicle::phase() const {
-  if (!ctrl_.do_control) return Phase::Idle;
-  if (ctrl_.test_done) return Phase::NullingVelocity;
-  return ctrl_.special_running ? Phase::StationKeeping : Phase::Test;
-}
-
 void Vehicle::publish_status(const State& est) {
   VehicleStatus st;
-  st.phase = phase();
+  st.phase = ctrl_.phase;
   st.test = ctrl_.test;
   st.maneuver = ctrl_.maneuver;
   st.position_error = (ctrl_.out.target.position - est.position).norm();
@@ -528,38 +516,25 @@ void Vehicle::publish_status(const State& est) {
 }
 
 void Vehicle::push_telemetry(hal::Millis now, const State& est) {
-  TelemetryRecord r;
-  r.time = spheres_time();
-  r.command_ms = last_command_ms_;
-  r.onboard_ms = now;
-  r.test_time = ctrl_.test_time;
-  r.maneuver_time = ctrl_.maneuver_time;
-  r.sphere = static_cast<std::uint8_t>(sys_.id);
-  r.test = static_cast<std::uint8_t>(ctrl_.test);
-  r.phase = phase();
-  r.maneuver = static_cast<std::uint8_t>(r.phase == Phase::Test ? ctrl_.maneuver : 0);
-  std::uint32_t f = 0;
-  if (ctrl_.do_control) f |= kFlagControlEnabled;
-  if (prop_.enabled()) f |= kFlagThrustersEnabled;
-  if (ctrl_.test > 0 && !ctrl_.test_done) f |= kFlagTestRunning;
-  if (ctrl_.test_done) f |= kFlagTestDone;
-  if (ctrl_.special_running && !ctrl_.test_done) f |= kFlagStationKeeping;
-  if (left_volume_.load()) f |= kFlagLeftVolume;
-  if (aborted_.load()) f |= kFlagAborted;
-  if (ctrl_.out.terminate) f |= kFlagManeuverTerminated;
-  if (acquired_.load()) f |= kFlagGlobalFix;
-  if (gyro_saturated_.load(std::memory_order_relaxed)) f |= kFlagGyroSaturated;
-  r.reacquisitions = static_cast<std::uint32_t>(reacquisitions_.load(std::memory_order_relaxed));
-  r.flags = f;
-  r.estimate = est.to_array();
-  r.target = ctrl_.out.target.to_array();
-  r.error = ctrl_.out.error.to_array();
-  for (int i = 0; i < kControlSize; ++i) r.control[static_cast<std::size_t>(i)] = ctrl_.out.control[i];
-  for (int j = 0; j < hal::kThrusters; ++j)
-    r.on_ms[static_cast<std::size_t>(j)] = static_cast<std::int16_t>(ctrl_.out.on_times_ms[static_cast<std::size_t>(j)]);
-  for (std::size_t k = 0; k < r.overruns.size(); ++k) r.overruns[k] = overruns_[k].load(std::memory_order_relaxed);
-  for (std::size_t k = 0; k < r.skipped.size(); ++k) r.skipped[k] = skipped_[k].load(std::memory_order_relaxed);
-  if (!telemetry_.push(r)) telemetry_dropped_.fetch_add(1, std::memory_order_relaxed);
+  RecordSource src;
+  src.time = spheres_time();
+  src.command_ms = last_command_ms_;
+  src.onboard_ms = now;
+  src.test_time = ctrl_.test_time;
+  src.maneuver_time = ctrl_.maneuver_time;
+  src.sphere = sys_.id;
+  src.test = ctrl_.test;
+  src.maneuver = ctrl_.maneuver;
+  src.phase = ctrl_.phase;
+  src.thrusters_enabled = prop_.enabled();
+  src.left_volume = left_volume_.load();
+  src.aborted = aborted_.load();
+  src.global_fix = acquired_.load();
+  src.gyro_saturated = gyro_saturated_.load(std::memory_order_relaxed);
+  src.reacquisitions = reacquisitions_.load(std::memory_order_relaxed);
+  for (std::size_t k = 0; k < src.overruns.size(); ++k) src.overruns[k] = overruns_[k].load(std::memory_order_relaxed);
+  for (std::size_t k = 0; k < src.skipped.size(); ++k) src.skipped[k] = skipped_[k].load(std::memory_order_relaxed);
+  if (!telemetry_.push(make_record(src, est, ctrl_.out))) telemetry_dropped_.fetch_add(1, std::memory_order_relaxed);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -582,22 +557,6 @@ void Vehicle::transmit(const OutgoingMessage& o) {
   else ++comm_.send_refused;
 }
 
-void Vehicle::send_sci(const sci::SciMessage& s) {
-  Message m;
-  m.stamp_ms = static_cast<std::int32_t>(std::lround(spheres_time() * 1000.0));
-  m.maneuver = static_cast<std::uint8_t>(std::clamp(s.maneuver, 0, 200));
-  m.time_ms = static_cast<std::int32_t>(std::lround((s.test_time + s.delay) * 1000.0));
-  m.state = s.state;
-  switch (s.type) {
-    case sci::SciMessage::Ready: m.type = MsgType::Ready; break;
-    case sci::SciMessage::TerminateCommand: m.type = MsgType::TerminateCommand; break;
-    case sci::SciMessage::ForceTerminate: m.type = MsgType::ForceTerminate; break;
-    case sci::SciMessage::ForceNext: m.type = MsgType::ForceNext; break;
-    case sci::SciMessage::StateShare: m.type = MsgType::State; break;
-  }
-  send(hal::Channel::STS, s.to_mask, m);
-}
-
 void Vehicle::radio_in() {
   hal::RadioPacket p;
   while (rx_ring_.pop(p)) {
@@ -609,8 +568,14 @@ void Vehicle::radio_in() {
     }
     ControlEvent e;
     e.from = p.from;
-    switch (m->type) {
-      case MsgType::PowerOn:
+    if (m->type == MsgType::NextIrTime) {
+      sys_.tstamp_next_ir_ms.store(m->time_ms);
+      continue;
+    }
+    if (m->type == MsgType::TestDone) continue;  // for the ground
+    if (m->type == MsgType::Ground) {
+      // Power is the background task's: it runs while the sphere is off and hears power on.
+      if (m->command == sci::GroundCommandType::PowerOn) {
         if (!sys_.powered.load()) {
           power_epoch_.fetch_add(1);  // the control task starts from a clean ctrl
           reinit_estimator_.store(true);
@@ -618,28 +583,21 @@ void Vehicle::radio_in() {
         }
         if (pads_wakeup_) pads_wakeup_->post();
         continue;
-      case MsgType::PowerOff:
+      }
+      if (m->command == sci::GroundCommandType::PowerOff) {
         sys_.powered.store(false);
         thrusters_enabled_.store(false);
         continue;
-      case MsgType::Enable: e.cmd = GroundCmd::Enable; break;
-      case MsgType::BeginTest:
-        e.cmd = GroundCmd::BeginTest;
-        e.test = m->test;
-        break;
-      case MsgType::Abort: e.cmd = GroundCmd::Abort; break;
-      case MsgType::NextIrTime: sys_.tstamp_next_ir_ms.store(m->time_ms); continue;
-      case MsgType::TestDone: continue;  // for the ground
-      case MsgType::State:
-        if (p.from >= 1 && p.from <= 3) {
-          peer_states_[p.from].store(m->state);
-          peer_valid_.fetch_or(static_cast<std::uint8_t>(1U << p.from));
-        }
-        [[fallthrough]];
-      default:
-        e.is_ground = false;
-        e.sci = to_sci(*m);
-        break;
+      }
+      e.cmd = m->command;
+      e.test = m->test;
+    } else {  // an SCI message of another sphere
+      if (m->type == MsgType::State && p.from >= 1 && p.from <= 3) {
+        peer_states_[p.from].store(m->state);
+        peer_valid_.fetch_or(static_cast<std::uint8_t>(1U << p.from));
+      }
+      e.is_ground = false;
+      e.sci = to_sci(*m);
     }
     if (!sys_.powered.load()) continue;
     if (!control_events_.push(e)) ++comm_.dropped_rings;  // background is this ring's only producer
@@ -728,6 +686,8 @@ VehicleReport Vehicle::report() const {
   r.clock_jumps = sensor_clock_.jumps();
   r.clock_correction_us = sensor_clock_.correction_us();
   r.clock_rejected = sensor_clock_.rejected();
+  r.radio_received = comm_.received;
+  r.radio_malformed = comm_.malformed;
   if (const int f = fault_thruster_.load(std::memory_order_acquire); f != 0) {
     r.thruster_fault.thruster = std::abs(f);
     r.thruster_fault.kind = f > 0 ? ThrusterFaultKind::StuckOpen : ThrusterFaultKind::StuckClosed;

@@ -78,7 +78,7 @@ void check_lookahead(const std::string& table, hal::Millis fly_ms) {
     bool send(const hal::RadioPacket& packet) override { return p->ground_send(packet); }
   } link;
   link.p = &plant;
-  exec::GroundStation ground(exec::ground_schedule(flight.plan()), link, flight.plan().participants());
+  exec::GroundStation ground(flight.plan().ground(), link, flight.plan().participants());
   plant.set_ground_listener(&ground);
   struct Stepper final : hal::SteppedHardware {
     plant::Plant* p = nullptr;

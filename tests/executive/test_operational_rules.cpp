@@ -65,19 +65,33 @@ TEST_CASE("leaving the test volume disables the thrusters within one propulsion 
   const double used = s.plant().thrusters(1).total_valve_open_seconds();
   s.advance(3000);
   REQUIRE(s.plant().thrusters(1).total_valve_open_seconds() == Approx(used).margin(0.002));
+  // It left during test 1: control is off and the test is over, in the status and in every row
+  // written since (idle, test 0, no test flags, the thrusters' latch shown).
+  REQUIRE(v.status().phase == exec::Phase::Idle);
+  REQUIRE(v.status().test == 0);
+  const auto& rows = s.memory(1).records;
+  bool tested = false;
+  for (const exec::TelemetryRecord& r : rows) tested = tested || r.phase == exec::Phase::Test;
+  REQUIRE(tested);
+  const exec::TelemetryRecord& last = rows.back();
+  REQUIRE(last.phase == exec::Phase::Idle);
+  REQUIRE(last.test == 0);
+  REQUIRE(last.maneuver == 0);
+  REQUIRE((last.flags & (exec::kFlagControlEnabled | exec::kFlagTestRunning | exec::kFlagThrustersEnabled)) == 0);
+  REQUIRE((last.flags & exec::kFlagLeftVolume) != 0);
 }
 
 TEST_CASE("malformed or truncated radio packets are counted and dropped", "[executive][radio]") {
   sim::Simulation s(test::lockstep_options(test::data_table("exec_hold.yaml")));
   s.advance(3000);
   exec::Vehicle& v = s.vehicle(1);
-  const auto before = v.comm().malformed;
+  const auto before = v.report().radio_malformed;
   for (int i = 0; i < 50; ++i) {
     hal::RadioPacket p;
     p.channel = hal::Channel::STL;
     p.to_mask = hal::sphere_mask(1);
     p.length = static_cast<std::uint16_t>(i % 7);  // truncated: shorter than any message
-    p.payload[0] = static_cast<std::uint8_t>(exec::MsgType::BeginTest);
+    p.payload[0] = static_cast<std::uint8_t>(exec::MsgType::Ground);
     s.plant().ground_send(p);
     s.advance(20);
   }
@@ -85,10 +99,11 @@ TEST_CASE("malformed or truncated radio packets are counted and dropped", "[exec
   bad.channel = hal::Channel::STL;
   bad.to_mask = hal::sphere_mask(1);
   bad.length = 9;
-  bad.payload[0] = static_cast<std::uint8_t>(exec::MsgType::Abort);
+  bad.payload[0] = static_cast<std::uint8_t>(exec::MsgType::Ground);
+  bad.payload[5] = static_cast<std::uint8_t>(sci::GroundCommandType::Abort);
   s.plant().ground_send(bad);
   s.advance(100);
-  REQUIRE(v.comm().malformed - before == 51);
+  REQUIRE(v.report().radio_malformed - before == 51);
   REQUIRE_FALSE(v.report().aborted);       // the malformed "abort" did nothing
   REQUIRE(v.status().phase == exec::Phase::StationKeeping);
   const sim::SimSummary sum = s.run();     // and the test still flies to completion

@@ -123,9 +123,8 @@ struct FrequencyProgram final : exec::ManeuverProgram {
   void step(const sci::ControlInputs&, sci::ControlOutputs& out) override { out.control_frequency = requested; }
 };
 
-hal::RadioPacket ground_packet(exec::MsgType type) {
-  exec::Message m;
-  m.type = type;
+hal::RadioPacket ground_packet(sci::GroundCommandType command) {
+  const exec::Message m = exec::ground_message(command, 0, 0);
   hal::RadioPacket p;
   p.channel = hal::Channel::STL;
   p.from = 0;
@@ -141,8 +140,8 @@ TEST_CASE("the control frequency can be changed at run time, within 1-25 Hz", "[
   FrequencyProgram program;
   exec::Vehicle v(bare.setup(1), bare.hw, program);
   REQUIRE(v.control_period_ms() == 100);  // 10 Hz default
-  v.on_radio(ground_packet(exec::MsgType::PowerOn));
-  v.on_radio(ground_packet(exec::MsgType::Enable));
+  v.on_radio(ground_packet(sci::GroundCommandType::PowerOn));
+  v.on_radio(ground_packet(sci::GroundCommandType::Enable));
   v.background_task(0);  // radio in
   v.control_task(0);     // enable → station keeping; the sequence asks for 25 Hz
   REQUIRE(v.status().phase == exec::Phase::StationKeeping);
@@ -164,14 +163,7 @@ TEST_CASE("sensor data PADS has not taken yet is counted when its ring overflows
   // Off, nothing is queued (and nothing is lost).
   for (int i = 0; i < 100; ++i) v.on_imu(hal::ImuSample{hw.t});
   REQUIRE(v.report().imu_dropped == 0);
-  exec::Message m;
-  m.type = exec::MsgType::PowerOn;
-  hal::RadioPacket p;
-  p.channel = hal::Channel::STL;
-  p.from = 0;
-  p.to_mask = hal::sphere_mask(1);
-  exec::encode(m, p);
-  v.on_radio(p);
+  v.on_radio(ground_packet(sci::GroundCommandType::PowerOn));
   v.background_task(1000);
   REQUIRE(v.powered());
   // PADS never runs here: the rings fill, then every further item is one more drop.

@@ -59,15 +59,17 @@ def radio():
     def msg(t, stamp, body=b""):
         return bytes([t]) + struct.pack("<i", stamp) + body
     seeds = {
-        "ready": msg(1, 1000),
+        "ready": msg(1, 1000, bytes([2])),
         "terminate": msg(2, 2000, bytes([7]) + struct.pack("<i", 2500)),
         "force_terminate_wait": msg(3, 2100, bytes([0]) + struct.pack("<i", -1)),
         "force_next": msg(4, 2200, bytes([3])),
         "state": msg(5, 3000, struct.pack("<13f", 1.0, 1.25, 0.5, 0.01, -0.02, 0.0, 0.0, 0.0, 0.0, 1.0, 0.1, 0.0, -0.05)),
         "next_ir": msg(6, 3100, struct.pack("<i", 3200)),
         "test_done": msg(16, 4000),
-        "begin_test": msg(34, 5000, bytes([1])),
-        "abort": msg(35, 6000),
+        # Ground (32): the command (power_on 0, enable 1, begin_test 2, abort 3, power_off 4), the test
+        "power_on": msg(32, 4500, bytes([0, 0])),
+        "begin_test": msg(32, 5000, bytes([2, 1])),
+        "abort": msg(32, 6000, bytes([3, 0])),
     }
     for name, b in seeds.items():
         (d / f"{name}.bin").write_bytes(b)

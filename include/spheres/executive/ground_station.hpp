@@ -13,12 +13,6 @@
 
 namespace spheres::exec {
 
-struct GroundCommand {
-  double at = 0.0;                   ///< test-bed time [s]
-  MsgType command = MsgType::Enable; ///< PowerOn, Enable, BeginTest, Abort, PowerOff
-  int test = 0;                      ///< BeginTest only
-};
-
 /// Where the ground station's packets go (the plant's ground radio, or DDS).
 class GroundLink {
  public:
@@ -26,12 +20,10 @@ class GroundLink {
   virtual bool send(const hal::RadioPacket& packet) = 0;
 };
 
-/// The ground script of a loaded table (its ground: section), as the station sends it.
-std::vector<GroundCommand> ground_schedule(const sci::Plan& plan);
-
 class GroundStation final : public hal::HardwareListener {
  public:
-  GroundStation(std::vector<GroundCommand> schedule, GroundLink& link, std::uint8_t sphere_mask);
+  /// `schedule`: the ground script, a table's ground: section (sci::Plan::ground()).
+  GroundStation(std::vector<sci::GroundCommand> schedule, GroundLink& link, std::uint8_t sphere_mask);
 
   /// Sends every command due by test-bed time t [s]; PowerOn/PowerOff are reported to the caller
   /// through powered() (the simulation switches the spheres), the others go over STL.
@@ -50,7 +42,7 @@ class GroundStation final : public hal::HardwareListener {
   void on_radio(const hal::RadioPacket& packet) override;
 
  private:
-  std::vector<GroundCommand> schedule_;
+  std::vector<sci::GroundCommand> schedule_;
   GroundLink& link_;
   std::uint8_t mask_;
   std::size_t next_ = 0;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "spheres/model/state.hpp"
+#include "spheres/sci/types.hpp"
 #include "spheres/util/spsc_ring.hpp"
 
 namespace spheres::exec {
@@ -57,6 +58,32 @@ struct TelemetryRecord {
 };
 
 using TelemetryRing = util::SpscRing<TelemetryRecord, 1024>;
+
+/// What the control task knows at the end of a control job beside the estimate and its step's
+/// outputs: the record's clocks, its housekeeping phase and the vehicle's latches and counters.
+struct RecordSource {
+  double time = 0.0;             ///< spheresTime [s]
+  std::int64_t command_ms = 0;   ///< start of the last thruster command
+  std::int64_t onboard_ms = 0;
+  double test_time = 0.0;
+  double maneuver_time = 0.0;
+  int sphere = 0;
+  int test = 0;
+  int maneuver = 0;              ///< the maneuver running (meaningful in Phase::Test only)
+  Phase phase = Phase::Off;
+  bool thrusters_enabled = false;  ///< the propulsion task's enable
+  bool left_volume = false;
+  bool aborted = false;
+  bool global_fix = false;
+  bool gyro_saturated = false;
+  std::uint64_t reacquisitions = 0;
+  std::array<std::uint32_t, 4> overruns{};
+  std::array<std::uint32_t, 4> skipped{};
+};
+
+/// The record of one control job: the flags follow from the phase and the latches, the maneuver
+/// is 0 outside a test maneuver, the states are in Table B.1's order.
+TelemetryRecord make_record(const RecordSource& s, const State& estimate, const sci::ControlOutputs& out);
 
 class TelemetrySink {
  public:

@@ -14,6 +14,7 @@
 
 #include "spheres/estimation/estimator.hpp"
 #include "spheres/executive/cpu_profile.hpp"
+#include "spheres/executive/housekeeping.hpp"
 #include "spheres/executive/propulsion.hpp"
 #include "spheres/executive/radio_protocol.hpp"
 #include "spheres/executive/tasks.hpp"
@@ -57,19 +58,17 @@ struct VehicleSetup {
   estimation::PadsConfig pads;
 };
 
-/// ctrl (B.2.1): owned by the control task.
+/// ctrl (B.2.1): owned by the control task. The reference's fDoControl, fTestReset and fTestDone
+/// flags are the housekeeping phase here (housekeeping.hpp).
 struct CtrlData {
-  bool do_control = false;       ///< fDoControl
-  bool test_reset = false;       ///< fTestReset
-  bool test_done = false;        ///< fTestDone: nulling residual velocity
-  int test = 0;                  ///< testNum (0: station keeping)
+  Phase phase = Phase::Off;      ///< the housekeeping state
+  int test = 0;                  ///< testNum (0: station keeping or idle)
   int maneuver = 0;              ///< maneuverNum
   int control_frequency = 10;    ///< [Hz]
   double test_time = 0.0;        ///< [s]
   double maneuver_time = 0.0;    ///< [s]
   sci::ControlOutputs out;       ///< target, error, control, on-times of the last step
   sci::SphereShared shared;      ///< pads.state1..3, fReady, commanded/forced maneuvers
-  bool special_running = false;  ///< station keeping or nulling velocity
 };
 
 /// sys (B.2.3).
@@ -83,7 +82,8 @@ struct SysData {
 
 /// comm: radio counters (background task).
 struct CommData {
-  std::uint64_t received = 0, sent = 0, send_refused = 0, malformed = 0, dropped_rings = 0;
+  // Atomic: the background task counts, report() may read them from any thread.
+  std::atomic<std::uint64_t> received{0}, sent{0}, send_refused{0}, malformed{0}, dropped_rings{0};
 };
 
 /// A snapshot for displays and the simulation harness, published through a seqlock.
@@ -124,6 +124,8 @@ struct VehicleReport {
   std::uint64_t clock_jumps = 0;
   hal::Micros clock_correction_us = 0;
   std::uint64_t clock_rejected = 0;
+  std::uint64_t radio_received = 0;   ///< packets the background task took off the radio
+  std::uint64_t radio_malformed = 0;  ///< … of them dropped as malformed (radio_protocol.hpp)
 };
 
 class Vehicle final : public VehicleTasks, public hal::HardwareListener {
@@ -169,9 +171,9 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void set_profile(CpuProfile* profile);
 
   State estimate() const { return published_state_.load(); }
-  const CtrlData& ctrl() const { return ctrl_; }
+  /// The propulsion task's own state: for lockstep tests, read between milliseconds on the
+  /// lockstep's thread (in real time the propulsion thread writes it at any moment).
   const Propulsion& propulsion() const { return prop_; }
-  const CommData& comm() const { return comm_; }
   VehicleReport report() const;
   VehicleStatus status() const { return status_.load(); }
   /// As status(), with the version of what was read (SeqLock::load); status_version() is
@@ -211,10 +213,9 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
     hal::Millis start_ms = 0;
     std::uint32_t seq = 0;
   };
-  enum class GroundCmd : std::uint8_t { PowerOn, Enable, BeginTest, Abort, PowerOff };
   struct ControlEvent {
     bool is_ground = true;
-    GroundCmd cmd = GroundCmd::Enable;
+    sci::GroundCommandType cmd = sci::GroundCommandType::Enable;
     int test = 0;
     int from = 0;
     sci::SciMessage sci;
@@ -225,20 +226,20 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
     Message msg;
   };
 
-  void power_on(hal::Millis now);
   void handle_event(const ControlEvent& e, hal::Millis now);
+  /// Housekeeping: moves to the phase housekeeping_next() gives and runs its entry actions.
+  void apply(HousekeepingEvent e, hal::Millis now);
   void start_maneuver(int maneuver);
   void start_special(ManeuverProgram::Special which);
   void run_step(hal::Millis now, const State& est);
-  void finish_test(hal::Millis now);
-  void disable_control(hal::Millis now);
+  void finish_test();
+  void stop_control(hal::Millis now);
   void command_thrusters(const std::array<int, hal::kThrusters>& on, hal::Millis now);
   void send(hal::Channel ch, std::uint8_t to, const Message& m);
   void transmit(const OutgoingMessage& o);
   void push_telemetry(hal::Millis now, const State& est);
   void detect_thruster_fault();
   void publish_status(const State& est);
-  Phase phase() const;  ///< control task: the housekeeping phase now
   void send_sci(const sci::SciMessage& m);
   void radio_in();
   /// The volume rule's test (4.2.4 rule 2) on an estimate: true when the shell would touch a wall.

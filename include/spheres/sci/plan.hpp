@@ -81,7 +81,9 @@ struct SpherePlan {
   }
 };
 
-enum class GroundCommandType { PowerOn, Enable, BeginTest, Abort, PowerOff };
+/// The control panel's commands (5.2.5): the table's ground: section, the radio's Ground message
+/// (its byte on the wire, so the order is fixed) and the vehicle's housekeeping events.
+enum class GroundCommandType : std::uint8_t { PowerOn, Enable, BeginTest, Abort, PowerOff };
 const char* ground_command_name(GroundCommandType c);
 
 /// A control-panel command at a test-bed time (4.2.4, DESIGN.md §7).
