@@ -205,6 +205,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
                              hal::Millis& last_open_ms) const;
 
  private:
+  static constexpr std::int64_t kNextIrLeadMs = 20;  ///< tstampNextIR goes out this long before the flash
   static hal::ValveCommand valve_command(const Propulsion& prop, hal::Millis now);
   void timed_telemetry(hal::Millis now, const State& est);
   static bool valve_command_changes(const hal::ValveCommand& next, const hal::ValveCommand& sent);
