@@ -23,13 +23,6 @@ Location to_location(const std::string& file, const YAML::Mark& mark) {
   return loc;
 }
 
-std::string format_number(double x) {
-  std::ostringstream s;
-  s.precision(10);
-  s << x;
-  return s.str();
-}
-
 std::string describe(const YAML::Node& n) {
   switch (n.Type()) {
     case YAML::NodeType::Map: return "a map";
@@ -62,6 +55,13 @@ std::string join_hint(const std::vector<std::string>& names) {
 }
 
 }  // namespace
+
+std::string format_number(double x) {
+  std::ostringstream s;
+  s.precision(10);
+  s << x;
+  return s.str();
+}
 
 std::string Location::str() const {
   if (line <= 0) return file;

@@ -13,6 +13,10 @@ add_library(spheres_gnc
   sci_modules_flow.cpp
   sci_expression.cpp
   sci_table.cpp
+  table_read.cpp
+  param_types.cpp
+  table_refs.cpp
+  table_describe.cpp
   plan_checks.cpp
   sci_runner.cpp
   plugin_boundary.cpp

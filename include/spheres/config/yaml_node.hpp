@@ -34,6 +34,10 @@ struct Location {
 /// sequences to the terminal.
 std::string one_line(const std::string& text);
 
+/// A number as every configuration message writes it: 10 significant digits, no trailing zeros
+/// ("0.1", "1.118033989", "1e-06"). The one formatter of the table, vehicle and test-bed errors.
+std::string format_number(double x);
+
 /// A configuration problem. what() is the one-line message "file:line:col: key.path: message",
 /// escaped with one_line; message() and key_path() are the raw text.
 class ConfigError : public std::runtime_error {

@@ -94,6 +94,10 @@ struct GroundCommand {
   config::Location location;
 };
 
+namespace table {
+class TableLoader;  // src/gnc/table_loader.hpp
+}
+
 /// The immutable result of loading a table.
 class Plan {
  public:
@@ -116,7 +120,7 @@ class Plan {
   int unchecked_modules() const { return unchecked_modules_; }
 
  private:
-  friend class TableLoader;
+  friend class table::TableLoader;
   std::string name_, source_;
   std::vector<std::string> plugins_;
   std::vector<GroundCommand> ground_;
@@ -140,11 +144,9 @@ Plan load_table(const std::string& path, Registry& registry, PluginLoader& plugi
 Plan parse_table(const config::Node& root, Registry& registry, PluginLoader& plugins,
                  PluginMode mode = PluginMode::Load);
 
-/// Checks `numbers` (or `text` for Choice/Maneuver) against a declaration; "" when fine, else
-/// what is wrong. Shared by the table loader and code that builds modules directly.
-std::string check_param(const ParamDecl& decl, const std::vector<double>& numbers);
 /// Builds checked ParamValues for `info` from name → numbers (declaration defaults fill the
-/// rest). Throws std::invalid_argument naming the module and parameter.
+/// rest), by the same rules per parameter type as a table's. Throws std::invalid_argument naming
+/// the module and parameter.
 ParamValues make_params(const ModuleInfo& info,
                         const std::vector<std::pair<std::string, std::vector<double>>>& given);
 
