@@ -271,11 +271,7 @@ TEST_CASE("dead reckoning against a noise-free plant: spinning sphere with thrus
   sc.spheres[0].initial.position = Vec3(1.0, 1.0, 1.0);
   plant::Plant p(sc);
   InertialPropagator prop(sc.spheres[0].vehicle, sc.testbed);
-  State s0;
-  s0.position = p.truth(1).position;
-  s0.velocity = p.truth(1).velocity;
-  s0.attitude = p.truth(1).attitude;
-  s0.rate = p.truth(1).rate;
+  const State s0 = p.truth(1).state();
   prop.reset(s0, 0);
   struct Feed : hal::HardwareListener {
     InertialPropagator* prop;

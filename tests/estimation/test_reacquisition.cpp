@@ -32,11 +32,8 @@ Outcome fly_offset(FilterKind kind, const char* scenario, int seed, double offse
   cfg.filter = kind;
   cfg.acquire = false;
   auto est = estimation::make_estimator(cfg, sc.spheres[0].vehicle, sc.testbed, 1);
-  State s;
-  s.position = p.truth(1).position + offset * Vec3(1.0, -0.6, 0.4).normalized();
-  s.velocity = p.truth(1).velocity;
-  s.attitude = p.truth(1).attitude;
-  s.rate = p.truth(1).rate;
+  State s = p.truth(1).state();
+  s.position += offset * Vec3(1.0, -0.6, 0.4).normalized();
   est->initialize(s, 0);
   REQUIRE(est->acquired());
   REQUIRE(est->reacquisitions() == 0);
