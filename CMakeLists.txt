@@ -41,7 +41,7 @@ set(SPHERES_SOURCE_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 include(GNUInstallDirs)
 set(SPHERES_INSTALL_PLUGINDIR ${CMAKE_INSTALL_LIBDIR}/spheres/plugins)
 
-# One library per src/ folder; dependencies point one way (DESIGN.md §2):
+# One library per src/ folder; dependencies point one way (docs/DESIGN.md §2):
 #   core <- gnc, estimation <- executive ;  core <- plant ;  apps use all.
 add_subdirectory(src/core)
 add_subdirectory(src/gnc)

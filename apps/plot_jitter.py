@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Plots of one load of `sphere_sim bench jitter --plots DIR` (issue 12 item 6).
+"""Plots of one load of `sphere_sim bench jitter --plots DIR`.
 
 Reads DIR/jitter_<load>.json (written by the bench) and writes next to it:
   jitter_<load>_histogram.png   wake-up lateness histogram of each flight task, log-scale counts,

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Time-history plots of spheres telemetry (DESIGN.md §9).
+"""Time-history plots of spheres telemetry (docs/DESIGN.md §9).
 
     python3 apps/plot_telemetry.py OUT_DIR [--output PLOTS_DIR]
 

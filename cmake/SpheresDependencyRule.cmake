@@ -1,4 +1,4 @@
-# The dependency rule of DESIGN.md §2, checked mechanically: flight code (core, gnc, estimation,
+# The dependency rule of docs/DESIGN.md §2, checked mechanically: flight code (core, gnc, estimation,
 # executive, sphere_exec and the HIL node library it uses) never includes a plant header and never links the plant
 # library. The link closure is computed here at configure time from the targets' link
 # properties; the include scan runs at test time over the source tree (check_flight_deps.cmake).

@@ -1,4 +1,4 @@
-# Install rules and the CMake package config: the SCI module authoring kit (issue 5 item 7).
+# Install rules and the CMake package config: the SCI module authoring kit.
 #   cmake --install build --prefix P
 # puts headers in P/include/spheres, the libraries in P/lib, the apps in P/bin, the shipped
 # configuration in P/share/spheres/config (where installed apps look, src/core/config_paths.cpp),

@@ -25,8 +25,8 @@ PACKAGES=(
   python3-venv python3-pytest python3-yaml  # the project virtualenv (.venv) and its tests (tests/python)
   pybind11-dev python3-dev python3-numpy python3-pandas python3-distributed  # the spheres Python module, campaigns on Dask
   iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
-  openssl  # apps/sphere_security/sphere_security: the DDS Security set of the HIL (issue 13 item 12)
-  stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates, issue 12)
+  openssl  # apps/sphere_security/sphere_security: the DDS Security set of the HIL
+  stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates)
   # cmake/spheres.sh fuzz (tests/fuzz): clang 14 and its compiler-rt runtimes. libFuzzer and the
   # clang sanitizer runtimes are in libclang-rt-14-dev, which clang only recommends (not installed
   # with --no-install-recommends below).

@@ -77,7 +77,7 @@ if(TARGET test_apps)
   endif()
 endif()
 
-# --- test_sci settings (SCI issue) ---------------------------------------------------------------
+# --- test_sci settings (the SCI) -----------------------------------------------------------------
 # The loader tests dlopen the example plugin and the broken fixture plugins built in
 # src/gnc/plugins/; test_sci runs `sphere_sim validate`; the module authoring kit is checked by
 # installing into a temporary prefix and building cmake/plugin_template against it out of tree.
@@ -126,6 +126,9 @@ add_test(NAME python:run_to_mcap
          COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_run_to_mcap.py)
 set_tests_properties(python:run_to_mcap PROPERTIES TIMEOUT 300 LABELS python
   ENVIRONMENT "SPHERE_SIM=$<TARGET_FILE:sphere_sim>;SPHERES_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
+add_test(NAME python:config_schema
+         COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_config_schema.py)
+set_tests_properties(python:config_schema PROPERTIES TIMEOUT 60 LABELS python ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 # The spheres Python module and its Dask campaigns (apps/python; not built with the sanitizers).
 if(TARGET spheres_python)
   foreach(t module campaign gain_sweep)
@@ -142,7 +145,7 @@ add_test(NAME apps:run_sigint
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_sigint_test.sh $<TARGET_FILE:sphere_sim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(apps:run_sigint PROPERTIES TIMEOUT 60)
 
-# A running run's output folder is locked, and deleting it under the run is an error (issue 13).
+# A running run's output folder is locked, and deleting it under the run is an error.
 add_test(NAME apps:run_folder
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_folder_test.sh $<TARGET_FILE:sphere_sim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(apps:run_folder PROPERTIES TIMEOUT 60)
@@ -165,5 +168,5 @@ add_test(NAME test_names_have_no_leading_dash_catches_one
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/support/check_test_names.py
                  ${CMAKE_CURRENT_SOURCE_DIR}/data/test_names_dash)
 set_tests_properties(test_names_have_no_leading_dash_catches_one PROPERTIES WILL_FAIL TRUE)
-# Offline beacon calibration (issue 11): the Ceres smoother, its inputs and outputs, sphere_calibrate.
+# Offline beacon calibration: the Ceres smoother, its inputs and outputs, sphere_calibrate.
 spheres_test_folder(test_calibration calibration spheres_calibration spheres_simulation spheres_plant Ceres::ceres)

@@ -1,4 +1,4 @@
-// Every number option of the spheres programs refuses NaN and infinities (issue 13 item 8).
+// Every number option of the spheres programs refuses NaN and infinities.
 // CLI11's Range validator compares, and every comparison with NaN is false, so `--seconds nan`
 // passed it and flew NaN seconds. Called on the finished option tree before parsing, it adds the
 // check to each floating-point option (CLI11 names their type FLOAT), in every subcommand: an

@@ -1,5 +1,5 @@
 // The ground's radio on the wires (sphere_ctl): the laptop is node 0 of the plant's radio model
-// (Section 5.2; DESIGN.md §7), so its commands travel as STL packets through the same channel
+// (Section 5.2; docs/DESIGN.md §7), so its commands travel as STL packets through the same channel
 // model as in sphere_sim. Scripted (lockstep), the ground is synchronised like a sphere: it runs
 // its schedule up to each grant and reports the next instant it will send.
 #pragma once

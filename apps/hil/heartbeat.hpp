@@ -1,4 +1,4 @@
-// A node's heartbeat (DESIGN.md §7, issue 10 item 6): a normal-priority thread writes the node's
+// A node's heartbeat (docs/DESIGN.md §7): a normal-priority thread writes the node's
 // heartbeat every kHeartbeatPeriodMs on a MANUAL_BY_TOPIC writer with a kHeartbeatLeaseMs lease, so
 // the other nodes learn within the lease that this one is gone (Debian's Fast DDS 2.9.1 reports
 // AUTOMATIC and MANUAL_BY_PARTICIPANT liveliness only after about 20 s: MACHINE.md).

@@ -2,13 +2,13 @@
 // sample that passes the checks below and rings the process's doorbell; the main loop peeks and
 // pops in order. Nothing is allocated per sample (the ring is sized at construction).
 //
-// Checks (issue 10 item 8: a rogue or broken publisher is counted and dropped, never trusted): the
+// Checks (a rogue or broken publisher is counted and dropped, never trusted): the
 // sample must name this inbox's node, carry the next seq of its writer (1, 2, ...; the first one
 // taken may be up to kFirstSeqWindow, after samples sent before this reader was there) and be one the
 // hardware could produce (hil::from_wire); anything else is dropped and counted as rejected (a
 // jump also as a gap). A sample the wire really lost therefore stalls the lockstep, which the
 // plant reports after its node timeout. (A rogue that guesses the next seq is only kept out by
-// DDS Security's access control: issue 13.)
+// DDS Security's access control.)
 #pragma once
 
 #include <atomic>

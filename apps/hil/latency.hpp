@@ -1,4 +1,4 @@
-// Latency figures of the HIL wires in real time (issue 10 item 4): a fixed histogram any thread may
+// Latency figures of the HIL wires in real time: a fixed histogram any thread may
 // add to without allocating or locking (relaxed atomic counters), read once at the end. Bins:
 // 1 µs up to 2 ms, then 100 µs up to 100 ms, then one overflow bin; the maximum is kept exactly.
 #pragma once

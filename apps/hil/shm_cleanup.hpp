@@ -1,4 +1,4 @@
-// Stale Fast DDS segments in /dev/shm (issue 10 item 6): a process killed hard (SIGKILL, a crash)
+// Stale Fast DDS segments in /dev/shm: a process killed hard (SIGKILL, a crash)
 // leaves its shared-memory transport segments and data-sharing pools behind; a clean exit removes
 // them (participant.hpp). HIL processes call this at start.
 //   - a segment with a lock file (<name>_el: one owner holds an exclusive flock; <name>_sl: its

@@ -1,7 +1,7 @@
 // The simulation harness behind `sphere_sim run` and the scenario tests: loads a maneuver table
 // (SCI plan, plant scenario, PADS configuration), builds the plant, one Vehicle per sphere, the
 // ground station, and flies it with the lockstep or the real-time scheduler. It is the only place
-// where flight software and plant meet, through hal::Hardware (DESIGN.md §2).
+// where flight software and plant meet, through hal::Hardware (docs/DESIGN.md §2).
 #pragma once
 
 #include <cstdint>
@@ -83,7 +83,7 @@ struct TaskTiming {
   double run_min_us = 0, run_avg_us = 0, run_max_us = 0;
 };
 
-/// The valve driver's figures of one sphere (plant::ValveTiming, issue 12).
+/// The valve driver's figures of one sphere (plant::ValveTiming).
 struct ValveFigures {
   std::uint64_t pulses = 0, timer_closes = 0;
   double on_time_error_p99_ms = 0.0, overstay_max_ms = 0.0;

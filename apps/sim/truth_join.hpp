@@ -1,4 +1,4 @@
-// The true state joined into telemetry outside flight code (DESIGN.md §7: under HIL the truth
+// The true state joined into telemetry outside flight code (docs/DESIGN.md §7: under HIL the truth
 // lives in sphere_plant, not in the executive). The plant side records the truth of every
 // millisecond into a short history; a sink in front of the real one fills each record's truth
 // from the millisecond its control job ran (TelemetryRecord::onboard_ms). Real time: one writer

@@ -1,4 +1,4 @@
-# sphere_calibrate: offline beacon calibration (DESIGN.md §8). Links the calibration library (Ceres);
+# sphere_calibrate: offline beacon calibration (docs/DESIGN.md §8). Links the calibration library (Ceres);
 # flight code never does.
 add_executable(sphere_calibrate main.cpp)
 target_link_libraries(sphere_calibrate PRIVATE spheres_calibration spheres_app_cli fmt::fmt spheres_build_flags)

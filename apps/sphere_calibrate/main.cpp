@@ -1,5 +1,5 @@
 // sphere_calibrate LOG_DIR --testbed NOMINAL --out CALIBRATED.yaml [--report DIR] [--max-seconds S] ...
-// Offline beacon calibration (DESIGN.md §8; src/estimation/calibration/README.md): reads the raw
+// Offline beacon calibration (docs/DESIGN.md §8; src/estimation/calibration/README.md): reads the raw
 // session logs a survey recorded (sphere_sim run TABLE --record LOG_DIR), solves the batch smoother
 // for the beacon layout, its timing offsets and the speed of sound, and writes a testbed file in
 // the shipped format with each beacon's covariance, plus a report.

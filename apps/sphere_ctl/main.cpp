@@ -1,4 +1,4 @@
-// sphere_ctl: the laptop control panel of Section 5.2 on the HIL wires (DESIGN.md §7).
+// sphere_ctl: the laptop control panel of Section 5.2 on the HIL wires (docs/DESIGN.md §7).
 //   sphere_ctl [--domain D] [--transport shm|udp]
 //       the panel (panel.hpp) of a real-time session: type on, enable, begin T, abort, off [N];
 //       a live status line per sphere every second.

@@ -1,4 +1,4 @@
-// sphere_exec's hardware in lockstep over DDS (DESIGN.md §7, issue 10 item 3): one vehicle's
+// sphere_exec's hardware in lockstep over DDS (docs/DESIGN.md §7): one vehicle's
 // hal::Hardware whose events come from sphere_plant and whose commands go to it, and the
 // hal::SteppedHardware the unchanged LockstepScheduler steps. The plant owns simulated time and
 // grants windows; this side runs every task of every millisecond of a window exactly as the

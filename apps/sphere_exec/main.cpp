@@ -1,5 +1,5 @@
 // sphere_exec: one sphere's flight software in its own process, flying against sphere_plant over
-// DDS (DESIGN.md §7). The same Vehicle, tasks and scheduler as sphere_sim; only the hardware
+// DDS (docs/DESIGN.md §7). The same Vehicle, tasks and scheduler as sphere_sim; only the hardware
 // differs (exec_link.hpp). Links no plant code (the dependency_rule CTest checks).
 //   sphere_exec TABLE --sphere N [--realtime] [--domain D] [--transport shm|udp] [--wait-peers S]
 //               [--record DIR [--air-temperature C] [--seed N]]

@@ -1,4 +1,4 @@
-// sphere_exec's hardware in real time over DDS (DESIGN.md §7, issue 10 item 4): the plant ticks at
+// sphere_exec's hardware in real time over DDS (docs/DESIGN.md §7): the plant ticks at
 // 1 kHz by the wall clock and owns time; this side runs the unchanged RealtimeScheduler on the
 // plant's epoch (the start grant carries the CLOCK_MONOTONIC instant of tick 0, shared by every
 // process on the host), so the propulsion tick of ms k reads k and its valve command reaches the
@@ -6,7 +6,7 @@
 // Events arrive on Fast DDS threads and go straight to the vehicle's listener (which only pushes
 // into its rings and posts the PADS wake-up). Commands do not go on DDS from the task that issues
 // them: a Fast DDS write allocates (measured: every valve command of the propulsion task, every
-// radio packet and flash request of the background task; issue 12), which no flight task may do
+// radio packet and flash request of the background task), which no flight task may do
 // after start. The tasks push them into lock-free rings and post a semaphore; the link's sender
 // thread (kLinkFifoPriority, above the flight tasks, like a bus driver) writes them, stamped with
 // the time they were issued. Sensor events are timed from their wall_ns to here (same host: one

@@ -1,5 +1,5 @@
 // sphere_hil bench rtt: the round-trip time of the HIL wires, with and without DDS Security
-// (issue 13 item 12: "the cost of security on round-trip latency").
+// (the cost of security on round-trip latency).
 //   sphere_hil bench rtt [--trips N] [--domain D] [--transport shm|udp] [--secure [--security-dir DIR]] [--json]
 // Two participants in this process, intraprocess delivery off (every sample crosses the
 // transport, as between processes): one with the identity of sphere 1 writes its Report, the

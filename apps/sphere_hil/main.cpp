@@ -1,4 +1,4 @@
-// sphere_hil: flies a maneuver table on the hardware-in-the-loop substitute (DESIGN.md §7): starts
+// sphere_hil: flies a maneuver table on the hardware-in-the-loop substitute (docs/DESIGN.md §7): starts
 // sphere_plant, one sphere_exec per sphere of the table and the scripted ground (sphere_ctl
 // --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
 // sphere_sim run (the plant writes the CSVs and summary.json).

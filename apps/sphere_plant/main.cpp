@@ -1,6 +1,6 @@
 // sphere_plant: the test bed's physics (the in-process plant of sphere_sim: ODE world, thrusters,
 // IMU, ultrasound, radio) in a process of its own, serving one sphere_exec per sphere and the
-// ground (sphere_ctl --script) over DDS (DESIGN.md §7). It owns simulated time (plant_node.hpp),
+// ground (sphere_ctl --script) over DDS (docs/DESIGN.md §7). It owns simulated time (plant_node.hpp),
 // joins the truth into the spheres' telemetry and writes the same CSVs and summary.json as
 // sphere_sim run.
 //   sphere_plant TABLE [--out DIR] [--seed N] [--realtime] [--record DIR] [--domain D] [--transport shm|udp] [--progress]

@@ -1,4 +1,4 @@
-// sphere_plant's lockstep coordinator (DESIGN.md §7, issue 10 item 3): the in-process plant of
+// sphere_plant's lockstep coordinator (docs/DESIGN.md §7): the in-process plant of
 // sphere_sim, owning simulated time, with every sphere's flight software and the scripted ground
 // in other processes on DDS. It steps the plant without waiting while no node can act, and stops
 // to grant windows where one could (conservative synchronisation; the node side is

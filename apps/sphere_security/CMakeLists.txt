@@ -1,3 +1,3 @@
-# sphere_security: the script that makes a DDS Security set for the HIL (issue 13 item 12). Copied
+# sphere_security: the script that makes a DDS Security set for the HIL. Copied
 # into the build tree beside the other programs, where sphere_hil finds it (children.hpp).
 configure_file(sphere_security ${CMAKE_CURRENT_BINARY_DIR}/sphere_security COPYONLY)

@@ -1,4 +1,4 @@
-# sphere_sim: the simulation front end (inspect now; validate, run and bench come with later issues).
+# sphere_sim: the simulation front end (inspect, validate, run, campaign, bench: one file per subcommand).
 # Each subcommand is one file (see command.hpp); globbed so adding one needs no edit here.
 file(GLOB SPHERE_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(sphere_sim ${SPHERE_SIM_SOURCES})

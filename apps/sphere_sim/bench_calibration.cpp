@@ -1,4 +1,4 @@
-// `sphere_sim bench calibration [--seeds N] [--echoes] [--json]` (issue 11 items 4 and 6): the whole chain of the
+// `sphere_sim bench calibration [--seeds N] [--echoes] [--json]`: the whole chain of the
 // offline beacon calibration, per seed — fly the survey (config/tests/calibration_survey.yaml) on
 // the misplaced layout, record it, calibrate it from the first 5 minutes and from all 10, then fly
 // example 1 on the misplaced layout with the flight software given (a) the nominal layout, (b) the
@@ -38,7 +38,7 @@ std::string variant(const std::string& dir, const std::string& name, const std::
   return path;
 }
 
-// The survey flown on the misplaced layout with another echo rate (item 4 of issue 11).
+// The survey flown on the misplaced layout with another echo rate.
 std::string echo_survey(const std::string& dir, double echo_rate) {
   YAML::Node tb = YAML::LoadFile(config::resolve("testbeds", "iss_misplaced"));
   tb["ultrasound"]["echo_rate"] = echo_rate;

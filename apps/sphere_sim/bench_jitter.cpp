@@ -1,10 +1,10 @@
 // `sphere_sim bench jitter`: the real-time executive's timing measured against cyclictest under
-// CPU, memory, I/O and network load (issue 12). N spheres fly a formation table with the
+// CPU, memory, I/O and network load. N spheres fly a formation table with the
 // real-time scheduler and the in-process plant for S seconds while stress-ng loads the machine
 // and cyclictest, at the propulsion task's priority, measures what the machine itself can do in
 // the same seconds. Both helpers are started and stopped by PID (child_process.hpp). With
 // --lockstep it flies the same table in virtual time instead and prints each task's CPU time
-// per job against its budget in the priority table (item 7).
+// per job against its budget in the priority table.
 #include <sched.h>
 #include <time.h>
 #include <stdlib.h>
@@ -48,7 +48,7 @@ struct JitterOptions {
   bool json = false;
   bool lockstep = false;
   std::string plots;
-  double background_burst_ms = 0.0;  // each background job also spins this long (item 4)
+  double background_burst_ms = 0.0;  // each background job also spins this long
   bool hil = false;                  // over DDS: sphere_hil run --realtime
   int domain = 190;                  // its DDS domain
 };
@@ -200,7 +200,7 @@ struct TempDir {
 };
 
 struct LoadResult {
-  nlohmann::json figures;  // exactly the keys of the issue
+  nlohmann::json figures;  // exactly the keys the README documents
   nlohmann::json plot;     // histograms and the lateness trace, for --plots
 };
 

@@ -1,5 +1,4 @@
-// sphere_sim validate FILE [--set KEY.PATH=VALUE]... [--load-plugins]: load and check a maneuver table without flying it
-// (issue 5 item 6).
+// sphere_sim validate FILE [--set KEY.PATH=VALUE]... [--load-plugins]: load and check a maneuver table without flying it.
 // Runs every loader on the same file — the SCI table loader (format, plugins, ground, spheres'
 // init/tests and every module and parameter), the plant's scenario reader (testbed, vehicle,
 // simulation, true initial states, faults), the PADS configuration reader (`pads:`) and the run's
@@ -8,7 +7,7 @@
 // then prints the expanded plan. A problem is one
 // line "error: file:line:column: key.path: what" and exit code 2 (main.cpp).
 //
-// Plugins are not loaded by default, since loading runs their code (issue 13 item 5): each is
+// Plugins are not loaded by default, since loading runs their code: each is
 // checked as a file — allowed directory, permissions, an ELF shared object exporting the entry
 // point — and the modules only a plugin could provide are counted as unchecked. --load-plugins
 // loads them and checks their modules like built-ins.

@@ -1,4 +1,4 @@
-# The ISS test volume as it really is (issue 11): the beacons of iss.yaml as a crew would tape them,
+# The ISS test volume as it really is: the beacons of iss.yaml as a crew would tape them,
 # each 11-27 mm off its nominal spot (in the wall's plane, 1-2 mm proud of it), each pulse leaving
 # 12-58 us after its slot (driver latency), and the cabin 1.5 degC warmer than planned. A table
 # flies it with `simulation: {true_testbed: iss_misplaced}` while its flight software keeps
@@ -24,7 +24,7 @@ beacons:
 sphere_ping_delays: [0.070, 0.082, 0.094]   # s, the inter-sphere transmitters of spheres 1, 2, 3
 # Ultrasound error model (plant only: plant::UltrasoundModel, read by src/plant/hardware_model.cpp;
 # core's testbed parser, the one flight code uses, skips it). Sources: σ = 2 mm per range and a bias of up to 10 mm at a
-# receiver angle of 60° are the design figures of the SPHERES PADS (DESIGN.md §6 defaults); the
+# receiver angle of 60° are the design figures of the SPHERES PADS (docs/DESIGN.md §6 defaults); the
 # reference (3.3.2) says only that the bias depends on φ, ψ and range, so the forms are (1 − cos)
 # laws and a small range-proportional term; echoes hit 2 % of receptions.
 ultrasound:

@@ -1,4 +1,4 @@
-# Beacon-calibration survey (issue 11; DESIGN.md §8): one sphere flies through the test volume for
+# Beacon-calibration survey (docs/DESIGN.md §8): one sphere flies through the test volume for
 # 10 minutes at 8 Hz global updates, turning to a new attitude at every waypoint so that every
 # beacon reaches several faces from many places. The flight software estimates with the nominal
 # layout (testbed: iss, as taped); the plant flies the layout as it really is (true_testbed). Record

@@ -1,4 +1,4 @@
-# spheres_estimation: PADS (Ch. 3), DESIGN.md §5. Depends on spheres_core (and Eigen) only; it never
+# spheres_estimation: PADS (Ch. 3), docs/DESIGN.md §5. Depends on spheres_core (and Eigen) only; it never
 # includes a plant header. See README.md here.
 add_library(spheres_estimation
   bias_table.cpp

@@ -1,5 +1,5 @@
 # spheres_executive: vehicles, the four tasks, schedulers, housekeeping, radio protocol, telemetry
-# (DESIGN.md §3). Uses gnc and estimation; reaches hardware only through include/spheres/hal/.
+# (docs/DESIGN.md §3). Uses gnc and estimation; reaches hardware only through include/spheres/hal/.
 file(GLOB SPHERES_EXECUTIVE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(spheres_executive ${SPHERES_EXECUTIVE_SOURCES})
 add_library(spheres::executive ALIAS spheres_executive)

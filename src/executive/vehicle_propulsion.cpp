@@ -43,7 +43,7 @@ void Vehicle::propulsion_task(hal::Millis now) {
 }
 
 // The valve states of this tick with each open valve's close timer (ValveCommand::open_for_ms):
-// the driver ends the pulse on time by itself if a later tick runs late (issue 12).
+// the driver ends the pulse on time by itself if a later tick runs late.
 hal::ValveCommand Vehicle::valve_command(const Propulsion& prop, hal::Millis now) {
   hal::ValveCommand c{now, prop.mask(), {}};
   for (int j = 0; j < hal::kThrusters; ++j)

@@ -1,4 +1,4 @@
-# spheres_gnc: control math and the Standard Control Interface (DESIGN.md §4):
+# spheres_gnc: control math and the Standard Control Interface (docs/DESIGN.md §4):
 # thruster mixing (Section 2.3), pulse modulation (Section 2.2), SCI modules, registry, plugin
 # loader, maneuver tables and the maneuver runner (Ch. 4.3-4.5, App. B.3).
 find_package(PkgConfig REQUIRED)

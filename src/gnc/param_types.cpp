@@ -26,7 +26,7 @@ void read_vector(const ParamDecl& d, ParamSource& s, ParamValue& v) {
   for (std::size_t i = 0; i < n; ++i) v.numbers.push_back(s.number(i, d.min, d.max, d.min_open));
 }
 
-// [q1, q2, q3, q4], scalar last (DESIGN.md's convention, Table B.1), of unit length.
+// [q1, q2, q3, q4], scalar last (docs/DESIGN.md's convention, Table B.1), of unit length.
 void read_quaternion_param(const ParamDecl&, ParamSource& s, ParamValue& v) {
   s.list(4, 4, "numbers [q1, q2, q3, q4], scalar last", false);
   Vec4 q;

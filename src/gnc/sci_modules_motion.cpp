@@ -183,7 +183,7 @@ class ControlPositionPD final : public ControllerModule {
 /// proportional term is the angle itself, not 2 sin(θ/2)). Per-axis enable flags as the
 /// reference's ctrl.fEnableAngX..Z / fEnableRateX..Z.
 ///
-/// Rate limit (max_rate; not in the reference, issue 9): the two terms balance at ω − ω_d =
+/// Rate limit (max_rate; not in the reference): the two terms balance at ω − ω_d =
 /// (kp/kd)·θ·n, the rate the angle term demands. With the shipped gains (0.03, 0.06) a 180° turn
 /// demands π/2 = 1.57 rad/s, beyond the gyros' ±50°/s = 0.873 rad/s (Section 3.2.1), and the
 /// estimator loses its rate measurement. The angle term is therefore clamped so that the demand

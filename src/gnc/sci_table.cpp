@@ -1,4 +1,4 @@
-// Maneuver tables → Plan (table_loader.hpp has the loader's parts; DESIGN.md §4 "Maneuver table
+// Maneuver tables → Plan (table_loader.hpp has the loader's parts; docs/DESIGN.md §4 "Maneuver table
 // format"): plugins, each maneuver's module sequence and the order rules between its modules
 // (4.3.2, 4.3.4 to 4.3.7), the parameters of each module, and building every module once before
 // anything flies.

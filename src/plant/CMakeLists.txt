@@ -1,4 +1,4 @@
-# spheres_plant: the simulated hardware behind include/spheres/hal/ (DESIGN.md §6): ODE world,
+# spheres_plant: the simulated hardware behind include/spheres/hal/ (docs/DESIGN.md §6): ODE world,
 # thrusters, IMU, ultrasound beacons, radio, and the in-process Hardware of each sphere.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)

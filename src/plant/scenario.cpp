@@ -130,7 +130,7 @@ PlantScenario parse_plant_scenario(const Node& root) {
 
   if (auto sim = root.find("simulation")) {
     sim->expect_keys({"seed", "duration_limit", "gravity", "target_tolerance", "true_testbed"});
-    // The layout as it really is (DESIGN.md §8): the plant flies this one while the flight
+    // The layout as it really is (docs/DESIGN.md §8): the plant flies this one while the flight
     // software keeps the table's `testbed:` (the nominal layout, as taped). Same room: the volume,
     // the gravity and the lab table must agree; beacons, their latencies, the air and the
     // ultrasound and radio models may differ.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# CTest (issue 13 items 2, 6): the output folder of a running `sphere_sim run` is locked — a second
+# CTest: the output folder of a running `sphere_sim run` is locked — a second
 # run into it is refused with exit 2 naming the first one's pid, even with --force — and deleting
 # the folder under a running run is not silent: the run ends with exit 2 naming the file it could
 # not write. Stops only the process it started, by PID.

@@ -1,4 +1,4 @@
-// `sphere_sim run` and `validate` when things go wrong (issue 13 items 1, 2, 6, 7): a full disk,
+// `sphere_sim run` and `validate` when things go wrong: a full disk,
 // an output folder that cannot be used or is already used, a planted symlink, impossible run
 // limits. Each ends with one escaped `error:` line, exit code 2, flushed files and, once a run
 // has started, a summary.json that says what happened. As a user sees it: the real program.
@@ -156,10 +156,8 @@ TEST_CASE("run --telemetry-rate decimates the rows, and a run whose telemetry co
   // run wrote them (the estimate rounds them up a little).
   const double row_bytes = static_cast<double>(fs::file_size(s.path / "full" / "sphere1_test1_1.csv")) / static_cast<double>(full);
   const double expected_gb = 1e6 * 10.0 * row_bytes / 1e9;
-  std::string table = spheres::test::read_text(data("exec_hold.yaml"));
-  table.replace(table.find("duration_limit: 60"), 18, "duration_limit: 1000000");
-  spheres::test::TempFile long_table("long_hold.yaml", table);
-  const auto warned = sim("run " + long_table.path() + " --quiet --out " + (s.path / "long").string());
+  const auto warned = sim("run " + data("exec_hold.yaml") + " --set simulation.duration_limit=1000000 --quiet --out " +
+                          (s.path / "long").string());
   INFO(warned.out);
   REQUIRE(warned.exit_code == 0);  // it ends when its test does; the warning came before
   REQUIRE_THAT(warned.out, Catch::Contains("warning: the telemetry may grow to ") && Catch::Contains("--telemetry-rate"));
@@ -169,22 +167,19 @@ TEST_CASE("run --telemetry-rate decimates the rows, and a run whose telemetry co
   REQUIRE(said.compare(said.find_first_not_of("0123456789."), 3, " GB") == 0);
   REQUIRE(warned_gb >= expected_gb);
   REQUIRE(warned_gb <= 1.25 * expected_gb);
-  const auto quiet = sim("run " + long_table.path() + " --quiet --telemetry-rate 0.1 --out " + (s.path / "long_decimated").string());
+  const auto quiet = sim("run " + data("exec_hold.yaml") + " --set simulation.duration_limit=1000000 --quiet --telemetry-rate 0.1 --out " + (s.path / "long_decimated").string());
   REQUIRE_THAT(quiet.out, !Catch::Contains("warning: the telemetry"));
 }
 
 TEST_CASE("validate applies the run's own checks of the duration limit", "[apps][validate][failures]") {
   // These used to validate and then fail in run.
-  const std::string table = spheres::test::read_text(data("exec_hold.yaml"));
   for (const char* bad : {"abc", "-5", "0", ".nan", "2e6"}) {
     INFO(bad);
-    std::string t = table;
-    t.replace(t.find("duration_limit: 60"), 18, std::string("duration_limit: ") + bad);
-    spheres::test::TempFile f("limit.yaml", t);
-    const auto r = sim("validate " + f.path());
+    const auto r = sim("validate " + data("exec_hold.yaml") + " --set simulation.duration_limit=" + bad);
     INFO(r.out);
     REQUIRE(r.exit_code == 2);
-    REQUIRE(lines_starting(r.out, "error: " + f.path() + ":7:") == 1);
+    // Located where the file has the key it overrides (line 7).
+    REQUIRE(lines_starting(r.out, "error: " + data("exec_hold.yaml") + ":7:") == 1);
     REQUIRE_THAT(r.out, Catch::Contains("simulation.duration_limit"));
   }
 }
@@ -236,10 +231,8 @@ TEST_CASE("NaN on the command line is refused for every number option, exit 2", 
 
 TEST_CASE("a tank that runs dry is reported: when, how much, and why the test did not finish", "[apps][run][failures]") {
   Scratch s("dry");
-  std::string table = spheres::test::read_text(example("example2_formation.yaml"));
-  table.replace(table.find("vehicle: flight"), 15, "vehicle: " + data("vehicle_nearly_empty.yaml"));
-  spheres::test::TempFile f("dry.yaml", table);
-  const auto r = sim("run " + f.path() + " --quiet --out " + (s.path / "run").string());
+  const auto r = sim("run " + example("example2_formation.yaml") + " --set vehicle=" + data("vehicle_nearly_empty.yaml") +
+                     " --quiet --out " + (s.path / "run").string());
   INFO(r.out);
   REQUIRE(r.exit_code == 1);
   const nlohmann::json j = summary(s.path / "run");

@@ -1,4 +1,4 @@
-// `sphere_sim run` when a plugin module fails in flight (issue 13 item 5): a module that throws
+// `sphere_sim run` when a plugin module fails in flight: a module that throws
 // ends the run with exit 2 and one located "error:" line (it aborted with exit 134 before); a
 // module that segfaults still dies of SIGSEGV, now after one line naming the plugin, the module
 // and its table entry. Each run is a child process, started and reaped by its PID.

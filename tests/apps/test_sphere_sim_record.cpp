@@ -1,4 +1,4 @@
-// `sphere_sim run --record DIR` (issue 11 item 1): recording does not change the flight (the
+// `sphere_sim run --record DIR`: recording does not change the flight (the
 // telemetry CSVs are byte-identical with and without it), and the raw logs hold what the sensors
 // delivered and what the propulsion was told, checked against figures the run reports itself
 // (duration, the plant's valve-open time) and against the format's independent Python reader.

@@ -1,4 +1,4 @@
-// Offline beacon calibration end to end (issue 11): a survey flown in simulation on the misplaced
+// Offline beacon calibration end to end: a survey flown in simulation on the misplaced
 // layout, recorded, calibrated; the answer checked against config/testbeds/iss_misplaced.yaml (the
 // plant's truth, which the calibrator never reads). Also what it must refuse.
 #include <catch2/catch.hpp>
@@ -27,9 +27,11 @@ std::string temp_dir(const std::string& name) {
 }
 
 // Flies `table` with --record into dir/log (lockstep, deterministic).
-std::string fly_and_record(const std::string& table, const std::string& dir) {
+std::string fly_and_record(const std::string& table, const std::string& dir,
+                           const std::vector<config::Override>& overrides = {}) {
   sim::SimOptions o;
   o.table = table;
+  o.overrides = overrides;
   o.record_dir = dir + "/log";
   sim::Simulation s(o);
   s.run();
@@ -65,7 +67,7 @@ TEST_CASE("a recorded survey calibrates the misplaced layout to the truth the pl
   const double nominal_rms = std::sqrt(nominal_sq / 5), calibrated_rms = std::sqrt(calibrated_sq / 5);
   INFO("nominal " << nominal_rms << " m, calibrated " << calibrated_rms << " m");
   REQUIRE(nominal_rms > 0.015);     // the taped layout is 11–27 mm off
-  REQUIRE(calibrated_rms < 0.002);  // issue 11: ≤ 2 mm from 5 minutes; 150 s here
+  REQUIRE(calibrated_rms < 0.002);  // requirement: ≤ 2 mm from 5 minutes; 150 s here
   REQUIRE(written.speed_of_sound() == Approx(truth.speed_of_sound()).epsilon(1e-3));
   // The rigid-aligned error cannot exceed the error in the testbed frame.
   std::vector<Vec3> est, tru;
@@ -96,13 +98,10 @@ TEST_CASE("a sphere standing still cannot place the layout: the unobservable bea
 TEST_CASE("a beacon no sphere ever hears is named before anything is solved", "[calibration]") {
   const std::string dir = temp_dir("deaf");
   // The still survey on a layout whose beacon 4 points into the floor.
-  std::ifstream in(std::string(SPHERES_TEST_DATA_DIR) + "/calibration_still.yaml");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const std::string key = "true_testbed: iss_misplaced";
-  text.replace(text.find(key), key.size(), std::string("true_testbed: ") + SPHERES_TEST_DATA_DIR + "/iss_beacon4_away.yaml");
-  std::ofstream(dir + "/table.yaml") << text;
   Job job;
-  job.log_dir = fly_and_record(dir + "/table.yaml", dir);
+  job.log_dir = fly_and_record(std::string(SPHERES_TEST_DATA_DIR) + "/calibration_still.yaml", dir,
+                               {config::parse_override(std::string("simulation.true_testbed=") + SPHERES_TEST_DATA_DIR +
+                                                       "/iss_beacon4_away.yaml")});
   job.testbed = "iss";
   job.out = dir + "/never.yaml";
   const JobResult r = run_job(job);

@@ -70,7 +70,7 @@ TEST_CASE("flight.yaml reproduces Table 2.3 and pairs (i, i+6)", "[config][vehic
     REQUIRE(v.pairs[static_cast<std::size_t>(i)].positive == i + 1);  // Eqs. 2.16–2.21
     REQUIRE(v.pairs[static_cast<std::size_t>(i)].negative == i + 7);
   }
-  REQUIRE(v.mass == 3.6);                    // DESIGN.md §1 vehicle defaults
+  REQUIRE(v.mass == 3.6);                    // docs/DESIGN.md §1 vehicle defaults
   REQUIRE(v.shell_diameter == 0.21);
   REQUIRE(v.solenoid_delay == 0.005);
   REQUIRE(v.thrust == Approx(0.1).margin(0.005));
@@ -141,7 +141,7 @@ TEST_CASE("malformed vehicle files name file, line, column and key path", "[conf
        "unit vector", "[ 0,  2,  0]"},
       {"thruster listed twice", "{id: 12,", "{id: 11,", "thrusters.table[11].id", "listed twice", "11, position: [ 0.000, -0.097"},
       {"negative thrust", "thrust: 0.097 ", "thrust: -0.1 ", "thrusters.thrust", "out of range", "-0.1"},
-      // Zero or denormal physical constants: the dynamics divide by them (issue: values that cannot make sense).
+      // Zero or denormal physical constants: the dynamics divide by them (values that cannot make sense).
       {"zero thrust", "thrust: 0.097 ", "thrust: 0.0e+0 ", "thrusters.thrust", "out of range [0.0001, 10]", "0.0e+0"},
       {"denormal thrust", "thrust: 0.097 ", "thrust: 4e-320 ", "thrusters.thrust", "denormal", "4e-320"},
       {"vanishing inertia", "[[0.0230, 0.0, 0.0], [0.0, 0.0242, 0.0], [0.0, 0.0, 0.0214]]",

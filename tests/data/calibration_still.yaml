@@ -1,4 +1,4 @@
-# A "survey" that cannot calibrate anything (issue 11 item 7): the sphere holds one pose for 60 s.
+# A "survey" that cannot calibrate anything: the sphere holds one pose for 60 s.
 # Every beacon is heard, but from one place only: its range and its timing offset are one unknown.
 format: spheres/1
 name: calibration-still

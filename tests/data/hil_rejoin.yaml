@@ -1,6 +1,6 @@
 # HIL fault test (tests/hil_process/test_hil_faults.cpp): example 2's formation (config/tests/
 # example2_formation.yaml) with a short ground script and duration limit, and a second power on at
-# 6 s for a sphere whose executive was killed and restarted meanwhile (issue 10 item 6).
+# 6 s for a sphere whose executive was killed and restarted meanwhile.
 format: spheres/1
 name: hil-rejoin
 testbed: iss

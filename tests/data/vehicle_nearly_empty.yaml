@@ -10,7 +10,7 @@ inertia: [[0.0230, 0.0, 0.0], [0.0, 0.0242, 0.0], [0.0, 0.0, 0.0214]]   # kg m^2
 center_of_mass: [0.0, 0.0, 0.0]   # m, body frame; 2.3.3 discusses the effect of an offset
 shell_diameter: 0.21        # m (Fig. 2-1 caption)
 propellant:
-  initial_mass: 0.002       # kg: a nearly empty tank (tests: a run that runs dry, issue 13 item 9)
+  initial_mass: 0.002       # kg: a nearly empty tank (tests: a run that runs dry)
   specific_impulse: 45.0    # s, cold CO2 (order of magnitude; Chen [5] characterises it)
   # The CO2 tank (2.1.1 says only "a tank containing liquid CO2 propellant"; the reference gives
   # no geometry, so this is the model's assumption): the propellant fills a cylinder along the

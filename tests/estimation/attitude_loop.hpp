@@ -1,4 +1,4 @@
-// Test equipment for the gyro-saturation tests (issue 9, item 4): one sphere of the plant flown in
+// Test equipment for the gyro-saturation tests: one sphere of the plant flown in
 // attitude with its estimator in the loop, at the estimation level (no executive, no SCI).
 //
 // Every control period (10 Hz, as the shipped tables) a torque is chosen — open loop from a

@@ -1,4 +1,4 @@
-// Both PADS filters end to end against the plant (issue 4, items 2 and 4): acquisition from a rough,
+// Both PADS filters end to end against the plant: acquisition from a rough,
 // truth-independent start, tracking, the MEKF's bias estimation, its χ² gates and inter-sphere
 // ranges, covariance health over long runs, and the 1-g lab table.
 #include <cmath>

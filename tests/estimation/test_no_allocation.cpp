@@ -1,7 +1,7 @@
-// Real-time rule (DESIGN.md §3, issue 4): after construction, propagate(), update(),
+// Real-time rule (docs/DESIGN.md §3): after construction, propagate(), update(),
 // set_peer_state(), set_commanded_torque() and initialize() never allocate heap memory — also on
 // the gyro-saturation path (Euler's equations, the MEKF's attitude reset) and the re-acquisition
-// path (issue 9). The one allocation probe
+// path. The one allocation probe
 // (tests/support/alloc_guard.hpp) counts malloc, calloc, realloc and every operator new — Eigen's
 // aligned allocator calls malloc, not new — and is armed only around the estimator calls.
 #include <atomic>

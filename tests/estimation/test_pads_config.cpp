@@ -102,7 +102,7 @@ TEST_CASE("parse_pads_config rejects bad input at its place", "[estimation][conf
   }
 }
 
-TEST_CASE("pads: re-acquisition and gyro-saturation keys (issue 9)", "[estimation][config]") {
+TEST_CASE("pads: re-acquisition and gyro-saturation keys", "[estimation][config]") {
   const estimation::PadsConfig d = estimation::default_pads_config();
   REQUIRE(d.thesis.reacquire_after == 3);
   REQUIRE(d.mekf.reacquire_after == 4);

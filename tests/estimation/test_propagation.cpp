@@ -1,4 +1,4 @@
-// PADS propagation at each IMU sample (Section 3.4.2, Eqs. 3.53–3.58; issue 4 item 1): lever-arm
+// PADS propagation at each IMU sample (Section 3.4.2, Eqs. 3.53–3.58): lever-arm
 // terms of the off-centre accelerometers (3.2.1), rotation to the global frame, the testbed's
 // gravity, exact quaternion propagation from the gyro rates, the covariance of Eq. 3.36, and the
 // state history that global updates read.

@@ -1,4 +1,4 @@
-// Re-acquisition after a lost estimate (issue 9, item 5). With `acquire: false` a filter trusts the
+// Re-acquisition after a lost estimate. With `acquire: false` a filter trusts the
 // state given to initialize(); when that is 0.2 m off, step 6's expected-range gate (10 cm, Section
 // 3.5) throws away every range and the reference's filter is blind for good (before this work the
 // thesis filter ended 0.33–0.74 m off in 3 of these 6 runs at 0.2 m and in all at 0.5 m; the MEKF

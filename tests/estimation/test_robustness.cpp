@@ -1,4 +1,4 @@
-// Robustness of both PADS filters (issue 4, item 6): echoes at 5 % of receptions, one beacon blocked
+// Robustness of both PADS filters: echoes at 5 % of receptions, one beacon blocked
 // for 10 s, IMU samples missing for 0.5 s — the errors stay within 3× the clean run's RMS and recover
 // within 5 s — and degenerate input (no valid measurement, one face only, coplanar beacons, NaN or
 // negative times of flight) never yields NaN or a crash.

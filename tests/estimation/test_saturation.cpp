@@ -1,11 +1,11 @@
-// Gyro saturation (issue 9, item 4). The flight gyros measure ±50°/s = 0.873 rad/s (Section 3.2.1);
+// Gyro saturation. The flight gyros measure ±50°/s = 0.873 rad/s (Section 3.2.1);
 // beyond it the plant clips the reading and sets hal::ImuSample::gyro_saturated. Both filters must
 // notice it and keep a usable attitude: the rate about a saturated axis from Euler's equations
 // (Eqs. 3.44–3.47) driven by the commanded torque, the covariance grown, the next global update
 // trusted.
 //
 // Expected values come from rigid-body physics (an RK4 integration of Eq. 3.44 for the unit test;
-// the plant's truth for the closed loops), and the bounds from the issue: attitude error ≤ 10°
+// the plant's truth for the closed loops), and the bounds required of it: attitude error ≤ 10°
 // through a 180° slew flown with the shipped gains, ≤ 3° two global updates after the rate is back
 // inside the range. Before this work the same runs peaked at 25–28° (thesis) and 55–60° (MEKF) in
 // the slew and at 50° / 141° in the spin-up.

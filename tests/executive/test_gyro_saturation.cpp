@@ -1,4 +1,4 @@
-// Gyro saturation through the whole system (issue: "gyro saturation is handled"): the attitude
+// Gyro saturation through the whole system (the requirement: gyro saturation is handled): the attitude
 // module's rate limit keeps a shipped 180° slew inside the gyros' range, and an open-loop spin-up
 // past the range is flagged in telemetry and survived by both filters (Euler's equations with the
 // thrusters' torque while saturated, the global updates afterwards).

@@ -1,6 +1,6 @@
 // The simulation judges every sphere with the truth it has (the flight software cannot): a run
 // whose estimator diverged, whose sphere left the volume or ended far from its target does not
-// report success (issue: "a run never reports success for a sphere that is lost").
+// report success (a run never reports success for a sphere that is lost).
 #include <algorithm>
 #include <string>
 

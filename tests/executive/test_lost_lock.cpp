@@ -1,7 +1,7 @@
 // Three spheres whose initial estimates are 0.2 m off (no acquisition), seeds 1–5, both filters:
 // every one of the 15 sphere-runs per filter converges onto the truth and stays there (the thesis
 // filter re-acquires from its memoryless fix when its updates keep failing), and the simulation's
-// judgement with the truth agrees (issue: "the thesis filter recovers from lost lock").
+// judgement with the truth agrees (the thesis filter recovers from lost lock).
 #include <catch2/catch.hpp>
 
 #include "scenario_support.hpp"

@@ -1,4 +1,4 @@
-// Real-time rule (DESIGN.md §3): after start, the propulsion, PADS and control tasks neither
+// Real-time rule (docs/DESIGN.md §3): after start, the propulsion, PADS and control tasks neither
 // allocate nor take a blocking lock. The allocation probe (tests/support/alloc_guard.hpp: malloc,
 // calloc, realloc and every operator new) is armed around each of those tasks for 20 s of a flown
 // test.

@@ -1,4 +1,4 @@
-// Real-time scheduler under injected stalls (DESIGN.md §3, issue 6 item 12): 20 ms stalls in the
+// Real-time scheduler under injected stalls (docs/DESIGN.md §3): 20 ms stalls in the
 // control and PADS tasks are counted as overruns, the higher-priority propulsion task keeps the
 // commanded on-times meanwhile (checked against the valve time stamps the plant logged), and the
 // test still completes. This runs in real time (≈ 12 s).
@@ -97,7 +97,7 @@ TEST_CASE("20 ms stalls in control and PADS: overruns counted, on-times kept, te
 
 TEST_CASE("an overrunning control job skips to its next period: no burst of catch-up jobs afterwards",
           "[executive][realtime][stress]") {
-  // Issue 12 item 3. Control runs at 10 Hz (100 ms) with a 10 ms budget (the priority table): a
+  // Control runs at 10 Hz (100 ms) with a 10 ms budget (the priority table): a
   // 30 ms stall is one overrun that still ends inside its period; a 250 ms stall lets two
   // releases pass, which are counted as skipped, not run back to back.
   auto o = test::lockstep_options(test::data_table("exec_rt.yaml"));
@@ -138,7 +138,7 @@ TEST_CASE("an overrunning control job skips to its next period: no burst of catc
 
 TEST_CASE("40 ms propulsion stalls while valves are open: the valve driver ends every pulse on time",
           "[executive][realtime][stress]") {
-  // Issue 12 item 2: a late tick must not hold a valve open. Propulsion jobs of sphere 1 stall for
+  // A late tick must not hold a valve open. Propulsion jobs of sphere 1 stall for
   // 40 ms (a host stall as the flight software sees it, after the job read its clock): every 300th
   // one, which falls anywhere in a pulse, and the first one after every third control job, which
   // is the tick that takes the new on-times and opens the valves late. The plant keeps real time
@@ -187,7 +187,7 @@ TEST_CASE("40 ms propulsion stalls while valves are open: the valve driver ends 
 }
 
 TEST_CASE("an exception in a flight thread ends the real-time run with that error, every thread joined", "[executive][realtime]") {
-  // Issue 13 item 1: an exception escaping a scheduler thread used to call std::terminate (exit
+  // An exception escaping a scheduler thread used to call std::terminate (exit
   // 134). It now stops every thread and comes back from run() as the summary's error.
   for (const exec::TaskId task : {exec::TaskId::Propulsion, exec::TaskId::Control, exec::TaskId::Background}) {
     INFO(exec::task_name(task));

@@ -1,4 +1,4 @@
-// exec::SessionRecorder (issue 11 item 1): a hal::Hardware decorator that the flight software
+// exec::SessionRecorder: a hal::Hardware decorator that the flight software
 // cannot tell from its hardware — every call and event goes through unchanged and in order — and
 // that copies sensor events and valve commands into a raw log; lossless policy waits for a full
 // ring, real-time policy drops and counts; the producer side never allocates; a write error is

@@ -1,4 +1,4 @@
-# libFuzzer targets (issue 13 item 11), configured only with -DSPHERES_FUZZ=ON and clang: the
+# libFuzzer targets, configured only with -DSPHERES_FUZZ=ON and clang: the
 # libraries they link are then compiled with -fsanitize=fuzzer-no-link,address,undefined
 # (cmake/SpheresWarnings.cmake) and each target links libFuzzer's main with -fsanitize=fuzzer.
 # cmake/spheres.sh fuzz builds exactly these targets in build-fuzz/ and runs them (README.md here).

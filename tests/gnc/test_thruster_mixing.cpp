@@ -1,6 +1,6 @@
 // Mixing matrices derived from the geometry tables must equal the ones the reference prints
 // (Eqs. 2.13, 2.14, 2.23, 2.24), and the axis authority must agree with Tables 2.2/2.4 and
-// Eqs. 2.26/2.27 (with the 2.26 erratum, DESIGN.md §1).
+// Eqs. 2.26/2.27 (with the 2.26 erratum, docs/DESIGN.md §1).
 #include <algorithm>
 
 #include <catch2/catch.hpp>
@@ -129,7 +129,7 @@ TEST_CASE("axis authority: Eq. 2.27 and the corrected Eq. 2.26", "[gnc][mixing]"
   REQUIRE(flight.max_torque.z() == Approx(2 * phi * 0.097));
   REQUIRE(flight.max_torque.z() == Approx(0.0291).margin(5e-5));
   // Eq. 2.26 prints 1.7 N·cm, but Table 2.1 gives four of the six thrusters (2, 4, 8, 11) a z arm
-  // of 8.0 cm (5 and 10 push along z): 4 φ r_p = 4.8 N·cm (erratum, DESIGN.md §1).
+  // of 8.0 cm (5 and 10 push along z): 4 φ r_p = 4.8 N·cm (erratum, docs/DESIGN.md §1).
   REQUIRE(proto.max_torque.z() == Approx(4 * phi * 0.080));
   REQUIRE(proto.max_torque.z() == Approx(0.048));
   // Section 2.3.3: "the flight and prototype configurations have identical body-axis force

@@ -1,4 +1,4 @@
-// Multi-host options of the HIL participant (issue 10 item 7): with an interface address and peers
+// Multi-host options of the HIL participant: with an interface address and peers
 // the participant QoS names those addresses and nothing else (no multicast, no loopback, the
 // whitelist exactly the interface); shared memory with an interface, peers without one, and
 // malformed or non-unicast addresses are refused, naming the bad value; a participant refuses an

@@ -1,4 +1,4 @@
-// DDS Security on the HIL wires (issue 13 item 12), in one process: a set made by
+// DDS Security on the HIL wires, in one process: a set made by
 // apps/sphere_security/sphere_security; secured participants match and exchange samples (so the
 // refusals below are refusals, not a broken set); a participant without a certificate, or with a
 // certificate of another CA, matches nothing and hears nothing; a valid participant is refused

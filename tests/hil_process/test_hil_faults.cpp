@@ -1,10 +1,10 @@
-// Liveliness and faults of the HIL processes (issue 10 item 6), each process started and stopped
+// Liveliness and faults of the HIL processes, each process started and stopped
 // by its PID: kill -9 of one sphere_exec in lockstep ends the run with a clear message and exit 1
 // (never a hang; the lockstep judges heartbeats with a 2 s lease, its processes being busy); in real time the other sphere's sys.fAlive and the plant's valve watchdog see it
 // within 500 ms and a restarted executive rejoins powered off and takes a power on; kill -9 of the
 // plant makes every executive close its valves, say so and exit non-zero; what a killed process
 // left in /dev/shm is cleaned at the next start. Bounds on the timings measured here are the
-// issue's acceptance figures (lease 300 ms + one 100 ms status period), not speed claims.
+// required figures (lease 300 ms + one 100 ms status period), not speed claims.
 #include <catch2/catch.hpp>
 
 #include <filesystem>
@@ -55,7 +55,7 @@ struct Session {
     for (Proc* p : all) kill_and_reap(*p);
   }
   // transport "udp": the wires on 127.0.0.1 instead of shared memory (see the lockstep kill test).
-  // security_set: --secure with that set (DDS Security, issue 13 item 12); "" none.
+  // security_set: --secure with that set (DDS Security); "" none.
   void start(const std::string& table, int domain, bool realtime, int spheres, const std::string& transport = "shm",
              const std::string& security_set = "") {
     hilnode::clean_stale_shm("/dev/shm", 0.0);  // as sphere_hil (or sphere_plant --clean-shm) does first

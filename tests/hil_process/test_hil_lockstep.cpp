@@ -1,4 +1,4 @@
-// The HIL substitute in lockstep, as processes (issue 10 items 3, 5, 6, 7): sphere_hil run starts
+// The HIL substitute in lockstep, as processes: sphere_hil run starts
 // sphere_plant, one sphere_exec per sphere and sphere_ctl --script; their telemetry must be byte
 // for byte what sphere_sim run writes for the same table and seed, over shared memory and over
 // UDP, two sessions on different domains must not hear each other, and every child must be gone
@@ -84,7 +84,7 @@ TEST_CASE("sphere_hil run over UDP on 127.0.0.1 writes the same telemetry", "[hi
 }
 
 TEST_CASE("secure sessions: under DDS Security sphere_hil run writes the same telemetry", "[hil][process][security]") {
-  // Issue 13 item 12: authentication, access control and AES-GCM on every wire change no byte.
+  // Authentication, access control and AES-GCM on every wire change no byte.
   const auto before = fastdds_shm_files();
   SECTION("example 3 with a set made by sphere_security") {
     const std::string set = scratch("security_set") + "/set";
@@ -106,7 +106,7 @@ TEST_CASE("secure sessions: under DDS Security sphere_hil run writes the same te
 }
 
 TEST_CASE("a thruster stuck open over the HIL: the executive names it as in process, summary.json says so", "[hil][process]") {
-  // Issue 13 item 10: the detector runs in sphere_exec; its finding travels in the Summary sample
+  // The detector runs in sphere_exec; its finding travels in the Summary sample
   // to the plant's summary.json, and the flight (fault, detection, abort) stays byte-identical.
   const std::string base = scratch("stuck_thruster");
   std::string table = read_file(kConfig + "/tests/example1_waypoints.yaml");

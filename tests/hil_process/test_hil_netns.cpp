@@ -1,4 +1,4 @@
-// The HIL wires across two hosts (issue 10 item 7): two network namespaces this test creates,
+// The HIL wires across two hosts: two network namespaces this test creates,
 // joined by a veth pair of its own, stand in for two machines. sphere_plant runs in one with
 // --interface A --peer B, sphere_exec and sphere_ctl --script in the other with --interface B
 // --peer A, started as sphere_hil starts them (same arguments, plus the two options), each via

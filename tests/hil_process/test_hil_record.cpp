@@ -1,4 +1,4 @@
-// Raw session logs over the HIL (issue 11 item 1): sphere_hil run --record DIR has every
+// Raw session logs over the HIL: sphere_hil run --record DIR has every
 // sphere_exec record its sensors and valve commands and sphere_plant the truth. Lockstep HIL flies
 // byte for byte what sphere_sim flies, so the records (everything after each file's header) must be
 // byte-identical to sphere_sim run --record's for the same table and seed. Serial, like the other

@@ -1,4 +1,4 @@
-// A rogue publisher on the HIL wires (issue 10 item 8): while a lockstep session flies example 1, a
+// A rogue publisher on the HIL wires: while a lockstep session flies example 1, a
 // participant of the test writes malformed and out-of-order samples on the session's topics, both
 // ways: IMU samples for another sphere, with seq 0 or far ahead, with non-finite readings, time
 // going backwards; radio packets with an oversize payload; valve commands with bits beyond the

@@ -1,4 +1,4 @@
-// DDS Security with the HIL processes (issue 13 item 12). While sphere_hil flies example 1 with
+// DDS Security with the HIL processes. While sphere_hil flies example 1 with
 // --secure, an intruder participant in this test process (no certificate) subscribes to sphere
 // 1's telemetry and status and writes valve commands (every valve open) for sphere 1 every 5 ms:
 // it must match nothing and take nothing, and the run's telemetry must be byte-identical to

@@ -1,4 +1,4 @@
-// Determinism (DESIGN.md §6): one seed fixes every random draw — the same seed gives bit-identical
+// Determinism (docs/DESIGN.md §6): one seed fixes every random draw — the same seed gives bit-identical
 // sensor streams, another seed different ones.
 #include <cstring>
 #include <type_traits>

@@ -146,7 +146,7 @@ TEST_CASE("IMU noise and bias have the configured statistics", "[plant][imu]") {
   }
 }
 
-// --- the IMU averages over its sample period (issue 9, item 6) -------------------------------------
+// --- the IMU averages over its sample period -------------------------------------------------------
 
 namespace {
 

@@ -1,4 +1,4 @@
-// Propellant leaves from the tank (issue 9, item 9): mass, centre of mass and inertia of full,
+// Propellant leaves from the tank: mass, centre of mass and inertia of full,
 // half and empty tanks against hand computations, the tank key's validation, a plant that burns
 // half its tank (the geometric centre stays put while the centre of mass moves, and a pure torque
 // then spins it per the new inertia), and the plant's step allocating nothing.

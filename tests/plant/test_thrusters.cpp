@@ -167,7 +167,7 @@ TEST_CASE("valves switch at their commanded millisecond and the plant logs it", 
 }
 
 TEST_CASE("an empty tank pushes nothing, opens no valve and stops the firing count, from the step it ran dry", "[plant][thrusters]") {
-  // Issue 13 item 9: the count of firing seconds went on growing with an empty tank. A valve held
+  // The count of firing seconds used to go on growing with an empty tank. A valve held
   // open across the moment the tank runs dry must end its pulse there, with no thrust after it.
   plant::Plant p(test::noise_free(test::scenario("plant_one_sphere.yaml")));
   const plant::ThrusterBank& bank = p.thrusters(1);

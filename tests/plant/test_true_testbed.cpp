@@ -1,4 +1,4 @@
-// simulation.true_testbed (issue 11): the plant flies the layout as it is while the flight software
+// simulation.true_testbed: the plant flies the layout as it is while the flight software
 // keeps the table's nominal one; only the same room is accepted.
 #include <catch2/catch.hpp>
 

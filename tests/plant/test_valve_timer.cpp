@@ -1,4 +1,4 @@
-// The valve driver's close timers (hal::ValveCommand::open_for_ms, issue 12): a pulse ends at
+// The valve driver's close timers (hal::ValveCommand::open_for_ms): a pulse ends at
 // at_ms + open_for_ms with no further command, so a propulsion tick that comes late (a host
 // stall) cannot hold a valve open; a command without timers keeps the valve open until the next
 // command; the plant's ValveTiming figures (pulses, on-time error, overstay) against the switch

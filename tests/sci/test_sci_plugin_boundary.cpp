@@ -1,4 +1,4 @@
-// The plugin boundary (issue 13 item 5): whatever a plugin's entry point, a module factory or a
+// The plugin boundary: whatever a plugin's entry point, a module factory or a
 // module's step throws — a std::exception or anything else — becomes one located error naming the
 // table entry, the plugin and what went wrong. (Crashes are tested in a child process:
 // tests/apps/test_sphere_sim_plugin_failures.cpp.)

@@ -1,4 +1,4 @@
-// Where a table's plugins may come from (issue 13 item 5, spheres/sci/plugin_policy.hpp): the
+// Where a table's plugins may come from (spheres/sci/plugin_policy.hpp): the
 // table's directory, the install's (here: the build's) plugin folder, SPHERES_PLUGIN_PATH; never
 // a group- or world-writable file or directory. Every case uses private 0700 directories, and a
 // copy of a fixture plugin, so that only the directories under test decide.

@@ -1,4 +1,4 @@
-// Plugins (issue 5 item 5): the example plugin built by CMake, the loader's error cases and the
+// Plugins: the example plugin built by CMake, the loader's error cases and the
 // lifetime of plugin code.
 #include <dlfcn.h>
 

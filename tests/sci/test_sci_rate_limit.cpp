@@ -1,4 +1,4 @@
-// control_attitude_nlpd's rate limit (issue 9, item 4): the angle term kp·θ·n alone demands the
+// control_attitude_nlpd's rate limit: the angle term kp·θ·n alone demands the
 // rate at which it balances the rate term, (kp/kd)·θ; max_rate caps that demand so that slews stay
 // inside the gyros' ±50°/s (Section 3.2.1). On a fake context, then a 180° yaw of the flight
 // sphere on the ideal rigid body with the shipped gains.

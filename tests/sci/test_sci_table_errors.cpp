@@ -1,5 +1,5 @@
 // Every problem in a maneuver table is a ConfigError naming file, line, column and key path, and
-// nothing flies (issue 5 item 4). One valid base table; each case breaks it in one way.
+// nothing flies. One valid base table; each case breaks it in one way.
 #include <string>
 #include <vector>
 

@@ -1,8 +1,10 @@
-// `sphere_sim validate FILE` end to end (issue 5 item 6).
+// `sphere_sim validate FILE` end to end.
 #include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
+#include <sstream>
+#include <string>
 
 #include "sci_fixtures.hpp"
 
@@ -41,7 +43,14 @@ TEST_CASE("sphere_sim validate prints the expanded plan of both reference exampl
   }
   const Result r = run("validate " + test::config_dir() + "/tests/example1_waypoints.yaml");
   REQUIRE(r.out.find("maneuver 3 'translate to new position'") != std::string::npos);
-  REQUIRE(r.out.find("terminate_hold_pos (terminator)  threshold=0.01 m  hold_time=2 s") != std::string::npos);
+  // The module's line names its kind and each parameter with its value and unit, however spaced.
+  // Maneuver 3 holds with threshold 0.01 m for 2 s.
+  bool found = false;
+  std::istringstream lines(r.out);
+  for (std::string line; std::getline(lines, line);)
+    found = found || (line.find("terminate_hold_pos (terminator)") != std::string::npos &&
+                      line.find("threshold=0.01 m") != std::string::npos && line.find("hold_time=2 s") != std::string::npos);
+  CHECK(found);
 }
 
 TEST_CASE("sphere_sim validate exits 2 with one located error line", "[sci][validate][app]") {

@@ -1,5 +1,5 @@
-// `sphere_sim validate` checks a table's plugins without running their code unless asked to
-// (issue 13 item 5): the files are read as ELF images (sci::inspect_plugin_file), and modules only
+// `sphere_sim validate` checks a table's plugins without running their code unless asked to:
+// the files are read as ELF images (sci::inspect_plugin_file), and modules only
 // a plugin could provide are reported as unchecked. `--load-plugins` loads and checks them.
 #include <elf.h>
 

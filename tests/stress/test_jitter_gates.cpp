@@ -1,4 +1,4 @@
-// Timing-jitter gates (issue 12 item 2, 4, 5), labelled `stress`: run by `cmake/spheres.sh
+// Timing-jitter gates, labelled `stress`: run by `cmake/spheres.sh
 // stress` (SPHERES_STRESS_SECONDS per bench run, default 30) and, short, by .ci/run; not in the
 // quick suite. Each case runs `sphere_sim bench jitter --json` (three spheres, real-time scheduler,
 // in-process plant) under one stress-ng load, with cyclictest measuring the machine in the same
@@ -81,7 +81,7 @@ std::string timing_misses(const nlohmann::json& j, double factor) {
   // most; p99.9 1.5 ms at most. The absolute bounds hold while the machine itself stays within
   // half of them in the same seconds: under I/O load cyclictest's own p99 reaches 140–180 µs
   // here, and with every stressor at once 7 ms (the host stalls the VM), which no task scheduled
-  // by this kernel can beat; then the relative bound alone applies (figures: issue 12's note).
+  // by this kernel can beat; then the relative bound alone applies (figures: README.md, "Real-time timing under load").
   need(p99 <= factor * cy99 + 2.0, "p99 over " + std::to_string(factor) + "x cyclictest's");
   if (cy99 <= 100.0) need(p99 <= 200.0, "p99 over 200 us");
   if (cy999 <= 750.0) need(p999 <= 1500.0, "p99.9 over 1.5 ms");

@@ -1,4 +1,4 @@
-// Offline beacon calibration (DESIGN.md §8; src/estimation/calibration/README.md): a batch smoother
+// Offline beacon calibration (docs/DESIGN.md §8; src/estimation/calibration/README.md): a batch smoother
 // in Ceres over a survey's raw logs. Unknowns: the five beacon positions, a timing offset per
 // beacon, the speed of sound, and each sphere's trajectory (position, velocity and attitude at
 // every IR flash, tied flash to flash by its IMU, with a gyro and an accelerometer bias). Every

@@ -1,4 +1,4 @@
-// A beacon-calibration survey as sphere_calibrate reads it (DESIGN.md §8): the raw session logs of
+// A beacon-calibration survey as sphere_calibrate reads it (docs/DESIGN.md §8): the raw session logs of
 // one or more spheres (spheres-rawlog/1, src/core/RAWLOG.md) checked against the nominal layout the
 // flight software used, cut to the first `max_seconds`, with each flash's wall-beacon receptions.
 // Offline code: it allocates freely and is never linked into sphere_exec.

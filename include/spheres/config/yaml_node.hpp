@@ -1,7 +1,7 @@
 // Located YAML reading: every value read through config::Node knows its file, 1-based line and
 // column and its key path, so that every configuration problem is reported as
 //   file:line:column: key.path[3].sub: what is wrong
-// and nothing is silently defaulted (DESIGN.md, "bad input"). Used for vehicles, testbeds and
+// and nothing is silently defaulted (docs/DESIGN.md, "bad input"). Used for vehicles, testbeds and
 // maneuver tables alike.
 #pragma once
 

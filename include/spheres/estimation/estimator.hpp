@@ -1,4 +1,4 @@
-// PADS state estimation (Ch. 3; DESIGN.md §5): the interface the executive drives. The PADS task
+// PADS state estimation (Ch. 3; docs/DESIGN.md §5): the interface the executive drives. The PADS task
 // calls propagate() with every IMU sample; the background task calls update() with the times of
 // flight of each IR flash. Two implementations, chosen by `pads: {filter: thesis | mekf}`:
 //   thesis — the reference's algorithm path (Section 3.5): logic filters, memoryless q-method

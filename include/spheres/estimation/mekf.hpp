@@ -5,7 +5,7 @@
 // i.e. q_true = δq(δθ) * q̂. Each transmitter's ranges are one sequential update, tightly coupled
 // (each receiver's lever arm σ_hi, Eq. 3.59), bias-corrected from the table with the predicted
 // angles, χ²-gated per range and per transmitter, with the Joseph-form covariance update.
-// While a gyro is saturated (issue 9) the rate about its axis comes from Euler's equations and the
+// While a gyro is saturated the rate about its axis comes from Euler's equations and the
 // commanded torque, the attitude error there no longer follows the gyro bias, and the attitude
 // covariance grows with the modelled rate's uncertainty, so the next global update corrects it;
 // past the linear range (1σ above sigma0_attitude) the update first takes the memoryless attitude.

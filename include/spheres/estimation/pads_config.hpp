@@ -1,4 +1,4 @@
-// PADS configuration (Ch. 3; DESIGN.md §5): which filter, the logic-filter tolerances of the 12 steps
+// PADS configuration (Ch. 3; docs/DESIGN.md §5): which filter, the logic-filter tolerances of the 12 steps
 // of Section 3.5, the noise models of both filters and the range-bias table. Every value is SI
 // (angles in rad). Read from a maneuver table's top-level `pads:` map with strict keys.
 #pragma once
@@ -40,7 +40,7 @@ struct ThesisConfig {
   double p0_position = 1e-4;     ///< P(0) position block [m²]
   double p0_velocity = 1e-4;     ///< P(0) velocity block [m²/s²]
   double range_variance = 2.5e-3;  ///< R diagonal [m²]
-  /// Re-acquisition (issue 9; not in the reference): after this many global updates in a row that
+  /// Re-acquisition (not in the reference): after this many global updates in a row that
   /// heard at least three wall beacons but yielded no position update (steps 6–7 or 12 rejected
   /// everything: the estimate no longer explains the ranges), restart from the memoryless fix as an
   /// acquisition does. Three: the step-7 jump check's own reset count, and at 1 Hz 3 s of blindness.

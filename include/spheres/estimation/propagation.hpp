@@ -5,7 +5,7 @@
 // position/velocity covariance of Eq. 3.36. A short history of propagated states lets a global
 // update evaluate each beacon's ranges at the moment its ultrasound arrived.
 //
-// Gyro saturation (issue 9): a rate gyro clips at ±gyro_range (Section 3.2.1: the BEI Gyrochip II
+// Gyro saturation: a rate gyro clips at ±gyro_range (Section 3.2.1: the BEI Gyrochip II
 // measures ±50°/s). While a sample has a saturated gyro (its hal::ImuSample::gyro_saturated bit,
 // or a reading at the range) the rate along that gyro's axis is not measured: it is propagated
 // with Euler's equations, Eqs. 3.44–3.47 (J ω̇ = −[ω×] J ω + m, J about the centre of mass from

@@ -2,7 +2,7 @@
 // and the global update of Section 3.5 — steps 1–10 (MemorylessSolver), the bias correction of
 // step 11 and the position/velocity EKF update of step 12 (Eqs. 3.37–3.39, H of 3.62–3.69).
 // The attitude is memoryless: each accepted q-method solution replaces the propagated one.
-// Additions (issue 9): while a gyro is saturated the propagated rate comes from Euler's equations
+// Additions to the reference: while a gyro is saturated the propagated rate comes from Euler's equations
 // and the commanded torque, and the next update iterates steps 8–10 from the propagated attitude
 // (as an acquisition does) instead of trusting it; after `thesis.reacquire_after` global updates
 // in a row that heard at least three beacons and still could not be used, the filter restarts

@@ -1,4 +1,4 @@
-// The flight side of a maneuver table, assembled in one place (DESIGN.md §7; issue 10's seams):
+// The flight side of a maneuver table, assembled in one place (docs/DESIGN.md §7; one of the HIL's seams):
 // what the spheres' flight computers know — the nominal vehicle and test bed, the PADS
 // configuration, the SCI plan with its plugins and module registry — and the flight software
 // built from it for one sphere (its maneuver program and Vehicle setup). `sphere_sim` builds one

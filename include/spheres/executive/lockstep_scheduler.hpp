@@ -1,4 +1,4 @@
-// Lockstep scheduler (DESIGN.md §3): virtual time, one thread, the same tasks as the real-time
+// Lockstep scheduler (docs/DESIGN.md §3): virtual time, one thread, the same tasks as the real-time
 // scheduler in a fixed order each millisecond — hardware step (events), then for each vehicle in
 // id order: propulsion, PADS (if data waits), control (if its period is due), background (if due).
 // Nothing depends on the wall clock, so the same seed gives bit-identical runs, as fast as the

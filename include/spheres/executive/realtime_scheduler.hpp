@@ -1,4 +1,4 @@
-// Real-time scheduler (DESIGN.md §3): one thread per task kind serving every vehicle, priorities
+// Real-time scheduler (docs/DESIGN.md §3): one thread per task kind serving every vehicle, priorities
 // from kPriorityTable (SCHED_FIFO where permitted, else nice levels, with one clear notice),
 // memory locked, absolute-deadline sleeps on CLOCK_MONOTONIC, /dev/cpu_dma_latency held at 0
 // while running when writable (an idle vCPU otherwise halts and wakes late: MACHINE.md). Per task:

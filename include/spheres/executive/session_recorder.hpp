@@ -1,4 +1,4 @@
-// Raw session logs from a flying vehicle (DESIGN.md §8, format in src/core/RAWLOG.md).
+// Raw session logs from a flying vehicle (docs/DESIGN.md §8, format in src/core/RAWLOG.md).
 //
 // SessionRecorder is a hal::Hardware decorator: the Vehicle is built on it instead of on the real
 // hardware. Every call goes on to the wrapped hardware unchanged and in the same order; it puts

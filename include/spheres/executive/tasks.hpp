@@ -1,4 +1,4 @@
-// The four flight tasks of one vehicle (Section 4.1; DESIGN.md §3) as a scheduler sees them, and
+// The four flight tasks of one vehicle (Section 4.1; docs/DESIGN.md §3) as a scheduler sees them, and
 // the one priority table every scheduler uses (highest first, as the DSP interrupts were):
 //   propulsion 1 kHz > PADS (data-triggered by each IMU sample and each ToF frame)
 //   > control (controlFrequency, changeable at run time) > background (radio, housekeeping

@@ -1,4 +1,4 @@
-// Telemetry (DESIGN.md §9, 5.2.5): the control task writes one fixed-size record per control
+// Telemetry (docs/DESIGN.md §9, 5.2.5): the control task writes one fixed-size record per control
 // period into a lock-free ring; the background task drains the ring to the sinks — a CSV file per
 // begin-test and an in-memory sink for tests. A full ring drops the record and counts it; a task
 // never blocks on telemetry.

@@ -25,7 +25,7 @@ class TimingStats {
   std::uint64_t run_samples() const { return run_samples_; }  ///< jobs whose run time was measured
   std::uint64_t overruns() const { return overruns_; }
   /// Releases a periodic task let pass after an overrun: it skips to its next period rather than
-  /// running a burst of catch-up jobs (issue 12 item 3).
+  /// running a burst of catch-up jobs.
   void skip_periods(std::uint64_t n) { skipped_ += n; }
   std::uint64_t skipped_periods() const { return skipped_; }
   double lateness_percentile_us(double p) const;  ///< p in [0, 100]; bin upper edge

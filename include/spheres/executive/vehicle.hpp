@@ -1,4 +1,4 @@
-// One sphere's flight software (DESIGN.md §3): the subsystem state of Table 4.1 as plain structs
+// One sphere's flight software (docs/DESIGN.md §3): the subsystem state of Table 4.1 as plain structs
 // owned by this object (no globals: one process flies three spheres), the four tasks, and the
 // hardware listener that feeds them. Tasks hand data to each other only through lock-free
 // buffers (SPSC rings, seqlocks), each datum with one writer:
@@ -160,7 +160,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void set_telemetry_sink(TelemetrySink* sink) { sink_ = sink; }
   /// Real time: the background task leaves the telemetry ring to a thread outside the flight
   /// tasks, which calls drain_telemetry() (a sink opens files and formats text: it allocates and
-  /// blocks, which no flight task may do after start; issue 12). Lockstep: the background task
+  /// blocks, which no flight task may do after start). Lockstep: the background task
   /// drains it itself (default), so the files' contents never depend on thread timing.
   void set_telemetry_drained_outside(bool outside) { telemetry_outside_ = outside; }
   /// Writes every record waiting in the telemetry ring to the sink (one consumer at a time).
@@ -186,7 +186,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   /// Drains telemetry and the radio now (end of a run): the background task's work, once.
   void flush();
 
-  // --- Look-ahead for the lockstep over a link (HIL, DESIGN.md §7) ------------------------------
+  // --- Look-ahead for the lockstep over a link (HIL, docs/DESIGN.md §7) ------------------------------
   // Called between milliseconds (every task of `now` has run, none of now + 1), from the
   // lockstep's thread. Together they say what the vehicle will command before it must run again,
   // so the plant can step ahead without a round trip per millisecond (conservative synchronisation).

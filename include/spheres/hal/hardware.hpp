@@ -1,4 +1,4 @@
-// The flight computer's view of its hardware, one object per vehicle (DESIGN.md §2–3). The same
+// The flight computer's view of its hardware, one object per vehicle (docs/DESIGN.md §2–3). The same
 // executive flies against the in-process plant, the plant over DDS and real hardware through
 // this interface. Sensors arrive as events on a listener (data-triggered, like the DSP
 // interrupts of Section 4.1); commands go out through the Hardware methods.

@@ -1,4 +1,4 @@
-// The hardware's clock, and hardware that advances when told (DESIGN.md §3, §7). Every scheduler
+// The hardware's clock, and hardware that advances when told (docs/DESIGN.md §3, §7). Every scheduler
 // reads the onboard time from the hardware's clock — there is one clock, the hardware's — so the
 // same executive runs against the in-process plant, the plant over DDS and real hardware:
 //   lockstep: the scheduler steps a SteppedHardware one propulsion tick at a time and runs the

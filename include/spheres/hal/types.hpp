@@ -1,4 +1,4 @@
-// Data that crosses the flight computer's hardware boundary (DESIGN.md §2–3). Plain fixed-size
+// Data that crosses the flight computer's hardware boundary (docs/DESIGN.md §2–3). Plain fixed-size
 // structs: no heap, trivially copyable, so they can sit in lock-free rings and go over DDS as-is.
 // No plant type appears here.
 #pragma once
@@ -24,7 +24,7 @@ constexpr int kTransmitters = kBeacons + kMaxSpheres;
 /// Bit i (0-based) is thruster i+1. `open_for_ms[i]` > 0 arms the valve driver's own close timer:
 /// an open valve closes by itself at at_ms + open_for_ms[i] unless a later command says otherwise,
 /// so a pulse ends on time even when the propulsion tick that would close it runs late (a host
-/// stall; issue 12). 0 with the bit set: open until the next command. The timer counts from the
+/// stall). 0 with the bit set: open until the next command. The timer counts from the
 /// tick the command took effect, so a late opening shifts its pulse whole; a closing command at or
 /// after the pulse's commanded close then leaves the valve to its timer, an earlier one closes it
 /// at once (the pulse is cut).

@@ -1,4 +1,4 @@
-// Fast DDS 2.9 entities for the HIL wires (DESIGN.md §7): a participant that keeps all traffic on
+// Fast DDS 2.9 entities for the HIL wires (docs/DESIGN.md §7): a participant that keeps all traffic on
 // this host, and typed writers and readers of the streams of convert.hpp.
 //
 // Host only by default: builtin transports off; transport shm = the shared-memory transport

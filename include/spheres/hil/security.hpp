@@ -1,4 +1,4 @@
-// DDS Security for the HIL wires (issue 13 item 12): the participant properties that turn on
+// DDS Security for the HIL wires: the participant properties that turn on
 // Fast DDS 2.9's builtin plugins (OMG DDS Security 1.1) — PKI-DH authentication,
 // Access-Permissions access control, AES-GCM-GMAC cryptography — from a set of files made by
 // `sphere_security DIR` (apps/sphere_security/sphere_security, which says what each identity may

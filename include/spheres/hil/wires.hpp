@@ -1,4 +1,4 @@
-// The HIL wires (DESIGN.md §7, src/plant/hil/README.md): wire types and conversions
+// The HIL wires (docs/DESIGN.md §7, src/plant/hil/README.md): wire types and conversions
 // (convert.hpp), participant, writers and readers (participant.hpp).
 #pragma once
 

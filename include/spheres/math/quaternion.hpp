@@ -1,4 +1,4 @@
-// Attitude quaternion in the reference's convention (App. A; DESIGN.md §1).
+// Attitude quaternion in the reference's convention (App. A; docs/DESIGN.md §1).
 //
 //   q = [q1 q2 q3 q4]^T, vector part first, scalar last: q = [n sin(θ/2); cos(θ/2)]   (A.7)
 //   Θ(q) rotates a vector from the global (reference) frame into the body frame        (3.3, A.10)

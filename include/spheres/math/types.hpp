@@ -1,4 +1,4 @@
-// Eigen aliases used across spheres. Every quantity is SI (DESIGN.md §1).
+// Eigen aliases used across spheres. Every quantity is SI (docs/DESIGN.md §1).
 #pragma once
 
 #include <Eigen/Core>

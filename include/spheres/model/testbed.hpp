@@ -24,7 +24,7 @@ struct Beacon {
   Vec3 position = Vec3::Zero();        ///< t_j, global [m] (Eq. 3.21)
   Vec3 pointing = Vec3::UnitX();       ///< τ_j, unit transmitter normal, global (Eq. 3.25)
   double ping_delay = 0.0;             ///< [s] wait after the IR flash before its ping (Fig. 3-2)
-  /// [s] how much later than its slot the pulse really leaves (electronics latency; issue 11): a
+  /// [s] how much later than its slot the pulse really leaves (electronics latency): a
   /// time of flight measured from the slot includes it, so PADS subtracts it before step 1's
   /// multiplication by the speed of sound. 0 for a layout nobody calibrated.
   double timing_offset = 0.0;

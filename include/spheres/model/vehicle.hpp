@@ -1,6 +1,6 @@
 // The vehicle model: everything about one sphere's hardware that the flight software and the
 // plant both need (geometry of thrusters, receivers and inertial sensors, mass properties).
-// Loaded from config/vehicles/*.yaml; the fields are SI (DESIGN.md §1). How one real unit
+// Loaded from config/vehicles/*.yaml; the fields are SI (docs/DESIGN.md §1). How one real unit
 // deviates from it (thrust scatter, valve fall time, IMU rate, noise and biases: the file's
 // `hardware_model:` section) is the plant's alone: plant::HardwareModel, spheres/plant/hardware_model.hpp.
 #pragma once
@@ -51,7 +51,7 @@ struct InertialSensor {
 };
 
 struct ImuMounting {
-  double max_sample_rate = 100.0;                 ///< [Hz] (DESIGN.md §1: IMU up to 100 Hz)
+  double max_sample_rate = 100.0;                 ///< [Hz] (docs/DESIGN.md §1: IMU up to 100 Hz)
   double gyro_range = 50.0 * kRadPerDeg;  ///< [rad/s] saturation, ±50°/s
   std::array<InertialSensor, 3> accelerometers;   ///< off-centre, parallel to the body axes
   std::array<InertialSensor, 3> gyros;            ///< aligned with the body axes

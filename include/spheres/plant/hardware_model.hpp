@@ -3,7 +3,7 @@
 // the test bed's ultrasound ranging (a testbed file's `ultrasound:` section). Plant only: flight
 // code must not see them (it would be cheating: the estimator does not know its sensor's actual
 // bias), so they live here and not in spheres/model/ — core's vehicle and testbed parsers accept
-// these sections as known keys and skip them (issue 10, item 1).
+// these sections as known keys and skip them.
 #pragma once
 
 #include "spheres/config/yaml_node.hpp"

@@ -27,7 +27,7 @@ struct ValveSwitch {
   std::uint16_t mask = 0;
 };
 
-/// How the valves kept the commanded pulse timing (issue 12), kept by the plant's thread. A pulse
+/// How the valves kept the commanded pulse timing, kept by the plant's thread. A pulse
 /// is a valve's opening and its closing. Its commanded on-time runs from the opening command's
 /// at_ms to the close the commands gave it (a closing command's at_ms, or the last command's
 /// at_ms + open_for_ms); its valve time runs between the ticks the valve really switched. A close

@@ -1,4 +1,4 @@
-// RF channels STS and STL of the simulated sphere hardware (Section 2.1.1; DESIGN.md §6).
+// RF channels STS and STL of the simulated sphere hardware (Section 2.1.1; docs/DESIGN.md §6).
 // Model: a token ring among the participating nodes (init_comm of Section 4.3.10), a fixed
 // capacity in bytes per second, a fixed latency, independent loss per destination, delivery in
 // time order. Storage is preallocated: no heap allocation after construction.

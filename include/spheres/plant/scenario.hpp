@@ -1,7 +1,7 @@
 // What the plant needs to start a run: the testbed with its ultrasound error model and radio
 // channels, each sphere's vehicle with its hardware error model, true initial state and thruster
 // faults, and the seed of every random draw. Read from the plant-relevant part of a maneuver
-// table (DESIGN.md §4: testbed, vehicle, simulation, spheres[].true_initial_state,
+// table (docs/DESIGN.md §4: testbed, vehicle, simulation, spheres[].true_initial_state,
 // spheres[].faults); the rest of the table is the SCI loader's business. The error models are the
 // plant's alone (hardware_model.hpp): flight code reads the same files through core's parsers,
 // which skip those sections.

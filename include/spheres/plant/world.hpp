@@ -1,5 +1,5 @@
 // Rigid-body world of the plant: 1–3 spheres in ODE (double precision), zero-g in the test
-// volume or planar on the 1-g lab table (DESIGN.md §6). Sphere–sphere and sphere–wall contact.
+// volume or planar on the 1-g lab table (docs/DESIGN.md §6). Sphere–sphere and sphere–wall contact.
 // ODE types stay inside world.cpp.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Raw session logs (DESIGN.md §8): what a sphere's sensors delivered and what its propulsion was
+// Raw session logs (docs/DESIGN.md §8): what a sphere's sensors delivered and what its propulsion was
 // told, with onboard time stamps, for offline work such as beacon calibration (sphere_calibrate);
 // in simulation the plant's truth goes to a separate file of the same container. The byte layout
 // is specified in src/core/RAWLOG.md (format spheres-rawlog/1) and read independently by

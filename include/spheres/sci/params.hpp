@@ -1,4 +1,4 @@
-// Typed module parameters (DESIGN.md §4): each module type declares its parameters with a name,
+// Typed module parameters (docs/DESIGN.md §4): each module type declares its parameters with a name,
 // a unit, a range, an optional default and a one-line doc; the table loader checks every value
 // against the declaration before anything flies and hands the module a ParamValues.
 //

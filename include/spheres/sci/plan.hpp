@@ -1,4 +1,4 @@
-// A maneuver table (config/tests/*.yaml, DESIGN.md §4) loaded into an immutable plan.
+// A maneuver table (config/tests/*.yaml, docs/DESIGN.md §4) loaded into an immutable plan.
 //
 // load_table() checks everything before anything flies: the table's structure (an unknown key
 // anywhere is an error), `repeat` expansion, ${...} expressions (evaluated at load time with
@@ -86,7 +86,7 @@ struct SpherePlan {
 enum class GroundCommandType : std::uint8_t { PowerOn, Enable, BeginTest, Abort, PowerOff };
 const char* ground_command_name(GroundCommandType c);
 
-/// A control-panel command at a test-bed time (4.2.4, DESIGN.md §7).
+/// A control-panel command at a test-bed time (4.2.4, docs/DESIGN.md §7).
 struct GroundCommand {
   double at = 0.0;  ///< [s]
   GroundCommandType cmd = GroundCommandType::PowerOn;

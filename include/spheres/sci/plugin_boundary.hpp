@@ -1,4 +1,4 @@
-// The boundary between this program and plugin code (issue 13 item 5).
+// The boundary between this program and plugin code.
 //
 // Whatever a plugin's code does — throw something that is not a std::exception, throw a
 // std::exception, or crash — the program reports it as one located line naming the plugin, the

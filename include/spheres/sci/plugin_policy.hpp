@@ -1,5 +1,5 @@
-// Where a maneuver table's plugins may come from, and checking one without running it
-// (issue 13 item 5). Loading a shared library runs its code (its constructors, then the entry
+// Where a maneuver table's plugins may come from, and checking one without running it.
+// Loading a shared library runs its code (its constructors, then the entry
 // point), so a table may only name libraries in directories its user chose to trust:
 //   - the table's own directory, or below it;
 //   - the install's plugin folder, P/lib/spheres/plugins next to P/bin where the program runs

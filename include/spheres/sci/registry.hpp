@@ -152,7 +152,7 @@ class Registry {
   Staging staging_;
 };
 
-/// Registers every built-in module of DESIGN.md §4 (the names tables rely on).
+/// Registers every built-in module of docs/DESIGN.md §4 (the names tables rely on).
 void register_builtin_modules(Registry& registry);
 
 }  // namespace spheres::sci

@@ -3,7 +3,7 @@
 // the fixed-capacity message outbox that replaces the reference's send_command(...) calls.
 //
 // Everything here is a plain value type with no heap storage, so the executive can build, copy
-// and hand these over on the control task without allocating (DESIGN.md §3).
+// and hand these over on the control task without allocating (docs/DESIGN.md §3).
 #pragma once
 
 #include <array>

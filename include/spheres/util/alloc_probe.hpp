@@ -1,4 +1,4 @@
-// Allocation probe (issue 12 item 4): counts heap allocations made after start by the threads
+// Allocation probe: counts heap allocations made after start by the threads
 // that must not allocate. One hook for everything: it interposes malloc, calloc, realloc and the
 // aligned forms (operator new, Eigen's aligned allocator and the C library all end there), or,
 // under AddressSanitizer, uses the sanitizer's own allocation hook.

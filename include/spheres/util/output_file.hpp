@@ -1,4 +1,4 @@
-// Creating an output file safely (issue 13 item 6): telemetry, summaries and raw logs are only
+// Creating an output file safely: telemetry, summaries and raw logs are only
 // ever written into files this run created. O_CREAT | O_EXCL | O_NOFOLLOW refuses a name that
 // already exists — a stale file of an earlier run, or a symlink planted to make the run
 // overwrite its target — instead of following or truncating it.

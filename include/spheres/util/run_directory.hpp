@@ -1,5 +1,5 @@
 // The folder a run writes its files into (telemetry CSVs, summary.json, raw logs), prepared before
-// anything flies (issue 13 item 6): created if missing, locked for the run so that a second run
+// anything flies: created if missing, locked for the run so that a second run
 // into the same folder is refused instead of interleaving its files with this one's, and either
 // required to be empty or cleared of the files an earlier run of spheres wrote there, so that no
 // stale CSV is mixed into this run's plots.

@@ -1,6 +1,6 @@
 // Sequence lock for one writer and any number of readers of a small trivially-copyable value:
 // the writer never waits, a reader retries while a write is in progress. Used to publish data
-// from a higher-priority task to lower ones (DESIGN.md §3: no lock an interrupt task can block on).
+// from a higher-priority task to lower ones (docs/DESIGN.md §3: no lock an interrupt task can block on).
 #pragma once
 
 #include <time.h>

@@ -1,5 +1,5 @@
 // Single-producer single-consumer ring of fixed capacity: wait-free, no allocation after
-// construction. The hand-over between tasks of different priority (DESIGN.md §3): the producer
+// construction. The hand-over between tasks of different priority (docs/DESIGN.md §3): the producer
 // never blocks (push fails when full and the caller counts the drop), the consumer never blocks.
 #pragma once
 

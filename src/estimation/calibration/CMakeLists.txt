@@ -1,4 +1,4 @@
-# spheres_calibration: offline beacon calibration with Ceres (DESIGN.md §8, README.md here). Offline
+# spheres_calibration: offline beacon calibration with Ceres (docs/DESIGN.md §8, README.md here). Offline
 # code: it may allocate, and it is never linked into sphere_exec (the dependency_rule test checks).
 add_library(spheres_calibration
   survey.cpp

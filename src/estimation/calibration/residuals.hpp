@@ -1,5 +1,5 @@
 // The smoother's residuals (src/estimation/calibration/README.md). Attitudes are unit quaternions
-// stored scalar last, [q1 q2 q3 q4] — the project's convention (DESIGN.md §1), whose Θ(q) turns
+// stored scalar last, [q1 q2 q3 q4] — the project's convention (docs/DESIGN.md §1), whose Θ(q) turns
 // global vectors into body ones. The same four numbers read in Eigen's [x y z w] order are the
 // body → global rotation (Θ(q)ᵀ = R_Eigen(q)), so Ceres' EigenQuaternionManifold fits them as is.
 #pragma once

@@ -57,7 +57,7 @@ std::string calibrated_testbed_yaml(const std::string& nominal_path, const Testb
   const std::string text = ss.str();
   std::string y;
   y += "# Calibrated layout of testbed '" + nominal.name + "' written by sphere_calibrate (offline beacon calibration,\n";
-  y += "# DESIGN.md section 8) from the survey logs in " + survey.dir + ". Beacon positions, timing offsets and the\n";
+  y += "# docs/DESIGN.md section 8) from the survey logs in " + survey.dir + ". Beacon positions, timing offsets and the\n";
   y += "# speed of sound are the batch smoother's; covariance is each position's 3x3 1-sigma^2 [m^2] in the gauge\n";
   y += "# that holds the layout's centroid and orientation to the nominal file's (" + nominal_path + ").\n";
   y += "# Everything else is copied from the nominal file.\n";

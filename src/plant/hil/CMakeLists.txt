@@ -1,4 +1,4 @@
-# spheres_hil_wires: the DDS wires of the hardware-in-the-loop substitute (DESIGN.md §2, §7): the
+# spheres_hil_wires: the DDS wires of the hardware-in-the-loop substitute (docs/DESIGN.md §2, §7): the
 # IDL types (compiled by fastddsgen at build time, nothing generated is committed), their
 # conversions to and from the HAL types, the topic names and QoS, and a participant wrapper that
 # keeps traffic on this host. Depends on the HAL headers (include/spheres/hal, header-only) and

@@ -305,7 +305,7 @@ dds::DomainParticipantQos make_participant_qos(const ParticipantOptions& o) {
     shm->maxInitialPeersRange = o.max_local_participants;
     // A port left by a process killed hard is found dead by a health check before it is taken
     // over; its 1 s default made a restarted executive take 2.4 s to start (two ports), longer
-    // than the 1 s a rejoin may take (issue 10 item 6). Live ports answer within microseconds.
+    // than the 1 s a rejoin may take. Live ports answer within microseconds.
     shm->healthy_check_timeout_ms(kShmHealthCheckMs);
     transport.user_transports.push_back(shm);
   } else {
@@ -456,7 +456,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     // 7400 + 250 domain + 10 + 2 id, and + 1) have no segment in /dev/shm. Fast DDS's own choice
     // takes over the port of a process killed hard, and the peers that still map that dead
     // segment do not hear the newcomer for about a second; a fresh port lets a restarted node
-    // rejoin at once (issue 10 item 6). Discovery over SHM does not depend on the id.
+    // rejoin at once. Discovery over SHM does not depend on the id.
     // Processes starting at the same instant must not pick the same id: each holds an flock on
     // /tmp/spheres_hil_d<domain>_id<id>.lock while its participant lives (the kernel drops it when
     // the process dies, however it dies).

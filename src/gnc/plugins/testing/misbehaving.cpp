@@ -1,5 +1,5 @@
 // Test fixture: modules that fail in each way a plugin's code can, for the tests of the plugin
-// boundary (issue 13 item 5). All are terminators, so a sequence of one of them is valid.
+// boundary. All are terminators, so a sequence of one of them is valid.
 //   fixture_throw_factory            its factory throws an int (not a std::exception)
 //   fixture_throw_step {what: std}   its step throws std::runtime_error("fixture step failed")
 //   fixture_throw_step {what: other} its step throws a type that is not a std::exception

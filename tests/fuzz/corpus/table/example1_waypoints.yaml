@@ -1,5 +1,5 @@
 # SCI example 1 (reference Section 4.4.1): a single sphere through a sequence of waypoints.
-# The reference's gsp.c/maneuverlist.c as a maneuver table (DESIGN.md §4). Distances in metres
+# The reference's gsp.c/maneuverlist.c as a maneuver table (docs/DESIGN.md §4). Distances in metres
 # (the reference's 100 cm = 1.0 m). Gains are SI values tuned for the flight vehicle (the
 # reference's 0.10/0.04 and 0.5/0.2 belong to its cm-based units); the deadband is its 15 ms.
 format: spheres/1
@@ -33,7 +33,7 @@ spheres:
               - terminate_hold_pos: {threshold: 0.02, hold_time: 3.0}
           # case 2: turn 90 degrees about the global (and body) z axis; ends after 10.0 s. The
           # reference's text and comment say 90 degrees, but its code passes the quaternion
-          # (0, 0, 1, 0), a half turn; the text (and this project's issue) is followed here:
+          # (0, 0, 1, 0), a half turn; the text (the stated intent) is followed here:
           # q = [0, 0, sin 45°, cos 45°].
           - name: rotate about z
             sequence:

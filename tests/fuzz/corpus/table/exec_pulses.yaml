@@ -1,6 +1,6 @@
 # Open-loop pulses of 10–300 ms on the pure +x force pair (thrusters 1 and 2, Table 2.3: their
 # torques cancel), each in a maneuver of its own followed by a rest, so the plant's truth shows the
-# impulse of every pulse (issue: no pulse is 1 ms short). Flown by both schedulers.
+# impulse of every pulse (no pulse may be 1 ms short). Flown by both schedulers.
 format: spheres/1
 name: exec-pulses
 testbed: iss

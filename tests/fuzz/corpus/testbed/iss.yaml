@@ -18,7 +18,7 @@ beacons:
 sphere_ping_delays: [0.070, 0.082, 0.094]   # s, the inter-sphere transmitters of spheres 1, 2, 3
 # Ultrasound error model (plant only: plant::UltrasoundModel, read by src/plant/hardware_model.cpp;
 # core's testbed parser, the one flight code uses, skips it). Sources: σ = 2 mm per range and a bias of up to 10 mm at a
-# receiver angle of 60° are the design figures of the SPHERES PADS (DESIGN.md §6 defaults); the
+# receiver angle of 60° are the design figures of the SPHERES PADS (docs/DESIGN.md §6 defaults); the
 # reference (3.3.2) says only that the bias depends on φ, ψ and range, so the forms are (1 − cos)
 # laws and a small range-proportional term; echoes hit 2 % of receptions.
 ultrasound:
