@@ -129,6 +129,12 @@ set_tests_properties(python:run_to_mcap PROPERTIES TIMEOUT 300 LABELS python
 add_test(NAME python:config_schema
          COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_config_schema.py)
 set_tests_properties(python:config_schema PROPERTIES TIMEOUT 60 LABELS python ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+# A Cyclone DDS ground station (apps/python/ground.py) in a real-time HIL session over UDP on 127.0.0.1
+# (sphere_hil finds sphere_plant and sphere_exec beside itself).
+add_test(NAME python:cyclone_ground
+         COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cyclone_ground.py)
+set_tests_properties(python:cyclone_ground PROPERTIES TIMEOUT 120 LABELS "python;hil" RUN_SERIAL TRUE
+  ENVIRONMENT "SPHERE_HIL=$<TARGET_FILE:sphere_hil>;PYTHONDONTWRITEBYTECODE=1")
 # The spheres Python module and its Dask campaigns (apps/python; not built with the sanitizers).
 if(TARGET spheres_python)
   foreach(t module campaign gain_sweep)

@@ -2,7 +2,8 @@
 // sphere_plant, one sphere_exec per sphere of the table and the scripted ground (sphere_ctl
 // --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
 // sphere_sim run (the plant writes the CSVs and summary.json).
-//   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime] [--record DIR] [--domain D] [--transport shm|udp] [--quiet]
+//   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime [--external-ground]] [--record DIR] [--domain D]
+//                  [--transport shm|udp] [--quiet]
 //                        [--secure [--security-dir DIR]] [--restart-exec N@T[+D]]...
 //   sphere_hil bench rtt [--trips N] [--secure] ...: the wires' round-trip time (bench_rtt.hpp)
 // --secure: DDS Security on every wire (src/plant/hil/README.md, "DDS Security"); without a
@@ -48,6 +49,7 @@ struct RunOptions {
   std::optional<long long> seed;
   bool quiet = false;
   bool realtime = false;
+  bool external_ground = false;  // the ground node is another program (a typed panel, apps/python/ground.py)
   std::optional<double> node_timeout;  ///< passed to every process: a node or the plant hung this long fails the run
   hilnode::WireOptions wires;
   struct Restart {
@@ -135,6 +137,8 @@ int run(RunOptions o) {
   sim::Simulation validated(check);
   std::vector<int> ids;
   for (const auto& s : validated.plant().scenario().spheres) ids.push_back(s.id);
+  if (o.external_ground && !o.realtime)
+    throw std::invalid_argument("--external-ground: needs --realtime (in lockstep the ground is the table's script)");
   if (!o.restarts.empty() && !o.realtime)
     throw std::invalid_argument("--restart-exec: needs --realtime (in lockstep a killed executive ends the run)");
   for (const auto& r : o.restarts)
@@ -192,7 +196,7 @@ int run(RunOptions o) {
     a.insert(a.end(), exec_record.begin(), exec_record.end());
     children.start("sphere_exec " + std::to_string(id), mode(a));
   }
-  children.start("sphere_ctl", mode(with_wires({ctl, "--script", o.table})));
+  if (!o.external_ground) children.start("sphere_ctl", mode(with_wires({ctl, "--script", o.table})));
   if (!o.quiet)
     for (const auto& c : children.all()) fmt::print(stderr, "sphere_hil: started {} (pid {})\n", c.name, c.pid);
 
@@ -275,6 +279,9 @@ int main(int argc, char** argv) {
   auto* seed_opt = cmd->add_option("--seed", seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
   cmd->add_flag("--quiet", o.quiet, "no progress");
   cmd->add_flag("--realtime", o.realtime, "the plant ticks at 1 kHz by the wall clock, the executives in real time");
+  cmd->add_flag("--external-ground", o.external_ground,
+                "(with --realtime) start no scripted ground: the ground is another program on the domain, "
+                "`sphere_ctl` typed or apps/python/ground.py (Cyclone DDS)");
   cmd->add_option("--record", o.record_dir,
                   "folder for raw session logs: sphereN.rawlog from each sphere_exec, sphereN.truth.rawlog from the plant");
   double node_timeout = 30.0;

@@ -648,6 +648,9 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
       s->status_in.allow_restart(true);
       s->ready_seen = false;
     }
+    // A ground that joins again (a panel restarted, a ground station per command) counts from 1.
+    ground.radio_tx.allow_restart(true);
+    ground.report.allow_restart(true);
     const std::int64_t epoch = monotonic_ns() + 300000000LL;  // everyone ready to start on it
     for (auto& s : spheres) s->send_grant(0, false, epoch);
     ground.send_grant(0, false, epoch);
