@@ -26,6 +26,8 @@ PACKAGES=(
   pybind11-dev python3-dev python3-numpy python3-pandas python3-distributed  # the spheres Python module, campaigns on Dask
   iproute2  # ip netns: the two-host HIL test (tests/hil_process/test_hil_netns.cpp)
   openssl  # apps/sphere_security/sphere_security: the DDS Security set of the HIL
+  libjs-three  # sphere_view: three.js for the browser view
+  chromium chromium-driver python3-selenium  # the browser view tested in headless Chromium (tests/python/test_view.py)
   stress-ng rt-tests  # sphere_sim bench jitter: the loads and cyclictest (stress gates)
   # cmake/spheres.sh fuzz (tests/fuzz): clang 14 and its compiler-rt runtimes. libFuzzer and the
   # clang sanitizer runtimes are in libclang-rt-14-dev, which clang only recommends (not installed

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <thread>
 #include <csignal>
 #include <cmath>
 #include <cstdio>
@@ -356,6 +357,7 @@ SimSummary Simulation::run() {
 
   SimSummary out;
   out.seed = m.scenario.seed;
+  out.table = std::filesystem::absolute(m.opt.table).lexically_normal().string();
   // An error during the flight (a module that throws, a telemetry file that cannot be written)
   // ends it like a stop: what was written is flushed and closed, the summary says what happened,
   // and the first error is the run's (SimSummary::error). The rest of the teardown goes on after
@@ -392,7 +394,20 @@ SimSummary Simulation::run() {
   } else {
     out.scheduler = "lockstep";
     exec::LockstepScheduler& ls = m.lockstep_scheduler();
-    ls.set_after_tick(progress);
+    const hal::Millis first_tick = m.plant->tick();
+    auto last_flush = wall0;
+    ls.set_after_tick([&](hal::Millis now) {
+      progress(now);
+      if (m.opt.pace <= 0.0 || now % 10 != 0) return;
+      // Paced: simulated time runs `pace` times the wall clock; the files follow within 0.2 s.
+      const auto due = wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                   std::chrono::duration<double>(static_cast<double>(now - first_tick) * 1e-3 / m.opt.pace));
+      std::this_thread::sleep_until(due);
+      if (std::chrono::steady_clock::now() - last_flush > std::chrono::milliseconds(200)) {
+        last_flush = std::chrono::steady_clock::now();
+        for (auto& w : m.writers) w->flush();
+      }
+    });
     attempt([&] { ls.run(limit_ms, [&] { return m.done(); }); });
     ls.set_after_tick(nullptr);
   }
@@ -573,7 +588,7 @@ nlohmann::json to_json(const SimSummary& s) {
   nlohmann::json j;
   const bool realtime = s.scheduler == "realtime" || s.scheduler == "hil-realtime";
   j["run"] = {{"sim_seconds", s.sim_seconds}, {"wall_seconds", s.wall_seconds}, {"speedup", s.speedup},
-              {"seed", s.seed}, {"scheduler", s.scheduler}, {"completed", s.completed},
+              {"seed", s.seed}, {"scheduler", s.scheduler}, {"completed", s.completed}, {"table", s.table},
               {"timing_clock", realtime ? "monotonic" : "thread_cpu"}, {"target_tolerance_m", s.target_tolerance},
               {"exit_code", s.exit_code}, {"failures", s.failures},
               {"interrupted", s.interrupted_by_signal != 0}};

@@ -40,6 +40,10 @@ namespace spheres::sim {
 
 struct SimOptions {
   std::string table;                       ///< maneuver table path
+  /// Lockstep paced for viewing: simulated seconds per wall second (1, 10, 100; 0: as fast as it
+  /// goes). Paced, the telemetry files are flushed every 0.2 s of wall time, so a viewer that
+  /// reads them (sphere_view --follow) sees the rows as they come.
+  double pace = 0.0;
   /// Values set at key paths of the table before it is read (config/overrides.hpp: --set).
   std::vector<config::Override> overrides;
   std::optional<std::uint64_t> seed;       ///< overrides simulation.seed
@@ -141,6 +145,7 @@ struct SimSummary {
   double speedup = 0.0;
   std::uint64_t seed = 0;
   std::string scheduler;     ///< "lockstep" | "realtime"
+  std::string table;         ///< the table flown, absolute (sphere_view finds the scene by it)
   std::string realtime_notice;
   exec::RealtimeReport realtime;  ///< real time only: privileges granted, faults and allocations after start
   bool completed = false;    ///< every expected test completed

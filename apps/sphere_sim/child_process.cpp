@@ -99,21 +99,23 @@ bool on_path(const std::string& program) {
   return false;
 }
 
-std::string sphere_hil_program() {
+std::string sibling_program(const std::string& name, const char* env_dir) {
   namespace fs = std::filesystem;
   std::vector<fs::path> candidates;
-  if (const char* dir = std::getenv("SPHERES_HIL_BIN")) candidates.push_back(fs::path(dir) / "sphere_hil");
+  if (const char* dir = std::getenv(env_dir)) candidates.push_back(fs::path(dir) / name);
   std::error_code ec;
   const fs::path own = fs::read_symlink("/proc/self/exe", ec).parent_path();
   if (!ec) {
-    candidates.push_back(own / "sphere_hil");
-    candidates.push_back(own.parent_path() / "sphere_hil" / "sphere_hil");
+    candidates.push_back(own / name);
+    candidates.push_back(own.parent_path() / name / name);
   }
   for (const fs::path& c : candidates)
     if (fs::is_regular_file(c, ec) && access(c.c_str(), X_OK) == 0) return c.string();
-  if (on_path("sphere_hil")) return "sphere_hil";
-  throw std::runtime_error("cannot find sphere_hil (looked in $SPHERES_HIL_BIN, " + own.string() + ", " +
-                           (own.parent_path() / "sphere_hil").string() + " and PATH)");
+  if (on_path(name)) return name;
+  throw std::runtime_error("cannot find " + name + " (looked in $" + env_dir + ", " + own.string() + ", " +
+                           (own.parent_path() / name).string() + " and PATH)");
 }
+
+std::string sphere_hil_program() { return sibling_program("sphere_hil", "SPHERES_HIL_BIN"); }
 
 }  // namespace spheres::app

@@ -43,5 +43,8 @@ bool on_path(const std::string& program);
 /// $SPHERES_HIL_BIN/sphere_hil, next to this sphere_sim (installed: the same bin/), the build
 /// tree's ../sphere_hil/sphere_hil, then PATH; throws std::runtime_error naming where it looked.
 std::string sphere_hil_program();
+/// A program of this project beside the running one: $ENV_DIR/name, this program's folder, the
+/// build tree's apps/<name>/<name>, then PATH. Throws naming the places looked in.
+std::string sibling_program(const std::string& name, const char* env_dir);
 
 }  // namespace spheres::app

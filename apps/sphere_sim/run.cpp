@@ -1,4 +1,5 @@
-// `sphere_sim run FILE [--set KEY.PATH=VALUE]... [--out DIR] [--force] [--seed N] [--realtime] [--record DIR] [--quiet]`:
+// `sphere_sim run FILE [--set KEY.PATH=VALUE]... [--out DIR] [--force] [--seed N] [--realtime] [--record DIR] [--quiet]
+//  [--view [--view-port P]] [--pace X]`:
 // flies a maneuver table with the plant in lockstep (default) or real time; writes telemetry CSVs
 // and summary.json to DIR; with --record, raw session logs (src/core/RAWLOG.md) per sphere.
 // DIR must be empty or new unless --force (then an earlier run's files in it are removed first);
@@ -18,6 +19,7 @@
 
 #include <fmt/core.h>
 
+#include "child_process.hpp"
 #include "command.hpp"
 #include "set_option.hpp"
 #include "simulation.hpp"
@@ -107,11 +109,19 @@ void add_run_command(CLI::App& app, Action& action) {
   cmd->add_option("--record", opt->record_dir,
                   "folder for raw session logs: sphereN.rawlog (IMU, IR, ToF, valve commands) and sphereN.truth.rawlog");
   cmd->add_flag("--quiet", *quiet, "no live progress");
+  auto view = std::make_shared<bool>(false);
+  auto view_port = std::make_shared<int>(8765);
+  cmd->add_flag("--view", *view,
+                "live 3-D view in the browser (sphere_view, on 127.0.0.1): paced for viewing (--pace, default 1); "
+                "the view stays up after the run until Ctrl-C");
+  cmd->add_option("--view-port", *view_port, "port of the view on 127.0.0.1 (default 8765)")->check(CLI::Range(1, 65535));
+  auto* pace_opt = cmd->add_option("--pace", opt->pace, "lockstep paced: simulated seconds per wall second (1, 10, 100, ...)")
+                       ->check(CLI::Range(0.01, 10000.0));
   auto rate = std::make_shared<double>(0.0);
   auto* rate_opt = cmd->add_option("--telemetry-rate", *rate, "telemetry rows per second at most (default: one per control job)")
                        ->check(CLI::Range(0.001, 1000.0));
-  cmd->callback([&action, opt, seed, quiet, seed_opt, force, rate, rate_opt, overrides] {
-    action = [opt, seed, quiet, seed_opt, force, rate, rate_opt, overrides]() -> int {
+  cmd->callback([&action, opt, seed, quiet, seed_opt, force, rate, rate_opt, overrides, view, view_port, pace_opt] {
+    action = [opt, seed, quiet, seed_opt, force, rate, rate_opt, overrides, view, view_port, pace_opt]() -> int {
       opt->overrides = *overrides;
       if (*seed_opt) opt->seed = static_cast<std::uint64_t>(*seed);
       if (*rate_opt) opt->telemetry_rate_hz = *rate;
@@ -130,8 +140,21 @@ void add_run_command(CLI::App& app, Action& action) {
                    "warning: the telemetry may grow to {:.1f} GB if the run lasts its duration limit of {} s; "
                    "--telemetry-rate HZ writes fewer rows\n",
                    bytes / 1e9, simulation.duration_limit());
+      if ((*view || *pace_opt) && opt->realtime) throw std::invalid_argument("--view and --pace pace the lockstep; not with --realtime");
+      if (*view && !*pace_opt) opt->pace = 1.0;
       std::signal(SIGINT, on_stop_signal);
       std::signal(SIGTERM, on_stop_signal);
+      // The view reads the telemetry files this run writes, in a process of its own: the flight
+      // never waits for a browser.
+      std::unique_ptr<ChildProcess> viewer;
+      if (*view) {
+        viewer = std::make_unique<ChildProcess>(
+            std::vector<std::string>{sibling_program("sphere_view", "SPHERES_VIEW_BIN"), opt->out_dir, "--follow", "--port",
+                                     std::to_string(*view_port), "--table", opt->table},
+            "");
+        fmt::print("view: http://127.0.0.1:{}/ (pace {}x)\n", *view_port, opt->pace);
+        std::fflush(stdout);
+      }
       sim::SimSummary s;
       {
         const SignalWatcher watcher(simulation);  // the stop flag reaches the run through request_stop
@@ -145,6 +168,14 @@ void add_run_command(CLI::App& app, Action& action) {
       if (s.interrupted_by_signal != 0 && s.error.empty())
         fmt::print(stderr, "sphere_sim: interrupted by {}; the files written so far are complete\n",
                    sim::signal_name(s.interrupted_by_signal));
+      if (viewer) {
+        if (!g_stop_signal) {
+          fmt::print("the view stays at http://127.0.0.1:{}/ for replay; Ctrl-C ends it\n", *view_port);
+          std::fflush(stdout);
+        }
+        while (!g_stop_signal && !viewer->poll()) usleep(50000);
+        viewer->stop();
+      }
       return s.exit_code;
     };
   });
