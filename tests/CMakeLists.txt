@@ -135,7 +135,7 @@ if(NOT SPHERES_SANITIZE AND NOT SPHERES_FUZZ)
   add_test(NAME python:view
            COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_view.py)
   set_tests_properties(python:view PROPERTIES TIMEOUT 300 LABELS python RUN_SERIAL TRUE
-    ENVIRONMENT "SPHERE_SIM=$<TARGET_FILE:sphere_sim>;SPHERE_VIEW=${CMAKE_BINARY_DIR}/apps/sphere_view/sphere_view;SPHERES_TEST_OUTPUT=${CMAKE_CURRENT_BINARY_DIR}/view_screenshots;PYTHONDONTWRITEBYTECODE=1")
+    ENVIRONMENT "SPHERE_SIM=$<TARGET_FILE:sphere_sim>;SPHERE_HIL=$<TARGET_FILE:sphere_hil>;SPHERE_VIEW=${CMAKE_BINARY_DIR}/apps/sphere_view/sphere_view;SPHERES_TEST_OUTPUT=${CMAKE_CURRENT_BINARY_DIR}/view_screenshots;PYTHONDONTWRITEBYTECODE=1")
 endif()
 # A Cyclone DDS ground station (apps/python/ground.py) in a real-time HIL session over UDP on 127.0.0.1
 # (sphere_hil finds sphere_plant and sphere_exec beside itself).

@@ -2,7 +2,7 @@
 // sphere_plant, one sphere_exec per sphere of the table and the scripted ground (sphere_ctl
 // --script) on one DDS domain, shows progress, and ends with the outputs and exit codes of
 // sphere_sim run (the plant writes the CSVs and summary.json).
-//   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime [--external-ground]] [--record DIR] [--domain D]
+//   sphere_hil run TABLE [--out DIR] [--seed N] [--realtime [--external-ground]] [--view [--view-port P]] [--record DIR] [--domain D]
 //                  [--transport shm|udp] [--quiet]
 //                        [--secure [--security-dir DIR]] [--restart-exec N@T[+D]]...
 //   sphere_hil bench rtt [--trips N] [--secure] ...: the wires' round-trip time (bench_rtt.hpp)
@@ -50,6 +50,8 @@ struct RunOptions {
   bool quiet = false;
   bool realtime = false;
   bool external_ground = false;  // the ground node is another program (a typed panel, apps/python/ground.py)
+  bool view = false;             // sphere_view follows the session's telemetry in the browser
+  int view_port = 8765;
   std::optional<double> node_timeout;  ///< passed to every process: a node or the plant hung this long fails the run
   hilnode::WireOptions wires;
   struct Restart {
@@ -197,6 +199,14 @@ int run(RunOptions o) {
     children.start("sphere_exec " + std::to_string(id), mode(a));
   }
   if (!o.external_ground) children.start("sphere_ctl", mode(with_wires({ctl, "--script", o.table})));
+  // The view reads the telemetry files the plant writes; it ends with the session (replay
+  // afterwards: sphere_view DIR).
+  if (o.view) {
+    children.start("sphere_view", {hilnode::find_program("sphere_view"), o.out_dir, "--follow", "--port",
+                                   std::to_string(o.view_port), "--table", o.table});
+    fmt::print("view: http://127.0.0.1:{}/\n", o.view_port);
+    std::fflush(stdout);
+  }
   if (!o.quiet)
     for (const auto& c : children.all()) fmt::print(stderr, "sphere_hil: started {} (pid {})\n", c.name, c.pid);
 
@@ -228,6 +238,7 @@ int run(RunOptions o) {
     if (failed_child != 0) break;
     const hilnode::Child* p = children.find("sphere_plant");
     if (p && p->exited) {  // the plant is done: the nodes follow within seconds
+      if (o.view) children.kill_hard("sphere_view");  // it holds no files: nothing to flush
       const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
       while (children.poll() > 0 && std::chrono::steady_clock::now() < until && !stop.load())
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -279,6 +290,8 @@ int main(int argc, char** argv) {
   auto* seed_opt = cmd->add_option("--seed", seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
   cmd->add_flag("--quiet", o.quiet, "no progress");
   cmd->add_flag("--realtime", o.realtime, "the plant ticks at 1 kHz by the wall clock, the executives in real time");
+  cmd->add_flag("--view", o.view, "follow the session in the browser (sphere_view on 127.0.0.1) while it runs");
+  cmd->add_option("--view-port", o.view_port, "port of the view (default 8765)")->check(CLI::Range(1, 65535));
   cmd->add_flag("--external-ground", o.external_ground,
                 "(with --realtime) start no scripted ground: the ground is another program on the domain, "
                 "`sphere_ctl` typed or apps/python/ground.py (Cyclone DDS)");

@@ -233,6 +233,7 @@ struct SphereNode final : hal::HardwareListener {
   TruthRing truth_ring;
   RowJudge judge;
   exec::TelemetrySink* sink = nullptr;
+  std::chrono::steady_clock::time_point last_flush{};  // of `sink`, by the wall clock
   std::uint32_t telemetry_rows = 0;
 
   hil::wire::ImuSample w_imu;
@@ -379,6 +380,12 @@ struct SphereNode final : hal::HardwareListener {
         if (t.opens_test()) sink->begin_test(rec.sphere, rec.test);
         sink->write(rec);
       }
+    }
+    // The file follows within 0.2 s of wall time, for a viewer that reads it as it grows
+    // (sphere_view --follow, sphere_hil run --view).
+    if (sink && std::chrono::steady_clock::now() - last_flush > std::chrono::milliseconds(200)) {
+      last_flush = std::chrono::steady_clock::now();
+      sink->flush();
     }
     hil::wire::Summary s;
     while (summary.pop(s)) final_summary = s;

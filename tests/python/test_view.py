@@ -184,3 +184,22 @@ def test_live_view_during_a_paced_run(tmp_path, browser):
             except OSError:
                 continue
             assert str(out).encode() not in cmd, "a viewer of this run is still running"
+
+
+def test_hil_view_follows_the_session_and_ends_with_it(tmp_path):
+    # sphere_hil run --view (lockstep, a domain of its own): the session flies as without the view,
+    # says where the view is, and leaves no viewer behind.
+    port = free_port()
+    out = tmp_path / "hil"
+    run = subprocess.run([os.environ["SPHERE_HIL"], "run", str(TABLE), "--view", "--view-port", str(port), "--quiet",
+                          "--domain", "173", "--out", str(out)], capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert f"view: http://127.0.0.1:{port}/" in run.stdout
+    assert len(csv_rows(out)) > 100
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                cmd = (pathlib.Path("/proc") / pid / "cmdline").read_bytes()
+            except OSError:
+                continue
+            assert str(out).encode() not in cmd, "a viewer of this session is still running"
