@@ -31,6 +31,18 @@ def free_port():
         return s.getsockname()[1]
 
 
+def no_process_names(path):
+    """True when no process of this machine has `path` in its command line (a viewer of it)."""
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                if str(path).encode() in (pathlib.Path("/proc") / pid / "cmdline").read_bytes():
+                    return False
+            except OSError:
+                continue
+    return True
+
+
 def csv_rows(directory):
     out = []
     for path in sorted(glob.glob(str(pathlib.Path(directory) / "sphere*_test*_*.csv"))):
@@ -176,14 +188,7 @@ def test_live_view_during_a_paced_run(tmp_path, browser):
     finally:
         status = stop(sim)  # Ctrl-C ends the view that stays after the run; sphere_sim stops it by PID
     assert status == 0, (tmp_path / "sim.out").read_text()
-    # The viewer went with it.
-    for pid in os.listdir("/proc"):
-        if pid.isdigit():
-            try:
-                cmd = (pathlib.Path("/proc") / pid / "cmdline").read_bytes()
-            except OSError:
-                continue
-            assert str(out).encode() not in cmd, "a viewer of this run is still running"
+    assert no_process_names(out), "a viewer of this run is still running"
 
 
 def test_hil_view_follows_the_session_and_ends_with_it(tmp_path):
@@ -196,10 +201,4 @@ def test_hil_view_follows_the_session_and_ends_with_it(tmp_path):
     assert run.returncode == 0, run.stdout + run.stderr
     assert f"view: http://127.0.0.1:{port}/" in run.stdout
     assert len(csv_rows(out)) > 100
-    for pid in os.listdir("/proc"):
-        if pid.isdigit():
-            try:
-                cmd = (pathlib.Path("/proc") / pid / "cmdline").read_bytes()
-            except OSError:
-                continue
-            assert str(out).encode() not in cmd, "a viewer of this session is still running"
+    assert no_process_names(out), "a viewer of this session is still running"
