@@ -208,7 +208,8 @@ class GroundStation:
         self._report.write(Report(sphere=0, seq=self._report_seq, next_ms=NO_NEXT_ACTION, radio_seq=self._radio_seq,
                                   done=True, last=last))
 
-    def _take_grants(self) -> None:
+    def poll(self) -> None:
+        """Takes the plant's grants (start epoch, end of run) and heartbeats received so far."""
         for g in self._grant.take(N=64):
             if g.epoch_ns:
                 self.epoch_ns = g.epoch_ns
@@ -225,7 +226,7 @@ class GroundStation:
             if self.matched_plant():
                 self._send_report(last=False)
             time.sleep(0.1)
-            self._take_grants()
+            self.poll()
             if self.epoch_ns or (self.plant_ms > 0 and self.matched_plant()):
                 return True
         return False
@@ -287,7 +288,7 @@ def main(argv: list[str]) -> int:
         for st in g.status(a.sphere):
             print(f"sphere {st.sphere}: phase {PHASES[st.phase] if st.phase < len(PHASES) else '?'} test {st.test} "
                   f"maneuver {st.maneuver} err {st.position_error:.3f} m", flush=True)
-        g._take_grants()
+        g.poll()
         time.sleep(0.1)
     g.leave()
     return 0

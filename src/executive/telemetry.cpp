@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "spheres/executive/housekeeping.hpp"
 #include "spheres/util/output_file.hpp"
 
 namespace spheres::exec {
@@ -42,7 +43,7 @@ TelemetryRecord make_record(const RecordSource& s, const State& estimate, const 
   r.phase = s.phase;
   r.maneuver = static_cast<std::uint8_t>(s.phase == Phase::Test ? s.maneuver : 0);
   std::uint32_t f = 0;
-  if (s.phase == Phase::StationKeeping || s.phase == Phase::Test || s.phase == Phase::NullingVelocity) f |= kFlagControlEnabled;
+  if (controlling(s.phase)) f |= kFlagControlEnabled;
   if (s.thrusters_enabled) f |= kFlagThrustersEnabled;
   if (s.phase == Phase::Test) f |= kFlagTestRunning;
   if (s.phase == Phase::NullingVelocity) f |= kFlagTestDone;

@@ -26,7 +26,6 @@ enum class HousekeepingEvent : std::uint8_t {
   VelocityNulled,    ///< the post-test nulling terminated (velocity held, or its timeout)
 };
 
-constexpr int kHousekeepingEvents = 9;
 const char* housekeeping_event_name(HousekeepingEvent e);  ///< "power_on", "enable", …
 
 /// The phase `from` goes to on `e`, or nothing when the event does not apply there. A value
