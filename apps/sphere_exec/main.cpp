@@ -171,7 +171,7 @@ void finish_recorder(exec::SessionRecorder* recorder, int sphere) {
              r.path, r.written, r.imu, r.ir, r.tof, r.valves, r.dropped);
 }
 
-/// run_realtime's answer when the plant's endpoints did not all match within the join window.
+/// run_realtime's and run_lockstep's answer when the plant's endpoints did not all match within the join window.
 constexpr int kNotJoined = -1;
 
 /// Real time: the RealtimeScheduler on the plant's epoch until the plant ends the run. Waits up to
@@ -244,46 +244,13 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
   return 0;
 }
 
-int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers, double node_timeout,
-        bool realtime, RecordOptions rec) {
-  const std::atomic<bool>& stop = hilnode::install_stop_signals();
-  const config::Node root = config::Node::load_file(table);
-  if (!rec.seed)  // the table's seed, unless told the plant's (sphere_hil passes --seed)
-    if (const auto sim = root.find("simulation"))
-      if (const auto seed = sim->find("seed")) rec.seed = static_cast<std::uint64_t>(seed->as_int(0, 2147483647));
-  exec::FlightSoftware flight(root);
-  if (!flight.plan().sphere(sphere))
-    root.at("spheres").fail("sphere " + std::to_string(sphere) + " has no tests in this table");
+/// Lockstep: the LockstepScheduler in the plant's windows until it ends the run. Waits up to
+/// `join` for the plant's endpoints (kNotJoined when they did not match: nothing flew), then up
+/// to `peers` for its recorder.
+int run_lockstep(const exec::FlightSoftware& flight, int sphere, hil::Participant& participant,
+                 const std::atomic<bool>& stop, std::chrono::milliseconds join, std::chrono::milliseconds peers,
+                 double node_timeout, const std::string& table, const RecordOptions& rec) {
   const int expected = flight.tests_expected(sphere);
-
-  const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
-  const hil::ParticipantOptions po = wires.participant("sphere_exec s" + std::to_string(sphere), hil::sphere_identity(sphere));
-  if (realtime) {
-    // Under DDS Security a participant joins once its handshake with each peer is done; Fast DDS
-    // 2.9 resends a lost handshake message after 0.5 s, then 1, 2, 4, 8 s (hard-coded), and a
-    // restarted executive was seen not to join the plant within 20 s. A participant that has not
-    // joined within kSecureJoinAttempt gives way to a new one (a new GUID, a fresh handshake;
-    // not with --record, whose log file the first attempt already made).
-    constexpr auto kSecureJoinAttempt = std::chrono::milliseconds(1500);
-    const auto deadline = std::chrono::steady_clock::now() + peers;
-    for (int attempt = 1;; ++attempt) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-      // With --record the raw log is made with the first participant: no second attempt.
-      const bool last = !wires.secure || !rec.dir.empty() || left <= kSecureJoinAttempt;
-      hil::Participant participant(po);
-      const int rc = run_realtime(flight, sphere, participant, stop, last ? std::max(left, std::chrono::milliseconds(1))
-                                                                            : kSecureJoinAttempt,
-                                  peers, table, rec);
-      if (rc != kNotJoined) return rc;
-      if (stop.load()) return 128 + hilnode::stop_signal();
-      if (last)
-        return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
-                                        fmt::format("no sphere_plant (with its recorder) within {} s", wait_peers));
-      fmt::print(stderr, "sphere_exec {}: not joined after {} s under DDS Security: starting over with a new participant\n",
-                 sphere, attempt * kSecureJoinAttempt.count() / 1000.0);
-    }
-  }
-  hil::Participant participant(po);
   hilnode::ExecLink link(participant, sphere);
   std::unique_ptr<exec::SciProgram> program = flight.make_program(sphere);
   // Lockstep: the log loses nothing (a producer waits for the writer; lockstep is not real time).
@@ -299,15 +266,13 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   link.set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
   hilnode::HeartbeatThread heartbeat(participant, sphere);
 
-  if (!link.wait_plant(peers)) {
-    return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
-                                    fmt::format("no sphere_plant on domain {} within {} s", wires.domain, wait_peers));
-  }
+  if (!link.wait_plant(join)) return kNotJoined;
   // The plant records the telemetry: wait for its reader too, so the first rows are not lost.
   if (!telemetry.writer().wait_matched(1, peers) || !summary.writer().wait_matched(1, peers)) {
     return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
                                     fmt::format("the plant's recorder did not appear within {} s (telemetry {}, summary {})",
-                                                wait_peers, telemetry.writer().matched(), summary.writer().matched()));
+                                                static_cast<double>(peers.count()) / 1000.0, telemetry.writer().matched(),
+                                                summary.writer().matched()));
   }
   auto done = [&] {
     const exec::VehicleStatus s = vehicle.status();
@@ -333,6 +298,46 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
   if (!link.wait_plant_gone(std::chrono::seconds(10)))
     fmt::print(stderr, "sphere_exec {}: the plant did not finish within 10 s of the last report\n", sphere);
   return 0;
+}
+
+int run(const std::string& table, int sphere, const hilnode::WireOptions& wires, double wait_peers, double node_timeout,
+        bool realtime, RecordOptions rec) {
+  const std::atomic<bool>& stop = hilnode::install_stop_signals();
+  const config::Node root = config::Node::load_file(table);
+  if (!rec.seed)  // the table's seed, unless told the plant's (sphere_hil passes --seed)
+    if (const auto sim = root.find("simulation"))
+      if (const auto seed = sim->find("seed")) rec.seed = static_cast<std::uint64_t>(seed->as_int(0, 2147483647));
+  exec::FlightSoftware flight(root);
+  if (!flight.plan().sphere(sphere))
+    root.at("spheres").fail("sphere " + std::to_string(sphere) + " has no tests in this table");
+  const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
+  const hil::ParticipantOptions po = wires.participant("sphere_exec s" + std::to_string(sphere), hil::sphere_identity(sphere));
+  // Under DDS Security a participant joins once its handshake with each peer is done; Fast DDS
+  // 2.9 resends a lost handshake message after 0.5 s, then 1, 2, 4, 8 s (hard-coded), and an
+  // executive was seen not to join the plant within 20 s (a restarted one in real time, one of
+  // three starting together in lockstep). A participant that has not joined within
+  // kSecureJoinAttempt gives way to a new one (a new GUID, a fresh handshake; not with
+  // --record, whose log file the first attempt already made). Nothing has flown then: the plant
+  // starts only once every node's endpoints match.
+  constexpr auto kSecureJoinAttempt = std::chrono::milliseconds(1500);
+  const auto deadline = std::chrono::steady_clock::now() + peers;
+  for (int attempt = 1;; ++attempt) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    // With --record the raw log is made with the first participant: no second attempt.
+    const bool last = !wires.secure || !rec.dir.empty() || left <= kSecureJoinAttempt;
+    hil::Participant participant(po);
+    const auto join = last ? std::max(left, std::chrono::milliseconds(1)) : kSecureJoinAttempt;
+    const int rc = realtime ? run_realtime(flight, sphere, participant, stop, join, peers, table, rec)
+                            : run_lockstep(flight, sphere, participant, stop, join, peers, node_timeout, table, rec);
+    if (rc != kNotJoined) return rc;
+    if (stop.load()) return 128 + hilnode::stop_signal();
+    if (last)
+      return hilnode::bad_environment("sphere_exec " + std::to_string(sphere),
+                                      fmt::format("no sphere_plant (with its recorder) on domain {} within {} s",
+                                                  wires.domain, wait_peers));
+    fmt::print(stderr, "sphere_exec {}: not joined after {} s under DDS Security: starting over with a new participant\n",
+               sphere, attempt * kSecureJoinAttempt.count() / 1000.0);
+  }
 }
 
 }  // namespace

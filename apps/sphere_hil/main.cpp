@@ -88,7 +88,7 @@ double figure(const nlohmann::json& j, const char* key) {
 
 void print_summary(const nlohmann::json& j) {
   const auto& r = j.at("run");
-  fmt::print("{} s flown in {:.2f} s ({:.0f}x real time, {} scheduler, seed {})\n", figure(r, "sim_seconds"),
+  fmt::print("{:.3f} s flown in {:.2f} s ({:.0f}x real time, {} scheduler, seed {})\n", figure(r, "sim_seconds"),
              figure(r, "wall_seconds"), figure(r, "speedup"), r.at("scheduler").get<std::string>(),
              r.at("seed").get<std::uint64_t>());
   for (const auto& s : j.at("spheres"))

@@ -707,6 +707,21 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     }
     restore_normal_priority();
   } else {
+  // A node whose heartbeat lapsed will never report again, whether or not the plant is waiting
+  // for it now (one whose commands are known far ahead is flown without it until then, and at
+  // the end every node's last report is awaited): end the run now, not after the node timeout.
+  // Checked while the plant waits and at most every 50 ms of flight, so the clock is read rarely.
+  auto last_check = std::chrono::steady_clock::now();
+  auto lockstep_lost = [&] {
+    last_check = std::chrono::steady_clock::now();
+    for (auto& s : spheres)
+      if (!s->alive() && lost.empty()) {
+        lost = "sphere " + std::to_string(s->id) + "'s executive vanished (heartbeat lost) at t = " + std::to_string(P) +
+               " ms";
+        std::fprintf(stderr, "sphere_plant: %s: the lockstep cannot go on\n", lost.c_str());
+      }
+    return !lost.empty();
+  };
   for (;;) {
     for (auto& s : spheres) s->drain(P);
     ground.drain(P);
@@ -727,14 +742,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     if (blocked) {
       if (P != last_stop) ++stops;  // a distinct millisecond at which the plant had to wait
       last_stop = P;
-      // A blocking node whose heartbeat lapsed will never report: end the run now, not after the timeout.
-      for (auto& s : spheres)
-        if (s->sync.reached < P && s->sync.known_until() <= P && !s->alive()) {
-          lost = "sphere " + std::to_string(s->id) + "'s executive vanished (heartbeat lost) at t = " +
-                 std::to_string(P) + " ms";
-          std::fprintf(stderr, "sphere_plant: %s: the lockstep cannot go on\n", lost.c_str());
-        }
-      if (!lost.empty()) break;
+      if (lockstep_lost()) break;
       if (!bell.wait_for(std::chrono::milliseconds(100))) {
         const double quiet = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_answer).count();
         if (stopping()) break;
@@ -752,6 +760,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
       continue;
     }
     last_answer = std::chrono::steady_clock::now();
+    if (last_answer - last_check > std::chrono::milliseconds(50) && lockstep_lost()) break;
     // Everyone is known up to P: the in-process lockstep's end conditions, then step.
     bool all_done = true;
     for (auto& s : spheres) all_done = all_done && s->sync.done;
@@ -779,9 +788,16 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     for (auto& s : spheres) s->drain(P + 1);
     ground.drain(P + 1);
     bool all = ground.sync.last;
-    for (auto& s : spheres)
-      all = all && (s->dead || (s->sync.last && s->final_summary && s->telemetry.last_seq() >= s->sync.telemetry_seq &&
-                                s->telemetry.empty()));
+    for (auto& s : spheres) {
+      const bool finished =
+          s->sync.last && s->final_summary && s->telemetry.last_seq() >= s->sync.telemetry_seq && s->telemetry.empty();
+      // In lockstep a node that vanished before its last words sends none (real time marks it dead).
+      if (!opt.realtime && !finished && lost.empty() && !s->alive()) {
+        lost = "sphere " + std::to_string(s->id) + "'s executive vanished (heartbeat lost) at the end of the run";
+        std::fprintf(stderr, "sphere_plant: %s\n", lost.c_str());
+      }
+      all = all && (s->dead || finished);
+    }
     if (all) break;
     const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - end_wait).count();
     // Stopped, or a node is gone: the others were told and may be gone too; keep what came.

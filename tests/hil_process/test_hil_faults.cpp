@@ -94,9 +94,10 @@ TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear mess
   kill(s.exec1.pid, SIGKILL);
   REQUIRE(wait_for(s.exec1, std::chrono::seconds(5)));
   const auto t0 = Clock::now();
-  REQUIRE(wait_for(s.plant, std::chrono::seconds(15)));
+  const bool plant_ended = wait_for(s.plant, std::chrono::seconds(15));
   const double plant_s = std::chrono::duration<double>(Clock::now() - t0).count();
   INFO(read_file(s.dir + "/plant.err"));
+  REQUIRE(plant_ended);
   CHECK(s.plant.status == 1);
   CHECK(plant_s < 8.0);  // the lockstep lease (2 s, heartbeat.hpp) and 1 s for the others' last words
   CHECK(contains(s.dir + "/plant.err", "sphere 1's executive vanished"));

@@ -112,7 +112,9 @@ TEST_CASE("secure sessions: a participant without a certificate reads no telemet
 TEST_CASE("without --secure the same intruder hears telemetry and its valve commands break the run (the secured check can fail)",
           "[hil][process][security]") {
   const std::string base = scratch("intruder_open");
-  const std::string table = kConfig + "/tests/example1_waypoints.yaml";
+  // A session that flies for seconds: example 1 is over in a third of a second in lockstep, and a
+  // busy machine can take longer than that to match the intruder's endpoints.
+  const std::string table = std::string(SPHERES_TEST_DATA_DIR) + "/hil_long_hold.yaml";
   SECTION("listening: matched, and telemetry within seconds") {
     Proc hil;
     const Intrusion seen = intrude(
