@@ -129,13 +129,14 @@ set_tests_properties(python:run_to_mcap PROPERTIES TIMEOUT 300 LABELS python
 add_test(NAME python:config_schema
          COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_config_schema.py)
 set_tests_properties(python:config_schema PROPERTIES TIMEOUT 60 LABELS python ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
-# The browser view (apps/sphere_view) in headless Chromium, replay and live; screenshots in
+# The browser view (apps/sphere_view) in headless Chromium: replay, live (paced lockstep, real time,
+# a HIL session, sphere_ctl's panel); screenshots in
 # build/tests/view_screenshots/. Not in the sanitizer builds (a paced run is timing, not memory).
 if(NOT SPHERES_SANITIZE AND NOT SPHERES_FUZZ)
   add_test(NAME python:view
            COMMAND ${SPHERES_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_view.py)
-  set_tests_properties(python:view PROPERTIES TIMEOUT 300 LABELS python RUN_SERIAL TRUE
-    ENVIRONMENT "SPHERE_SIM=$<TARGET_FILE:sphere_sim>;SPHERE_HIL=$<TARGET_FILE:sphere_hil>;SPHERE_VIEW=${CMAKE_BINARY_DIR}/apps/sphere_view/sphere_view;SPHERES_TEST_OUTPUT=${CMAKE_CURRENT_BINARY_DIR}/view_screenshots;PYTHONDONTWRITEBYTECODE=1")
+  set_tests_properties(python:view PROPERTIES TIMEOUT 400 LABELS "python;hil" RUN_SERIAL TRUE
+    ENVIRONMENT "SPHERE_SIM=$<TARGET_FILE:sphere_sim>;SPHERE_HIL=$<TARGET_FILE:sphere_hil>;SPHERE_CTL=$<TARGET_FILE:sphere_ctl>;SPHERE_VIEW=${CMAKE_BINARY_DIR}/apps/sphere_view/sphere_view;SPHERES_TEST_OUTPUT=${CMAKE_CURRENT_BINARY_DIR}/view_screenshots;PYTHONDONTWRITEBYTECODE=1")
 endif()
 # A Cyclone DDS ground station (apps/python/ground.py) in a real-time HIL session over UDP on 127.0.0.1
 # (sphere_hil finds sphere_plant and sphere_exec beside itself).

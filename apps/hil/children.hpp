@@ -1,6 +1,7 @@
-// The processes sphere_hil starts, stopped by PID only (never by name): each child is started
-// with PR_SET_PDEATHSIG = SIGTERM, so it goes even when sphere_hil is killed with SIGKILL, and
-// stop_all() sends SIGTERM, waits, then SIGKILL to whatever is left, reaping every one.
+// The processes sphere_hil (and sphere_ctl --view) start, stopped by PID only (never by name):
+// each child is started with PR_SET_PDEATHSIG = SIGTERM, so it goes even when its parent is killed
+// with SIGKILL, and stop_all() sends SIGTERM, waits, then SIGKILL to whatever is left, reaping
+// every one.
 #pragma once
 
 #include <sys/types.h>

@@ -381,9 +381,16 @@ SimSummary Simulation::run() {
     exec::RealtimeScheduler rt(m, &m, tasks, wakeup);  // the plant is the hardware's clock
     if (m.opt.job_hook) rt.set_job_hook(m.opt.job_hook);
     rt.set_lateness_trace(m.opt.lateness_trace);
+    auto last_flush = std::chrono::steady_clock::now();
     attempt([&] {
       rt.run(limit_ms, [&] {
         for (auto& v : m.vehicles) v->drain_telemetry();
+        // This (non-real-time) thread writes the files; they follow the flight within 0.2 s, for
+        // a viewer that reads them as they grow (sphere_sim run --realtime --view).
+        if (std::chrono::steady_clock::now() - last_flush > std::chrono::milliseconds(200)) {
+          last_flush = std::chrono::steady_clock::now();
+          for (auto& c : m.csv) c->flush();
+        }
         progress(m.plant->tick());
         return m.done();
       });

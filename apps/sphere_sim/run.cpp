@@ -112,8 +112,8 @@ void add_run_command(CLI::App& app, Action& action) {
   auto view = std::make_shared<bool>(false);
   auto view_port = std::make_shared<int>(8765);
   cmd->add_flag("--view", *view,
-                "live 3-D view in the browser (sphere_view, on 127.0.0.1): paced for viewing (--pace, default 1); "
-                "the view stays up after the run until Ctrl-C");
+                "live 3-D view in the browser (sphere_view, on 127.0.0.1): a lockstep run is paced for viewing "
+                "(--pace, default 1), a --realtime one keeps the wall clock; the view stays up after the run until Ctrl-C");
   cmd->add_option("--view-port", *view_port, "port of the view on 127.0.0.1 (default 8765)")->check(CLI::Range(1, 65535));
   auto* pace_opt = cmd->add_option("--pace", opt->pace, "lockstep paced: simulated seconds per wall second (1, 10, 100, ...)")
                        ->check(CLI::Range(0.01, 10000.0));
@@ -140,8 +140,8 @@ void add_run_command(CLI::App& app, Action& action) {
                    "warning: the telemetry may grow to {:.1f} GB if the run lasts its duration limit of {} s; "
                    "--telemetry-rate HZ writes fewer rows\n",
                    bytes / 1e9, simulation.duration_limit());
-      if ((*view || *pace_opt) && opt->realtime) throw std::invalid_argument("--view and --pace pace the lockstep; not with --realtime");
-      if (*view && !*pace_opt) opt->pace = 1.0;
+      if (*pace_opt && opt->realtime) throw std::invalid_argument("--pace paces the lockstep; a --realtime run keeps the wall clock");
+      if (*view && !*pace_opt && !opt->realtime) opt->pace = 1.0;
       std::signal(SIGINT, on_stop_signal);
       std::signal(SIGTERM, on_stop_signal);
       // The view reads the telemetry files this run writes, in a process of its own: the flight
@@ -152,7 +152,8 @@ void add_run_command(CLI::App& app, Action& action) {
             std::vector<std::string>{sibling_program("sphere_view", "SPHERES_VIEW_BIN"), opt->out_dir, "--follow", "--port",
                                      std::to_string(*view_port), "--table", opt->table},
             "");
-        fmt::print("view: http://127.0.0.1:{}/ (pace {}x)\n", *view_port, opt->pace);
+        if (opt->realtime) fmt::print("view: http://127.0.0.1:{}/ (real time)\n", *view_port);
+        else fmt::print("view: http://127.0.0.1:{}/ (pace {}x)\n", *view_port, opt->pace);
         std::fflush(stdout);
       }
       sim::SimSummary s;

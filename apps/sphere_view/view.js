@@ -21,7 +21,7 @@ camera.up.set(0, 0, 1);
 
 const colors = [0x4fc3f7, 0xef5350, 0x9ccc65];
 const spheres = new Map();  // id -> drawn objects and rows
-let rows = [], total = 0, done = false, t = 0, t0 = 0, t1 = 0, playing = true, lastFrame = performance.now();
+let rows = [], total = 0, dropped = 0, done = false, t = 0, t0 = 0, t1 = 0, playing = true, lastFrame = performance.now();
 
 function resize() {
   const w = el("view").clientWidth, h = el("view").clientHeight;
@@ -69,8 +69,16 @@ function build(s) {
       truth.add(cone);
       return cone;
     });
-    [truth, est, target].forEach((o) => { o.visible = false; scene.add(o); });
-    spheres.set(sp.id, { truth, est, target, plumes, rows: [] });
+    // The PADS master's IR flash (3.2.2): a glow around the sphere and a ray to each beacon.
+    const flash = new THREE.Group();
+    flash.add(new THREE.Mesh(new THREE.SphereGeometry(r * 1.9, 24, 16),
+      new THREE.MeshBasicMaterial({ color: 0xff4081, transparent: true, opacity: 0.35, depthWrite: false })));
+    const rays = new THREE.BufferGeometry();
+    rays.setAttribute("position", new THREE.Float32BufferAttribute(new Array(6 * s.beacons.length).fill(0), 3));
+    const rayLines = new THREE.LineSegments(rays, new THREE.LineBasicMaterial({ color: 0xff4081 }));
+    rayLines.frustumCulled = false;
+    [truth, est, target, flash, rayLines].forEach((o) => { o.visible = false; scene.add(o); });
+    spheres.set(sp.id, { truth, est, target, plumes, flash, rayLines, rows: [] });
   });
 }
 
@@ -101,18 +109,42 @@ function firing(r, x) {
   return out;
 }
 
+// A row's flash flag says the master flashed since its previous row: the flash is drawn over the
+// interval before the flagged row (for at most kFlashS of it), so at time x it shows when the
+// next row is flagged.
+const kFlashS = 0.2;
+function flashing(list, i, x) {
+  const next = list[i + 1];
+  return !!(next && next.flash && x >= next.t - kFlashS - 1e-9);
+}
+
+function showFlash(s, on) {
+  s.flash.visible = on;
+  s.rayLines.visible = on;
+  if (!on) return;
+  s.flash.position.copy(s.truth.position);
+  const p = s.rayLines.geometry.attributes.position;
+  sceneJson.beacons.forEach((b, k) => {
+    p.setXYZ(2 * k, s.truth.position.x, s.truth.position.y, s.truth.position.z);
+    p.setXYZ(2 * k + 1, b.position[0], b.position[1], b.position[2]);
+  });
+  p.needsUpdate = true;
+}
+
 function show(x) {
   t = x;
   for (const [id, s] of spheres) {
     const i = at(s.rows, x);
-    if (i < 0) { [s.truth, s.est, s.target].forEach((o) => (o.visible = false)); s.shown = null; continue; }
+    if (i < 0) { [s.truth, s.est, s.target].forEach((o) => (o.visible = false)); showFlash(s, false); s.shown = null; continue; }
     const r = s.rows[i];
     place(s.truth, r.true || r.est);
     place(s.est, r.est);
     place(s.target, r.tgt);
     const fire = firing(r, x);
     s.plumes.forEach((p, j) => (p.visible = fire.includes(j + 1)));
-    s.shown = { row: i, time: r.t, test: r.test, maneuver: r.maneuver, phase: r.phase, firing: fire,
+    const flash = flashing(s.rows, i, x);
+    showFlash(s, flash);
+    s.shown = { row: i, time: r.t, test: r.test, maneuver: r.maneuver, phase: r.phase, firing: fire, ir_flash: flash,
                 truth: s.truth.visible ? s.truth.position.toArray() : null, estimate: s.est.position.toArray(),
                 truth_quaternion: s.truth.quaternion.toArray() };
   }
@@ -146,13 +178,15 @@ async function fetchRows() {
     if (s) s.rows.push(r);
   }
   total = j.total;
+  dropped += j.skipped;
   done = j.done;
   if (rows.length) {
     t0 = rows[0].t;
     t1 = rows[rows.length - 1].t;
   }
   if (j.rows.length) marks();
-  el("status").textContent = done ? `· ${rows.length} rows` : `· live, ${rows.length} rows`;
+  const behind = dropped ? ` (${dropped} skipped: the page fell behind)` : "";
+  el("status").textContent = (done ? `· ${rows.length} rows` : `· live, ${rows.length} rows`) + behind;
   if (!done) setTimeout(fetchRows, 250);
 }
 
@@ -172,7 +206,7 @@ el("play").onclick = () => { playing = !playing; el("play").textContent = playin
 el("seek").oninput = () => { playing = false; el("play").textContent = "play"; show(t0 + Number(el("seek").value) * (t1 - t0)); };
 
 // For tests and scripts: what is drawn now, and a way to show a given time.
-window.viewState = () => ({ time: t, start: t0, end: t1, rows: rows.length, done,
+window.viewState = () => ({ time: t, start: t0, end: t1, rows: rows.length, dropped, done,
   spheres: Object.fromEntries([...spheres].map(([id, s]) => [id, s.shown || null])) });
 window.viewSeek = (x) => { playing = false; el("play").textContent = "play"; show(x); renderer.render(scene, camera); return window.viewState(); };
 window.viewPlay = (on) => { playing = on; el("play").textContent = playing ? "pause" : "play"; };

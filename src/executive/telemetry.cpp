@@ -53,6 +53,7 @@ TelemetryRecord make_record(const RecordSource& s, const State& estimate, const 
   if (out.terminate) f |= kFlagManeuverTerminated;
   if (s.global_fix) f |= kFlagGlobalFix;
   if (s.gyro_saturated) f |= kFlagGyroSaturated;
+  if (s.ir_flash) f |= kFlagIrFlash;
   r.flags = f;
   r.reacquisitions = static_cast<std::uint32_t>(s.reacquisitions);
   r.estimate = estimate.to_array();

@@ -92,6 +92,7 @@ void Vehicle::background_task(hal::Millis now) {
     }
     if (now >= next_flash_ms_) {
       hw_.request_ir_flash();
+      ir_flashed_.store(true, std::memory_order_relaxed);  // the next record says so (the view draws it)
       next_flash_ms_ += period;
       next_ir_sent_ = false;
     }

@@ -249,6 +249,7 @@ void Vehicle::push_telemetry(hal::Millis now, const State& est) {
   src.aborted = aborted_.load();
   src.global_fix = acquired_.load();
   src.gyro_saturated = gyro_saturated_.load(std::memory_order_relaxed);
+  src.ir_flash = ir_flashed_.exchange(false, std::memory_order_relaxed);
   src.reacquisitions = reacquisitions_.load(std::memory_order_relaxed);
   for (std::size_t k = 0; k < src.overruns.size(); ++k) src.overruns[k] = overruns_[k].load(std::memory_order_relaxed);
   for (std::size_t k = 0; k < src.skipped.size(); ++k) src.skipped[k] = skipped_[k].load(std::memory_order_relaxed);

@@ -122,6 +122,23 @@ def check_drawn_as_telemetry(d, rows):
     if not later or float(later[0]["time"]) > after:
         st = d.execute_script("return window.viewSeek(arguments[0])", after)
         assert st["spheres"][fire["sphere"]]["firing"] == []
+    # IR flashes (flags bit 10: the PADS master flashed since its previous row): drawn just before
+    # the flagged row, not just before an unflagged one.
+    by_sphere = {}
+    for r in rows:
+        by_sphere.setdefault(r["sphere"], []).append(r)
+    cases = {True: [], False: []}  # a few rows of each kind (every seek renders a frame)
+    for sphere, rs in by_sphere.items():
+        for prev, r in zip(rs, rs[1:]):
+            gap = float(r["time"]) - float(prev["time"])
+            kind = bool(int(r["flags"]) & 1024)
+            if gap >= 0.02 and len(cases[kind]) < 4:
+                cases[kind].append((sphere, float(r["time"]) - min(0.01, gap / 2)))
+    assert cases[True] and cases[False]  # the master flashes once a second: some rows say so
+    for kind, picks in cases.items():
+        for sphere, x in picks:
+            st = d.execute_script("return window.viewSeek(arguments[0])", x)
+            assert st["spheres"][sphere]["ir_flash"] == kind, (sphere, x)
 
 
 def test_replay_draws_each_sphere_where_the_telemetry_says(tmp_path, browser):
@@ -202,3 +219,128 @@ def test_hil_view_follows_the_session_and_ends_with_it(tmp_path):
     assert f"view: http://127.0.0.1:{port}/" in run.stdout
     assert len(csv_rows(out)) > 100
     assert no_process_names(out), "a viewer of this session is still running"
+
+
+def check_drawn_rows(d, rows, truth_or_estimate="truth"):
+    """Seeks to a few of `rows` (rows the page has) and checks the solid body is where they say."""
+    end = d.execute_script("return window.viewState().end")
+    have = [r for r in rows if float(r["time"]) <= end]
+    assert have
+    for r in [have[0], have[len(have) // 2], have[-1]]:
+        st = d.execute_script("return window.viewSeek(arguments[0])", float(r["time"]) + 0.0004)
+        s = st["spheres"][r["sphere"]]
+        assert abs(s["time"] - float(r["time"])) < 1e-9
+        p = "true" if r["true_x"] != "" else "est"  # a ground hears no truth: the estimate is drawn solid
+        assert truth_or_estimate == "truth" or p == "est"
+        want = [float(r[f"{p}_x"]), float(r[f"{p}_y"]), float(r[f"{p}_z"])]
+        assert max(abs(a - b) for a, b in zip(s["truth"], want)) < 1e-3, (r["time"], s["truth"], want)
+
+
+def live_rows(d, seconds, at_least=1):
+    until = time.monotonic() + seconds
+    while time.monotonic() < until:
+        st = d.execute_script("return window.viewState()")
+        if st["rows"] >= at_least and not st["done"]:
+            return st
+        time.sleep(0.1)
+    return None
+
+
+def test_live_view_of_a_realtime_run(tmp_path, browser):
+    # sphere_sim run --realtime --view: the files follow the flight within 0.2 s; Ctrl-C ends the
+    # run (130) and the view with it. --pace is the lockstep's: refused with --realtime.
+    refused = subprocess.run([SIM, "run", str(TABLE), "--realtime", "--pace", "10", "--out", str(tmp_path / "no")],
+                             capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 2 and "--pace" in refused.stderr
+    port = free_port()
+    out = tmp_path / "rt"
+    sim = subprocess.Popen([SIM, "run", str(TABLE), "--realtime", "--view", "--view-port", str(port), "--quiet",
+                            "--out", str(out)], stdout=open(tmp_path / "sim.out", "w"), stderr=subprocess.STDOUT)
+    try:
+        open_page(browser, f"http://127.0.0.1:{port}/")
+        assert live_rows(browser, 30, at_least=20) is not None, (tmp_path / "sim.out").read_text()
+        check_drawn_rows(browser, csv_rows(out))
+        assert console_errors(browser) == []
+        assert "(real time)" in (tmp_path / "sim.out").read_text()
+    finally:
+        status = stop(sim)
+    assert status == 130, (tmp_path / "sim.out").read_text()
+    assert no_process_names(out), "a viewer of this run is still running"
+
+
+def test_ctl_view_draws_what_the_ground_hears(tmp_path, browser):
+    # sphere_ctl --view on a real-time session (sphere_hil --external-ground): the panel's
+    # commands fly the sphere; the rows the ground hears go to --view-dir, and the page draws them.
+    domain = "174"  # no other test uses it
+    hil = subprocess.Popen([os.environ["SPHERE_HIL"], "run", str(TABLE), "--realtime", "--external-ground", "--quiet",
+                            "--domain", domain, "--out", str(tmp_path / "hil")],
+                           stdout=open(tmp_path / "hil.out", "w"), stderr=subprocess.STDOUT)
+    port = free_port()
+    view_dir = tmp_path / "heard"
+    ctl = subprocess.Popen([os.environ["SPHERE_CTL"], "--view", "--table", str(TABLE), "--view-port", str(port),
+                            "--view-dir", str(view_dir), "--domain", domain], stdin=subprocess.PIPE,
+                           stdout=open(tmp_path / "ctl.out", "w"), stderr=subprocess.STDOUT, text=True)
+    try:
+        open_page(browser, f"http://127.0.0.1:{port}/", seconds=40)
+        for cmd in ["on", "enable", "begin 1"]:
+            ctl.stdin.write(cmd + "\n")
+            ctl.stdin.flush()
+            time.sleep(1.0)
+        assert live_rows(browser, 30, at_least=20) is not None, (tmp_path / "ctl.out").read_text()
+        time.sleep(0.5)
+        rows = csv_rows(view_dir)
+        assert any(r["test"] == "1" for r in rows)  # the sphere obeyed: test 1 runs
+        check_drawn_rows(browser, rows, truth_or_estimate="estimate")
+        SHOTS.mkdir(parents=True, exist_ok=True)
+        assert browser.save_screenshot(str(SHOTS / "view_ctl.png"))
+        assert console_errors(browser) == []
+        ctl.stdin.write("quit\n")
+        ctl.stdin.flush()
+        assert ctl.wait(timeout=30) == 0, (tmp_path / "ctl.out").read_text()
+        assert f"view: http://127.0.0.1:{port}/" in (tmp_path / "ctl.out").read_text()
+    finally:
+        stop(ctl)
+        if hil.poll() is None:
+            hil.send_signal(signal.SIGTERM)
+        hil_status = hil.wait(timeout=30)
+    assert hil_status == 128 + signal.SIGTERM, (tmp_path / "hil.out").read_text()
+    assert no_process_names(view_dir), "a viewer of the panel is still running"
+
+
+def test_a_page_behind_a_live_run_skips_old_rows_and_says_how_many(tmp_path, browser):
+    # Following, the server answers at most --batch rows (the newest) and counts the rest as
+    # skipped; it keeps at most --keep rows. A replay sends every row (the other tests).
+    import json
+    import urllib.request
+    run = subprocess.run([SIM, "run", str(TABLE), "--quiet", "--out", str(tmp_path / "run")], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr
+    total = len(csv_rows(tmp_path / "run"))
+    assert total > 200
+    bad = subprocess.run([VIEW, str(tmp_path / "run"), "--follow", "--table", str(TABLE), "--batch", "50", "--keep", "10"],
+                         capture_output=True, text=True, timeout=30)
+    assert bad.returncode == 2 and "--batch" in bad.stderr
+    view = subprocess.Popen([VIEW, str(tmp_path / "run"), "--follow", "--table", str(TABLE), "--batch", "50", "--keep",
+                             "120", "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = view.stdout.readline().split()[1]
+
+        def rows_since(n):
+            with urllib.request.urlopen(f"{url}rows?since={n}", timeout=10) as r:
+                return json.loads(r.read())
+
+        first = rows_since(0)
+        assert first["total"] == total
+        assert len(first["rows"]) == 50 and first["skipped"] == total - 50
+        assert first["rows"][-1]["t"] == max(float(r["time"]) for r in csv_rows(tmp_path / "run"))
+        assert rows_since(total) == {"rows": [], "total": total, "skipped": 0, "done": True}
+        assert rows_since(total - 10)["skipped"] == 0 and len(rows_since(total - 10)["rows"]) == 10
+        # The page: it shows the newest rows and says how many it skipped.
+        open_page(browser, url)
+        st = browser.execute_script("return window.viewState()")
+        assert st["rows"] == 50 and st["dropped"] == total - 50
+        assert f"{total - 50} skipped" in browser.find_element("id", "status").text
+        assert console_errors(browser) == []
+    finally:
+        stop(view)
+    assert "rows skipped for pages that fell behind" in view.stderr.read()

@@ -27,6 +27,7 @@ enum TelemetryFlag : std::uint32_t {
   kFlagManeuverTerminated = 1U << 7,
   kFlagGlobalFix = 1U << 8,        ///< the estimator has had a global update
   kFlagGyroSaturated = 1U << 9,    ///< the last IMU sample had a gyro at its range (PADS knows it)
+  kFlagIrFlash = 1U << 10,         ///< as PADS master it fired an IR flash since the previous record (3.2.2)
 };
 
 /// What the control task is doing (housekeeping, B.3.6 / Fig. 4-5); in every telemetry row and
@@ -76,6 +77,7 @@ struct RecordSource {
   bool aborted = false;
   bool global_fix = false;
   bool gyro_saturated = false;
+  bool ir_flash = false;  ///< an IR flash was fired since the previous record
   std::uint64_t reacquisitions = 0;
   std::array<std::uint32_t, 4> overruns{};
   std::array<std::uint32_t, 4> skipped{};

@@ -318,6 +318,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   hal::Millis pads_torque_ms_ = -1;                                // PADS task: last torque update
   std::array<Vec3, hal::kThrusters> thruster_torque_{};  // body torque of each thruster fully open [N m]
   std::atomic<bool> gyro_saturated_{false};            // PADS → telemetry
+  std::atomic<bool> ir_flashed_{false};                // background (PADS master's flash) → telemetry
   std::atomic<std::uint64_t> gyro_saturated_samples_{0};
   std::atomic<std::uint64_t> reacquisitions_{0};
   std::atomic<bool> reinit_estimator_{false};
