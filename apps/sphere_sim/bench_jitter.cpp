@@ -449,7 +449,7 @@ void write_plots(const std::string& dir, const std::string& load, const nlohmann
   if (p.wait(120.0) != 0) throw std::runtime_error("the plot script failed on " + data);
 }
 
-// Item 7: each task's CPU time per job in virtual time, against its budget.
+// Each task's CPU time per job in virtual time, against its budget.
 int bench_lockstep(const JitterOptions& o) {
   TempDir tmp;
   const std::string table = tmp.path + "/jitter.yaml";

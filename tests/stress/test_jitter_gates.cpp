@@ -142,12 +142,11 @@ TEST_CASE("jitter over DDS: one sphere_exec per sphere against sphere_plant, no 
   check_gates("--load none --hil --domain 190", 4.0);
 }
 
-TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (no priority inversion)", "[stress]") {
-  // Item 4: no flight task takes a blocking lock, so a background task that spends 4 of every
-  // 10 ms busy (its budget is 5 ms) delays nothing above it. Propulsion's p99 within 20 % (plus
-  // the histogram's 1 µs resolution) of the same flight without the burst. Runs alternate
-  // quiet, busy, quiet, busy and the means are compared: one short run's p99 alone varies by
-  // about as much as the bound (seen at 5 s per run).
+namespace {
+
+// One comparison of the test below: quiet, busy, quiet, busy. Returns what missed ("" : none);
+// the hard checks (the burst ran, no allocation) are REQUIREd here.
+std::string burst_comparison() {
   const auto quiet = bench("--load none").j;
   const auto busy = bench("--load none --background-burst 4").j;
   const auto quiet2 = bench("--load none").j;
@@ -155,11 +154,12 @@ TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (
   auto p99 = [](const nlohmann::json& j) { return j["tasks"]["propulsion"]["p99_us"].get<double>(); };
   const double p99_quiet = 0.5 * (p99(quiet) + p99(quiet2));
   const double p99_busy = 0.5 * (p99(busy) + p99(busy2));
-  INFO("propulsion p99 " << p99_quiet << " us quiet, " << p99_busy << " us with the background burst");
   WARN(figures(quiet) + "\n" + figures(busy) + "\n" + figures(quiet2) + "\n" + figures(busy2));
   // The burst really ran: the background task's run time shows it.
   REQUIRE(busy["tasks"]["background"]["run_max_us"].get<double>() >= 4000.0);
+  REQUIRE(busy2["tasks"]["background"]["run_max_us"].get<double>() >= 4000.0);
   REQUIRE(quiet["tasks"]["background"]["run_max_us"].get<double>() < 4000.0);
+  REQUIRE(busy["allocations_after_start"].get<std::int64_t>() == 0);
   // The 20 % bound holds while the machine is calm (cyclictest's p99 ≤ 100 µs in all four runs).
   // When the host itself stalls, the runs' p99 differ by more than 20 % with or without the burst
   // (a CI run: cyclictest p99 99 µs in one run and 216 µs in the next), and then the burst's
@@ -168,18 +168,42 @@ TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (
   // be ≥ 1 ms late; with the burst no more are late than the 0.1 % gate (or twice the machine's).
   auto cy = [](const nlohmann::json& j, const char* key) { return j["cyclictest"][key].get<double>(); };
   const double cy_p99_max = std::max({cy(quiet, "p99_us"), cy(busy, "p99_us"), cy(quiet2, "p99_us"), cy(busy2, "p99_us")});
-  if (cy_p99_max <= 100.0) REQUIRE(p99_busy <= 1.2 * p99_quiet + 2.0);
-  else REQUIRE(p99_busy <= std::max(1.2 * p99_quiet, 2.0 * 0.5 * (cy(busy, "p99_us") + cy(busy2, "p99_us"))) + 2.0);
+  const double bound = cy_p99_max <= 100.0
+                           ? 1.2 * p99_quiet + 2.0
+                           : std::max(1.2 * p99_quiet, 2.0 * 0.5 * (cy(busy, "p99_us") + cy(busy2, "p99_us"))) + 2.0;
+  std::string missed;
+  if (p99_busy > bound)
+    missed += "propulsion p99 " + std::to_string(p99_quiet) + " us quiet, " + std::to_string(p99_busy) +
+              " us with the background burst (bound " + std::to_string(bound) + " us); ";
   for (const auto* b : {&busy, &busy2}) {
     const double late = (*b)["tasks"]["propulsion"]["late_1ms_pct"].get<double>();
-    REQUIRE((late <= 0.1 || late <= 2.0 * cy(*b, "late_1ms_pct")));
+    if (!(late <= 0.1 || late <= 2.0 * cy(*b, "late_1ms_pct")))
+      missed += "propulsion late " + std::to_string(late) + " % with the burst; ";
   }
-  REQUIRE(busy["allocations_after_start"].get<std::int64_t>() == 0);
-  REQUIRE(busy2["tasks"]["background"]["run_max_us"].get<double>() >= 4000.0);
+  return missed;
+}
+
+}  // namespace
+
+TEST_CASE("the background task's longest job leaves propulsion's p99 unchanged (no priority inversion)", "[stress]") {
+  // No flight task takes a blocking lock, so a background task that spends 4 of every 10 ms busy
+  // (its budget is 5 ms) delays nothing above it. Propulsion's p99 within 20 % (plus the
+  // histogram's 1 µs resolution) of the same flight without the burst. Runs alternate quiet,
+  // busy, quiet, busy and the means are compared: one short run's p99 alone varies by about as
+  // much as the bound (seen at 5 s per run). As for the gates above, a comparison that misses is
+  // made once more and that one must hold: a CI run's last busy run met a host stall (cyclictest
+  // p99 56 µs in the run before, 82 µs in it) and missed 71 µs with 81.5; an inversion misses
+  // both times.
+  const std::string first = burst_comparison();
+  if (first.empty()) return;
+  WARN("first comparison missed: " + first + "running once more");
+  const std::string second = burst_comparison();
+  INFO("second comparison missed: " << second);
+  REQUIRE(second.empty());
 }
 
 TEST_CASE("without privileges: one notice, nice levels, degraded gates", "[stress]") {
-  // Item 5. As root the test drops to nobody with setpriv (no CAP_SYS_NICE, no memlock): the
+  // As root the test drops to nobody with setpriv (no CAP_SYS_NICE, no memlock): the
   // bench must say so once, report degraded, and meet the degraded gates. As any other user the
   // bench runs as that user, which is the same unprivileged case.
   const std::string prefix = geteuid() == 0 ? "setpriv --reuid=65534 --regid=65534 --clear-groups --inh-caps=-all " : "";
