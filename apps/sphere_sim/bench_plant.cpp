@@ -53,16 +53,23 @@ nlohmann::json run_once(int n, double seconds) {
   std::vector<Sink> sinks(static_cast<std::size_t>(n));
   for (int id = 1; id <= n; ++id) p.hardware(id).set_listener(&sinks[static_cast<std::size_t>(id - 1)]);
   const std::int64_t steps = static_cast<std::int64_t>(seconds * 1000.0);
-  // A hover-like thruster pattern: every 100 ms each sphere fires an opposed pair for 20 ms and
-  // a torque couple for 10 ms, so the thruster model always has work.
+  // A hover-like thruster pattern: every 100 ms each sphere fires an opposed pair along x or z
+  // (thrusters j and j + 6, Table 2.3: no net force or torque) for 20 ms and a torque couple about z (3 and 10,
+  // or 9 and 4, alternating, so the spin does not grow) for 10 ms, so the thruster model always
+  // has work and the bodies stay in free flight (only the thrust scatter moves them). Before, one
+  // thruster of the "pair" fired alone: the spheres were pushed into the walls and the figure was
+  // mostly ODE's contact solver.
   const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t k = 0; k < steps; ++k) {
     if (k % 125 == 0) p.hardware(1).request_ir_flash();  // 8 Hz global updates
     if (k % 100 == 0) {
       for (int id = 1; id <= n; ++id) {
         hal::Hardware& hw = p.hardware(id);
-        const auto pair = static_cast<std::uint16_t>(1U << ((k / 100 + id) % 6));
-        hw.set_valves({k, static_cast<std::uint16_t>(pair | (1U << 2) | (1U << 9))});
+        constexpr unsigned kXzPairs[4] = {0, 1, 4, 5};  // 1/7, 2/8, 5/11, 6/12: none of the couple's
+        const unsigned j = kXzPairs[(k / 100 + id) % 4];
+        const auto pair = static_cast<std::uint16_t>((1U << j) | (1U << (j + 6)));
+        const auto couple = static_cast<std::uint16_t>((k / 100) % 2 == 0 ? (1U << 2) | (1U << 9) : (1U << 8) | (1U << 3));
+        hw.set_valves({k, static_cast<std::uint16_t>(pair | couple)});
         hw.set_valves({k + 10, pair});
         hw.set_valves({k + 20, 0});
       }
