@@ -310,6 +310,7 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
   nlohmann::json& j = r.figures;
   nlohmann::json hist;
   put_machine(j, hist, load, o.seconds, sum.realtime.fifo, !sum.realtime.fifo || !sum.realtime.memory_locked, cy);
+  j["memory_locked"] = sum.realtime.memory_locked;  // mlockall: what makes 0 major faults a promise
   nlohmann::json tasks;
   for (int k = 0; k < exec::kTaskCount; ++k) {
     const auto id = static_cast<exec::TaskId>(k);
