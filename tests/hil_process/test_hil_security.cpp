@@ -1,6 +1,7 @@
 // DDS Security with the HIL processes. While sphere_hil flies example 1 with
 // --secure, an intruder participant in this test process (no certificate) subscribes to sphere
-// 1's telemetry and status and writes valve commands (every valve open) for sphere 1 every 5 ms:
+// 1's telemetry and status and writes valve commands (every valve open) for sphere 1 every 5 ms,
+// guessing the seq the plant takes next from the executive's reports it hears:
 // it must match nothing and take nothing, and the run's telemetry must be byte-identical to
 // sphere_sim run (no command of it applied). Without --secure the same intruder hears telemetry
 // within seconds, and its valve commands reach the plant and break the run: the secured checks
@@ -51,6 +52,10 @@ Intrusion intrude(int domain, const std::function<Proc()>& start, Proc& hil, boo
   po.name = "intruder";
   hil::Participant intruder(po);
   hil::Writer<hil::Stream::valves> valves(intruder, 1);
+  // The executive's reports count the valve commands it sent (Report::valve_seq): the intruder
+  // reads them to guess the seq the plant takes next. (Not the valve topic itself: its own writer
+  // would match that reader and count as matched.)
+  hil::Reader<hil::Stream::report> reports(intruder, 1);
   hil::Reader<hil::Stream::telemetry> telemetry(intruder, 1);
   hil::Reader<hil::Stream::status> status(intruder, 1);
   hil::wire::ValveCommand open_all;
@@ -59,10 +64,18 @@ Intrusion intrude(int domain, const std::function<Proc()>& start, Proc& hil, boo
   Intrusion seen;
   hil = start();
   const auto until = Clock::now() + kRunTimeout;
+  std::uint32_t newest = 0;  // the newest count of the executive's valve commands heard
   while (!wait_for(hil, std::chrono::milliseconds(5)) && Clock::now() < until) {
+    hil::wire::Report r;
+    while (reports.take_one(r)) newest = std::max(newest, r.valve_seq());
     if (write_valves) {
-      open_all.seq(static_cast<std::uint32_t>(++seen.commands_written));
-      valves.write(open_all);
+      // The plant takes only the writer's next seq: the intruder guesses it, the next 20 after
+      // the newest count it heard (an open session lets it hear them; a secure one does not).
+      for (std::uint32_t k = 1; k <= 20; ++k) {
+        open_all.seq(newest + k);
+        valves.write(open_all);
+        ++seen.commands_written;
+      }
     }
     hil::wire::Telemetry t;
     while (telemetry.take_one(t)) ++seen.telemetry;
@@ -98,7 +111,7 @@ TEST_CASE("secure sessions: a participant without a certificate reads no telemet
   REQUIRE(ended);
   REQUIRE(hil.status == 0);
   INFO("intruder wrote " << seen.commands_written << " valve commands");
-  CHECK(seen.commands_written >= 20);  // one every 5 ms for the whole session (about 0.5 s at least)
+  CHECK(seen.commands_written >= 20 * 20);  // 20 guesses every 5 ms for the whole session (about 0.5 s at least)
   CHECK(seen.telemetry == 0);
   CHECK(seen.status == 0);
   CHECK(seen.valves_matched_max == 0);
