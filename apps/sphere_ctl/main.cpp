@@ -54,6 +54,8 @@ class View {
   ~View() {
     children_.stop_all(std::chrono::milliseconds(2000));
     if (feed_ && !feed_->error().empty()) fmt::print(stderr, "sphere_ctl: the view's files: {}\n", feed_->error());
+    if (feed_ && feed_->rejected() > 0)
+      fmt::print(stderr, "sphere_ctl: the view dropped {} telemetry samples no sphere could send\n", feed_->rejected());
     feed_.reset();
     std::error_code ec;
     if (temporary_) std::filesystem::remove_all(dir_, ec);

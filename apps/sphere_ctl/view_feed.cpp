@@ -53,7 +53,6 @@ void ViewFeed::loop() {
             s.test = rec.test;
           }
           s.csv->write(rec);
-          rows_.fetch_add(1);
         }
       }
       if (std::chrono::steady_clock::now() - last_flush > std::chrono::milliseconds(200)) {

@@ -24,7 +24,6 @@ class ViewFeed {
   ViewFeed(const ViewFeed&) = delete;
   ViewFeed& operator=(const ViewFeed&) = delete;
 
-  std::uint64_t rows() const { return rows_.load(); }
   std::uint64_t rejected() const { return rejected_.load(); }  ///< samples no vehicle could send
   /// The write error that stopped the feed (a full disk), or "".
   std::string error() const;
@@ -40,7 +39,7 @@ class ViewFeed {
 
   std::vector<Sphere> spheres_;
   std::atomic<bool> stop_{false};
-  std::atomic<std::uint64_t> rows_{0}, rejected_{0};
+  std::atomic<std::uint64_t> rejected_{0};
   std::atomic<bool> failed_{false};
   std::string error_;  // written by the thread before failed_ is set
   std::thread thread_;
