@@ -141,11 +141,26 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     const hal::Millis now = plant->tick();
     for (std::size_t i = 0; i < vehicles.size(); ++i) {
       const int id = vehicles[i]->sphere_id();
-      const State t = plant->truth(id).state();
-      truth->record(id, now, t.to_array());
-      if (!truth_logs.empty() && now % kTruthPeriodMs == 0) truth_logs[i]->record({now * 1000, t.to_array()});
       Stats& st = stats[i];
       const exec::VehicleStatus& vs = step_statuses.get(*vehicles[i], i);
+      const double wall_margin = 0.5 * scenario.spheres[i].vehicle.shell_diameter + 1e-3;
+      // The truth is read where it is used: inside one of the plant's quiet stretches reading it
+      // costs an interpolation (world.hpp). The telemetry join needs the millisecond a control job
+      // runs in (in lockstep: known here, before the job; in real time: any), the truth log every
+      // kTruthPeriodMs, the figures below every 100 ms and at a test's end; the wall test needs it
+      // only when the plant's bound on the centre cannot rule a touch out.
+      const bool control_now = !lockstep || lockstep->next_control_ms(i) <= now;
+      const bool log_now = !truth_logs.empty() && now % kTruthPeriodMs == 0;
+      auto far_from_walls = [&] {  // the shell more than 1 mm from every wall, without reading the truth
+        if (plant->truth_clear_of_walls(id)) return true;
+        double slack = 0.0;
+        const Vec3 centre = plant->truth_centre_bound(id, slack);
+        return scenario.testbed.inside(centre, wall_margin + slack);
+      };
+      if (!control_now && !log_now && now % 100 != 0 && vs.tests_completed == st.seen_tests && far_from_walls()) continue;
+      const State t = plant->truth(id).state();
+      truth->record(id, now, t.to_array());
+      if (log_now) truth_logs[i]->record({now * 1000, t.to_array()});
       if (vs.tests_completed != st.seen_tests) {  // a test just ended: how close to its target?
         st.seen_tests = vs.tests_completed;
         const State target = State::from_array(vs.last_test_target);
@@ -175,8 +190,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
       // Judged with the truth: the true shell came within 1 mm of a wall (touched it). The flight
       // rule (4.2.4) acts on the estimate, 1 mm inside the same bound, and may never trip when the
       // estimate is wrong.
-      if (!scenario.testbed.inside(t.position, 0.5 * scenario.spheres[i].vehicle.shell_diameter + 1e-3))
-        st.left_volume = true;
+      if (!scenario.testbed.inside(t.position, wall_margin)) st.left_volume = true;
       if (now % 100 == 0 && vehicles[i]->powered()) {
         const State e = vehicles[i]->estimate();
         const double err = (e.position - t.position).norm();

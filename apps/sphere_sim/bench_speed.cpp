@@ -28,6 +28,20 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
+// What one read of the profile's clock costs here [ns]: the fastest of a few batches (a batch
+// the host interrupted is slower, never faster).
+double clock_read_ns() {
+  double best = 1e9;
+  for (int batch = 0; batch < 5; ++batch) {
+    constexpr int kReads = 20000;
+    volatile std::int64_t last = 0;  // each read is used, so none is optimised away
+    const std::int64_t t0 = exec::CpuProfile::now_ns();
+    for (int i = 0; i < kReads; ++i) last = exec::CpuProfile::now_ns();
+    best = std::min(best, static_cast<double>(last - t0) / kReads);
+  }
+  return best;
+}
+
 struct Job {
   std::string name;
   std::string table;  ///< a maneuver table; empty: the plant alone
@@ -117,7 +131,18 @@ int bench_speed(const SpeedOptions& o) {
       for (int i = 0; i < exec::kProfileParts; ++i)
         if (static_cast<exec::ProfilePart>(i) != exec::ProfilePart::Harness) accounted += profile.ns[static_cast<std::size_t>(i)];
       profile.ns[static_cast<std::size_t>(exec::ProfilePart::Harness)] = profile.total_ns - accounted;
+      // The clock reads the profile itself made come out of the part each fell in (cpu_profile.hpp).
+      const double read_ns = clock_read_ns();
+      for (int i = 0; i < exec::kProfileParts; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        const std::uint64_t n = static_cast<exec::ProfilePart>(i) == exec::ProfilePart::Harness ? profile.harness_reads : profile.reads[k];
+        profile.ns[k] -= static_cast<std::int64_t>(read_ns * static_cast<double>(n));
+      }
       const double sim_s = p.summary.sim_seconds;
+      const double profiler_ns = read_ns * static_cast<double>(profile.total_reads());
+      row["profiler"] = {{"us_per_sim_second", profiler_ns / 1e3 / sim_s},
+                         {"share", profiler_ns / std::max<double>(1.0, static_cast<double>(profile.total_ns))},
+                         {"clock_read_ns", read_ns}};
       for (int i = 0; i < exec::kProfileParts; ++i) {
         const auto part = static_cast<exec::ProfilePart>(i);
         const double ns = static_cast<double>(profile.part(part));
@@ -158,7 +183,7 @@ int bench_speed(const SpeedOptions& o) {
   fmt::print("\nwhere the flight's time goes (us of wall per simulated second; share of the flight), from one profiled run:\n");
   fmt::print("{:<28}", "job");
   for (int i = 0; i < exec::kProfileParts; ++i) fmt::print(" {:>14}", exec::profile_part_name(static_cast<exec::ProfilePart>(i)));
-  fmt::print("\n");
+  fmt::print(" {:>14}\n", "profiler");
   for (const auto& r : rows) {
     if (!r.contains("parts")) continue;
     fmt::print("{:<28}", r["job"].get<std::string>());
@@ -166,8 +191,15 @@ int bench_speed(const SpeedOptions& o) {
       const auto& part = r["parts"][exec::profile_part_name(static_cast<exec::ProfilePart>(i))];
       fmt::print(" {:>7.0f} ({:>3.0f}%)", part["us_per_sim_second"].get<double>(), 100.0 * part["share"].get<double>());
     }
-    fmt::print("\n");
+    fmt::print(" {:>7.0f} ({:>3.0f}%)\n", r["profiler"]["us_per_sim_second"].get<double>(),
+               100.0 * r["profiler"]["share"].get<double>());
   }
+  for (const auto& r : rows)
+    if (r.contains("profiler")) {
+      fmt::print("(profiler: the profiled run's own clock reads, ~{:.0f} ns each, taken out of the part each fell in)\n",
+                 r["profiler"]["clock_read_ns"].get<double>());
+      break;
+    }
   fmt::print("\nall targets met: {}\n", all_met ? "yes" : "no");
   return 0;
 }

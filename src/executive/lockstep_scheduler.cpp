@@ -27,10 +27,13 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
   hal::Millis ran = 0;
   // Virtual time: lateness is zero by construction; a job's cost is its thread CPU time. Reading
   // that clock is a system call (0.2–0.5 µs here, more than a propulsion tick), so run times are
-  // sampled: every control job, one in 128 propulsion ticks, one in 32 of the others, chosen by
-  // count (the same jobs every run). The figures go to the summary only, never into telemetry or
+  // sampled: one in 32 control jobs, one in 1024 propulsion ticks, one in 128 of the others,
+  // chosen by count (the same jobs every run; the first of each task is always measured). Denser
+  // sampling cost the flight 4 % (three spheres: ~80 reads a simulated second). The figures go to the summary only, never into telemetry or
   // the flight, so runs stay bit-reproducible.
-  auto sample_every = [](TaskId id) -> std::uint64_t { return id == TaskId::Propulsion ? 128 : 32; };
+  auto sample_every = [](TaskId id) -> std::uint64_t {
+    return id == TaskId::Propulsion ? 1024 : id == TaskId::Control ? 32 : 128;
+  };
   CpuProfile* const profile = profile_;
   auto job = [profile, sample_every](VehicleTasks& v, TaskId id, auto&& body) {
     TimingStats& t = v.timing(id);
@@ -42,7 +45,7 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
       t.record(0, dt, false);
       return;
     }
-    if (id != TaskId::Control && t.samples() % sample_every(id) != 0) {
+    if (t.samples() % sample_every(id) != 0) {
       body();
       t.record_unmeasured();
       return;

@@ -28,6 +28,10 @@ std::uint16_t Propulsion::tick(hal::Millis now) {
   if (elapsed > 1) ++stats_.late_ticks;
   stats_.max_gap_ms = std::max(stats_.max_gap_ms, elapsed);
 
+  // Most ticks: every valve closed (then no on-time is left: the mask is the valves with time
+  // left) and no command waiting. Nothing to charge, nothing to open.
+  if (mask_ == 0 && !command_pending_) return 0;
+
   // Charge the time since the previous tick to the valves that were open (the previous mask).
   for (int j = 0; j < hal::kThrusters; ++j) {
     auto& r = remaining_[static_cast<std::size_t>(j)];

@@ -67,4 +67,69 @@ void free_flight_step(FreeBody& b, double mass, const Mat3& J, const Mat3& J_inv
   b.q = q1.normalized();
 }
 
+FreeRates torque_free_rates(const FreeBody& b, const Mat3& J, const Mat3& J_inv) {
+  const double q[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
+  const Rates r = derivative(q, b.omega_body, J, J_inv, Vec3::Zero(), false);
+  FreeRates out;
+  out.q_dot[0] = r.qw;
+  out.q_dot[1] = r.qx;
+  out.q_dot[2] = r.qy;
+  out.q_dot[3] = r.qz;
+  out.omega_dot = r.omega_dot;
+  return out;
+}
+
+namespace {
+
+// Cubic Hermite basis on [0, 1]: y(τ) = h00 y0 + h10 H y0' + h01 y1 + h11 H y1'.
+struct Hermite {
+  double h00, h10, h01, h11;
+  explicit Hermite(double t)
+      : h00((2.0 * t - 3.0) * t * t + 1.0),
+        h10(((t - 2.0) * t + 1.0) * t),
+        h01((3.0 - 2.0 * t) * t * t),
+        h11((t - 1.0) * t * t) {}
+};
+
+}  // namespace
+
+void QuietSpan::fly(double mass, const Mat3& J, const Mat3& J_inv, double seconds) {
+  length = seconds;
+  end = start;
+  free_flight_step(end, mass, J, J_inv, Vec3::Zero(), Vec3::Zero(), seconds);
+  end_rates = torque_free_rates(end, J, J_inv);
+}
+
+Vec3 QuietSpan::rate_at(double tau) const {
+  const Hermite h(tau);
+  return h.h00 * start.omega_body + (h.h10 * length) * start_rates.omega_dot + h.h01 * end.omega_body +
+         (h.h11 * length) * end_rates.omega_dot;
+}
+
+FreeBody QuietSpan::at(double tau) const {
+  const Hermite h(tau);
+  FreeBody b;
+  b.position = start.position + (tau * length) * start.velocity;
+  b.velocity = start.velocity;
+  const double a0[4] = {start.q.w(), start.q.x(), start.q.y(), start.q.z()};
+  const double a1[4] = {end.q.w(), end.q.x(), end.q.y(), end.q.z()};
+  double q[4];
+  for (int i = 0; i < 4; ++i)
+    q[i] = h.h00 * a0[i] + (h.h10 * length) * start_rates.q_dot[i] + h.h01 * a1[i] + (h.h11 * length) * end_rates.q_dot[i];
+  b.q = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized();
+  b.omega_body = rate_at(tau);
+  return b;
+}
+
+Vec3 QuietSpan::rate_integral() const {
+  return (0.5 * length) * (start.omega_body + end.omega_body) +
+         (length * length / 12.0) * (start_rates.omega_dot - end_rates.omega_dot);
+}
+
+Mat3 QuietSpan::rate_outer_integral() const {
+  static constexpr double kOffset = 0.3872983346207417;  // √(3/5)/2: the nodes on [0, 1] are ½ ∓ it and ½
+  const Vec3 w1 = rate_at(0.5 - kOffset), w2 = rate_at(0.5), w3 = rate_at(0.5 + kOffset);
+  return (length / 18.0) * (5.0 * w1 * w1.transpose() + 8.0 * w2 * w2.transpose() + 5.0 * w3 * w3.transpose());
+}
+
 }  // namespace spheres::plant

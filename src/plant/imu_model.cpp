@@ -61,6 +61,23 @@ void ImuModel::accumulate(const BodyState& s, const Vec3& gravity) {
   prev_rate_ = s.rate;
 }
 
+void ImuModel::accumulate(const QuietStretch& q) {
+  if (q.steps <= 0) return;
+  // The per-step sums hold each step's mean: a stretch of n steps adds n times its mean.
+  const double per_step = static_cast<double>(q.steps) / q.seconds;
+  const Mat3 centripetal = q.rate_outer_integral - q.rate_outer_integral.trace() * Mat3::Identity();
+  for (std::size_t i = 0; i < 3; ++i) {
+    const InertialSensor& a = vehicle_.imu.accelerometers[i];
+    const Vec3 r = a.position - q.center_of_mass;
+    force_sum_[i] += per_step * a.axis.dot(q.rate_change.cross(r) + centripetal * r);
+    rate_sum_[i] += per_step * vehicle_.imu.gyros[i].axis.dot(q.rate_integral);
+  }
+  steps_ += q.steps;
+  prev_attitude_ = q.end_attitude;
+  prev_rate_ = q.end_rate;
+  started_ = true;
+}
+
 hal::ImuSample ImuModel::sample(hal::Micros t_us, double dt) {
   const HardwareModel& h = hardware_;
   const double walk = std::sqrt(std::max(dt, 0.0));

@@ -16,6 +16,9 @@ namespace {
 constexpr std::uint64_t kStreamScatter = 100, kStreamImu = 200, kStreamUltrasound = 300, kStreamSts = 400,
                         kStreamStl = 401;
 constexpr double kMaxFlight = 0.015;  // [s] longest time of flight considered (5 m)
+// [rad/s] a quiet stretch starts only this far from a gyro's range: torque-free, ω changes by less
+// than 1e-3 rad/s over one at the test bed's rates, so no signal reaches the range inside it.
+constexpr double kQuietGyroMargin = 0.01;
 
 }  // namespace
 
@@ -133,6 +136,8 @@ const Plant::SphereSim& Plant::sphere(int id) const { return const_cast<Plant*>(
 
 hal::Hardware& Plant::hardware(int id) { return *sphere(id).hardware; }
 const BodyState& Plant::truth(int id) const { return world_.state(sphere(id).index); }
+Vec3 Plant::truth_centre_bound(int id, double& slack) const { return world_.centre_bound(sphere(id).index, slack); }
+bool Plant::truth_clear_of_walls(int id) const { return world_.clear_of_walls(sphere(id).index); }
 const ThrusterBank& Plant::thrusters(int id) const { return sphere(id).thrusters; }
 const ImuModel& Plant::imu(int id) const { return sphere(id).imu; }
 RadioChannel& Plant::radio(hal::Channel c) { return c == hal::Channel::STS ? sts_ : stl_; }
@@ -193,6 +198,7 @@ void Plant::apply_valves() {
       s.thrusters.command(applied, t);
     }
     // The driver's close timers: a pulse ends on time even when the tick that closes it is late.
+    if (s.driver_mask == 0) continue;
     std::uint16_t mask = s.driver_mask;
     for (std::size_t j = 0; j < hal::kThrusters; ++j)
       if (((mask >> j) & 1U) && s.close_due[j] <= now) {
@@ -318,7 +324,7 @@ void Plant::step() {
       if (!radio_lost(*s, t0)) radio(p.channel).send(p, t0);  // a radio_loss fault: lost on the way out
   }
   for (auto& s : spheres_) {
-    if (s->flash_requested.exchange(false, std::memory_order_acq_rel)) {
+    if (s->flash_requested.load(std::memory_order_acquire) && s->flash_requested.exchange(false, std::memory_order_acq_rel)) {
       if (flash_active_) ++counters_.flashes_ignored;
       else start_flash(s->id);
     }
@@ -328,11 +334,12 @@ void Plant::step() {
   std::array<double, kThrusterCount> f{};
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
-    s.thrusters.forces(t0, t0 + kStep, f);
-    for (int j = 0; j < kThrusterCount; ++j) {
-      if (f[static_cast<std::size_t>(j)] == 0.0) continue;
-      const Thruster& th = s.setup.vehicle.thrusters[static_cast<std::size_t>(j)];
-      world_.add_body_force(s.index, f[static_cast<std::size_t>(j)] * th.direction, th.position);
+    if (s.thrusters.forces(t0, t0 + kStep, f)) {
+      for (int j = 0; j < kThrusterCount; ++j) {
+        if (f[static_cast<std::size_t>(j)] == 0.0) continue;
+        const Thruster& th = s.setup.vehicle.thrusters[static_cast<std::size_t>(j)];
+        world_.add_body_force(s.index, f[static_cast<std::size_t>(j)] * th.direction, th.position);
+      }
     }
     // Propellant leaves from the tank (2.1.1): mass, centre of mass and inertia follow the tank
     // model of ThrusterBank::mass_properties. Refreshed every 0.1 g (a CoM step of 0.44 µm and an
@@ -349,16 +356,32 @@ void Plant::step() {
       s.mass_update_propellant = used;
     }
   }
+  // Quiet stretches (world.hpp) must end by the IMU's next sample, and may start only while no gyro
+  // signal is near its range (inside one the IMU cannot clip per step).
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    if (world_.in_quiet_stretch(s.index)) continue;  // planned when it began
+    const Vec3& w = world_.state(s.index).rate;
+    const VehicleModel& v = s.setup.vehicle;
+    bool allowed = true;
+    for (std::size_t i = 0; i < 3; ++i)
+      if (std::fabs(v.imu.gyros[i].axis.dot(w)) + std::fabs(s.imu.gyro_bias()[i]) > v.imu.gyro_range - kQuietGyroMargin)
+        allowed = false;
+    world_.plan_quiet(s.index, allowed, (s.next_imu_us + 999) / 1000);
+  }
   world_.step(kStep);
   tick_.fetch_add(1, std::memory_order_release);
   ++counters_.steps;
 
   // Sensors at the new time. The IMU integrates every step and reports the means over its sample
-  // period (imu_model.hpp): thruster pulses cannot alias into its samples.
+  // period (imu_model.hpp): thruster pulses cannot alias into its samples. A quiet stretch gives
+  // its steps' share whole, when it ends.
   const hal::Micros now_us = tick() * 1000;
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
-    s.imu.accumulate(world_.state(s.index), world_.gravity());
+    QuietStretch quiet;
+    if (world_.take_quiet(s.index, quiet)) s.imu.accumulate(quiet);
+    if (!world_.stepped_quietly(s.index)) s.imu.accumulate(world_.state(s.index), world_.gravity());
     if (now_us >= s.next_imu_us) {
       s.next_imu_us += s.imu_period_us;
       const double dt = static_cast<double>(now_us - s.last_imu_us) * 1e-6;

@@ -96,16 +96,16 @@ double ThrusterBank::level_integral(int j, double t0, double t1) const {
   return level_at_close_[jj] * ((t1 - t0) - ramp_integral(tc, fall, t0, t1));
 }
 
-void ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCount>& out) {
+bool ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCount>& out) {
   if (propellant_remaining() <= 0.0) {  // an empty tank: nothing flows, not even a closing valve's tail
     if (valves_ != 0) apply_faults(t0);
     out.fill(0.0);
-    return;
+    return false;
   }
   if (!faults_.empty()) apply_faults(t0);
   if (valves_ == 0 && t0 >= last_close_ + valve_fall_time_) {  // every valve closed and its thrust gone
     out.fill(0.0);
-    return;
+    return false;
   }
   const double dt = t1 - t0;
   double total = 0.0;
@@ -137,6 +137,7 @@ void ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCoun
     empty_at_ = t1;
     apply_faults(t1);
   }
+  return true;
 }
 
 double ThrusterBank::total_valve_open_seconds() const {

@@ -37,6 +37,9 @@ struct World::Impl {
     Mat3 inertia = Mat3::Identity();      // about the centre of mass, body axes
     Mat3 inertia_inv = Mat3::Identity();
     bool near_contact = false;            // this step: a wall or a sphere within the contact margin
+    // A free body with no force keeps its velocity: up to this step (exclusive) no wall can come
+    // within the contact margin of it (-1: not known). Forgotten when a force acts on it.
+    std::int64_t clear_until = -1;
     // Where the body's state lives: in ODE's body (in_ode: near a contact, always on the lab table)
     // or in `free` (flying free). It moves only when the body changes sides, so a body far from
     // everything never pays for ODE's setters (each one recomputes its rotation matrix and moves
@@ -48,6 +51,22 @@ struct World::Impl {
     Vec3 prev_com_velocity = Vec3::Zero();
     Vec3 prev_rate = Vec3::Zero();
     BodyState state;
+    static constexpr std::int64_t kMaxQuiet = World::kMaxQuietSteps;
+    // The quiet stretch in progress (World::step): world steps [quiet_from, quiet_to] of quiet_dt;
+    // meanwhile `free` holds the state read from the span at the current step.
+    bool quiet = false;
+    QuietSpan span;
+    std::int64_t quiet_from = 0, quiet_to = 0;
+    double quiet_dt = 0.0;
+    bool end_rates_current = false;  // span.end_rates are the rates of `free` (a stretch just ended)
+    bool quiet_allowed = true;
+    std::int64_t quiet_end_by = 0;
+    bool stepped_quietly = false;
+    // Inside a stretch the state is read from the span only when asked for (World::state): `stale`
+    // says `state` (and `free`, `rotation`) are not yet those of the current step.
+    bool stale = false;
+    bool has_quiet = false;  // `quiet_done` holds stretches not yet taken
+    QuietStretch quiet_done;
   };
 
   const Testbed& testbed;
@@ -60,9 +79,159 @@ struct World::Impl {
   std::vector<Vec4> wall_planes;     // n·p = d in global coordinates, n pointing into the volume
   std::vector<Sphere> spheres;
   std::uint64_t contacts = 0;
+  std::int64_t steps = 0;
   std::thread::id stepping_thread;
 
   explicit Impl(const Testbed& tb) : testbed(tb) {}
+
+  // A stretch's share of the IMU's integrals, kept until the plant takes it.
+  void add_quiet(Sphere& s, const QuietSpan& span, std::int64_t n) {
+    QuietStretch& d = s.quiet_done;
+    if (!s.has_quiet) d = QuietStretch{};
+    d.steps += static_cast<int>(n);
+    d.seconds += span.length;
+    d.rate_integral += span.rate_integral();
+    d.rate_outer_integral += span.rate_outer_integral();
+    d.rate_change += span.end.omega_body - span.start.omega_body;
+    const Eigen::Quaterniond& q = span.end.q;
+    d.end_attitude = normalized(Quaternion(q.x(), q.y(), q.z(), q.w()));  // as read_state
+    d.end_rate = span.end.omega_body;
+    d.center_of_mass = s.com;
+    s.has_quiet = true;
+  }
+
+  // The stretch ends at the current step, before its planned end (a force, a contact, a new mass or
+  // dt): its state here is integrated from its start, replacing the one read from the span.
+  void end_quiet_early(Sphere& s) {
+    if (!s.quiet) return;
+    s.quiet = false;
+    QuietSpan part;
+    part.start = s.span.start;
+    part.start_rates = s.span.start_rates;
+    part.fly(s.mass, s.inertia, s.inertia_inv, static_cast<double>(steps - s.quiet_from) * s.quiet_dt);
+    add_quiet(s, part, steps - s.quiet_from);
+    refresh(s);  // the state read from the span at this step gives this step's accelerations
+    s.free = part.end;
+    s.end_rates_current = false;
+    read_state(s);
+    s.prev_com_velocity = s.free.velocity;  // the next step's accelerations start from here
+    s.prev_rate = s.state.rate;
+  }
+
+  // The free body's step when nothing acts on it: inside a stretch, or the first of a new one.
+  // False when it must be integrated alone.
+  bool step_quietly(Sphere& s, double dt) {
+    if (s.quiet && dt != s.quiet_dt) end_quiet_early(s);
+    if (!s.quiet) {
+      if (!s.quiet_allowed || lab || s.force.squaredNorm() > 0.0 || s.torque.squaredNorm() > 0.0) return false;
+      std::int64_t n = Sphere::kMaxQuiet;
+      if (s.quiet_end_by > steps) n = std::min(n, s.quiet_end_by - steps);
+      if (n < 2) return false;
+      s.span.start = s.free;
+      if (!s.end_rates_current) s.span.start_rates = torque_free_rates(s.free, s.inertia, s.inertia_inv);
+      else s.span.start_rates = s.span.end_rates;
+      s.span.fly(s.mass, s.inertia, s.inertia_inv, static_cast<double>(n) * dt);
+      s.quiet = true;
+      s.quiet_from = steps;
+      s.quiet_to = steps + n;
+      s.quiet_dt = dt;
+    }
+    const std::int64_t next = steps + 1;
+    if (next == s.quiet_to) {  // its planned end: the integrated state
+      s.quiet = false;
+      s.free = s.span.end;
+      s.end_rates_current = true;
+      add_quiet(s, s.span, s.quiet_to - s.quiet_from);
+      // The step's mean angular acceleration (set after read_state) starts from the span's state a
+      // step before the end.
+      s.prev_rate = s.span.rate_at(static_cast<double>(next - 1 - s.quiet_from) / static_cast<double>(s.quiet_to - s.quiet_from));
+    }
+    return true;
+  }
+
+  double quiet_tau(const Sphere& s, std::int64_t step) const {
+    return static_cast<double>(step - s.quiet_from) / static_cast<double>(s.quiet_to - s.quiet_from);
+  }
+
+  // The current step's state of a body inside a stretch, read from its span (when asked for).
+  void refresh(Sphere& s) {
+    if (!s.stale) return;
+    s.stale = false;
+    s.free = s.span.at(quiet_tau(s, steps));
+    read_state(s);
+    s.state.com_acceleration.setZero();  // no force inside a stretch
+    s.state.angular_acceleration = (s.state.rate - s.span.rate_at(quiet_tau(s, steps - 1))) / s.quiet_dt;
+  }
+
+  // Contact windows: how long a free body with no force (its centre of mass moving at constant
+  // velocity, its centre within |com| of it) stays clear of the walls, and a pair of them of each
+  // other, so that the contact tests need not run every step. pair_clear_until[i·n + j] (i < j).
+  std::vector<std::int64_t> pair_clear_until;
+
+  double window_dt = 0.0;  // the step the windows count in (a different dt forgets them all)
+
+  // The centre of mass now, of a free body (inside a stretch: from its span, exactly).
+  Vec3 com_now(const Sphere& s) const {
+    if (!s.stale) return s.free.position + offset;
+    return s.span.start.position + (static_cast<double>(steps - s.quiet_from) * s.quiet_dt) * s.span.start.velocity + offset;
+  }
+  std::size_t pair_stride = 0;  // the number of spheres the world is built for
+  std::int64_t& pair_window(std::size_t i, std::size_t j) { return pair_clear_until[std::min(i, j) * pair_stride + std::max(i, j)]; }
+  void forget_windows(Sphere& s) {
+    s.clear_until = -1;
+    const auto i = static_cast<std::size_t>(&s - spheres.data());
+    for (std::size_t j = 0; j < spheres.size(); ++j)
+      if (j != i) pair_window(i, j) = -1;
+  }
+  // Steps from now for which a distance `gap` [m] closing at `speed` [m/s] stays positive, less one
+  // for rounding; 0 when it may not.
+  static std::int64_t steps_clear(double gap, double speed, double dt) {
+    if (gap <= 0.0) return 0;
+    if (speed <= 0.0) return std::int64_t{1} << 40;
+    return std::max<std::int64_t>(0, static_cast<std::int64_t>(std::min(gap / speed / dt, 1e12)) - 1);
+  }
+  void open_wall_window(Sphere& s, double dt) {
+    const Vec3 c = com_now(s), v = s.free.velocity;
+    const double keep = s.radius + kContactMargin + s.com.norm();
+    std::int64_t n = std::int64_t{1} << 40;
+    for (const Vec4& pl : wall_planes) n = std::min(n, steps_clear(pl.head<3>().dot(c) - pl[3] - keep, -pl.head<3>().dot(v), dt));
+    s.clear_until = steps + n;
+  }
+  void open_pair_window(std::size_t i, std::size_t j, double dt) {
+    const Sphere &a = spheres[i], &b = spheres[j];
+    const double keep = a.radius + b.radius + kContactMargin + a.com.norm() + b.com.norm();
+    pair_window(i, j) = steps + steps_clear((com_now(a) - com_now(b)).norm() - keep, (a.free.velocity - b.free.velocity).norm(), dt);
+  }
+
+  static bool near_wall(const std::vector<Vec4>& planes, const Vec3& c, double radius) {
+    for (const Vec4& pl : planes)
+      if (pl.head<3>().dot(c) - pl[3] < radius + kContactMargin) return true;
+    return false;
+  }
+  // The contact tests on the current step's geometric centres, reading a stale state only when the
+  // test on the centre of mass (widened by |com|) cannot rule a contact out.
+  bool near_a_wall(Sphere& s) {
+    double slack = 0.0;
+    const Vec3 c = centre_for_contacts(s, slack);
+    if (!near_wall(wall_planes, c, s.radius + slack)) return false;
+    refresh(s);
+    return near_wall(wall_planes, s.state.position, s.radius);
+  }
+  bool near_each_other(Sphere& a, Sphere& b) {
+    double slack_a = 0.0, slack_b = 0.0;
+    const Vec3 ca = centre_for_contacts(a, slack_a), cb = centre_for_contacts(b, slack_b);
+    if ((ca - cb).norm() >= a.radius + b.radius + kContactMargin + slack_a + slack_b) return false;
+    refresh(a);
+    refresh(b);
+    return (a.state.position - b.state.position).norm() < a.radius + b.radius + kContactMargin;
+  }
+
+  // The geometric centre for the contact tests without reading a stale state: the centre of mass
+  // moves exactly (constant velocity), the centre is within |com| of it.
+  Vec3 centre_for_contacts(const Sphere& s, double& slack) const {
+    slack = s.stale ? s.com.norm() : 0.0;
+    return s.stale ? com_now(s) : s.state.position;
+  }
 
   // The body state (pose, velocities) from wherever it lives, with the frame conversions: ODE's
   // body and `free` hold the centre of mass; BodyState the body origin.
@@ -94,6 +263,8 @@ struct World::Impl {
   // A body changes sides: its state (and this step's force and torque so far) moves with it.
   void hand_to_ode(Sphere& s) {
     if (s.in_ode) return;
+    forget_windows(s);
+    end_quiet_early(s);
     const FreeBody& b = s.free;
     dBodySetPosition(s.body, b.position.x(), b.position.y(), b.position.z());
     dBodySetLinearVel(s.body, b.velocity.x(), b.velocity.y(), b.velocity.z());
@@ -127,7 +298,11 @@ struct World::Impl {
   // A body that touches nothing this step, in the zero-g volume: stepped outside ODE
   // (free_flight.hpp).
   void fly_free(Sphere& s, double dt) {
-    free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force, s.torque, dt);
+    s.stepped_quietly = step_quietly(s, dt);
+    if (!s.stepped_quietly) {
+      free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force, s.torque, dt);
+      s.end_rates_current = false;
+    }
     s.force.setZero();
     s.torque.setZero();
   }
@@ -179,6 +354,9 @@ World::World(const Testbed& tb, const std::vector<SphereSetup>& setups) : impl_(
     }
   }
 
+  w.pair_stride = setups.size();
+  w.pair_clear_until.assign(setups.size() * setups.size(), -1);
+  w.spheres.reserve(setups.size());  // forget_windows finds a sphere's index from its address
   for (const SphereSetup& s : setups) {
     Impl::Sphere sp;
     sp.body = dBodyCreate(w.world);
@@ -232,14 +410,44 @@ World::~World() {
 }
 
 int World::size() const { return static_cast<int>(impl_->spheres.size()); }
-const BodyState& World::state(int i) const { return impl_->spheres[static_cast<std::size_t>(i)].state; }
+const BodyState& World::state(int i) const {
+  Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
+  impl_->refresh(s);
+  return s.state;
+}
 Vec3 World::gravity() const { return impl_->gravity; }
 std::uint64_t World::contacts() const { return impl_->contacts; }
+
+void World::plan_quiet(int i, bool allowed, std::int64_t end_by_step) {
+  Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
+  s.quiet_allowed = allowed;
+  s.quiet_end_by = end_by_step;
+}
+
+Vec3 World::centre_bound(int i, double& slack) const {
+  return impl_->centre_for_contacts(impl_->spheres[static_cast<std::size_t>(i)], slack);
+}
+
+bool World::clear_of_walls(int i) const { return impl_->steps < impl_->spheres[static_cast<std::size_t>(i)].clear_until; }
+
+bool World::in_quiet_stretch(int i) const { return impl_->spheres[static_cast<std::size_t>(i)].quiet; }
+
+bool World::stepped_quietly(int i) const { return impl_->spheres[static_cast<std::size_t>(i)].stepped_quietly; }
+
+bool World::take_quiet(int i, QuietStretch& out) {
+  Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
+  if (!s.has_quiet) return false;
+  out = s.quiet_done;
+  s.has_quiet = false;
+  return true;
+}
 
 void World::add_body_force(int i, const Vec3& f, const Vec3& point) {
   Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
   const Vec3 r = point - s.com;  // ODE's relative positions are from the centre of mass
   if (s.in_ode) return dBodyAddRelForceAtRelPos(s.body, f.x(), f.y(), f.z(), r.x(), r.y(), r.z());
+  impl_->end_quiet_early(s);  // the force acts from this step on: its rotation is the integrated one
+  impl_->forget_windows(s);
   // As ODE does it: the body-frame force and arm turned into the global frame at the step's start.
   const Vec3 fg = s.rotation * f;
   s.force += fg;
@@ -249,6 +457,8 @@ void World::add_body_force(int i, const Vec3& f, const Vec3& point) {
 void World::set_mass_properties(int i, double mass, const Mat3& I, const Vec3& center_of_mass) {
   Impl& w = *impl_;
   Impl::Sphere& s = w.spheres[static_cast<std::size_t>(i)];
+  w.end_quiet_early(s);  // the stretch was flown with the old mass
+  w.forget_windows(s);
   Vec3 com = center_of_mass;
   if (w.lab) com.z() = s.com.z();  // planar: the attitude is a yaw, body z is vertical (see header)
   const Vec3 shift = com - s.com;  // body frame
@@ -281,6 +491,7 @@ void World::set_mass_properties(int i, double mass, const Mat3& I, const Vec3& c
 
 void World::set_mass_properties(int i, double mass, const Mat3& I) {
   Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
+  impl_->end_quiet_early(s);
   dMass m;
   dMassSetParameters(&m, mass, 0.0, 0.0, 0.0, I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2));
   dBodySetMass(s.body, &m);
@@ -298,14 +509,23 @@ void World::step(double dt) {
   // Contacts: a cheap distance test first, ODE's collider only for pairs about to touch (after the
   // bodies near one are in ODE, so their geometry is where they are).
   for (Impl::Sphere& s : w.spheres) s.near_contact = w.lab;  // the table's Plane2D and friction are ODE's
+  if (dt != w.window_dt) {  // windows count steps of one dt
+    for (Impl::Sphere& s : w.spheres) w.forget_windows(s);
+    w.window_dt = dt;
+  }
+  // A free body inside its contact window needs no test (its windows are opened after a test finds
+  // it clear, and forgotten when a force acts on it or it goes to ODE).
   for (std::size_t i = 0; i < w.spheres.size(); ++i) {
     Impl::Sphere& s = w.spheres[i];
-    for (const Vec4& pl : w.wall_planes)
-      if (pl.head<3>().dot(s.state.position) - pl[3] < s.radius + kContactMargin) s.near_contact = true;
+    if (w.steps >= s.clear_until) {
+      if (w.near_a_wall(s)) s.near_contact = true;
+      else if (!s.in_ode) w.open_wall_window(s, dt);  // (on the lab table every body is ODE's)
+    }
     for (std::size_t j = i + 1; j < w.spheres.size(); ++j) {
       Impl::Sphere& o = w.spheres[j];
-      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin)
-        s.near_contact = o.near_contact = true;
+      if (w.steps < w.pair_window(i, j)) continue;
+      if (w.near_each_other(s, o)) s.near_contact = o.near_contact = true;
+      else if (!s.in_ode && !o.in_ode) w.open_pair_window(i, j, dt);
     }
   }
   bool any_in_ode = false;
@@ -326,7 +546,7 @@ void World::step(double dt) {
     }
     for (std::size_t j = i + 1; j < w.spheres.size(); ++j) {
       Impl::Sphere& o = w.spheres[j];
-      if ((s.state.position - o.state.position).norm() < s.radius + o.radius + kContactMargin) w.add_contacts(s.geom, o.geom);
+      if (w.near_each_other(s, o)) w.add_contacts(s.geom, o.geom);
     }
     if (w.lab && w.testbed.table.friction > 0.0) {
       // Residual Coulomb friction of the air bearing, smoothed below 1 mm/s so it cannot chatter.
@@ -338,11 +558,16 @@ void World::step(double dt) {
   }
   // ODE steps only the bodies that may touch something this step; the others fly free, exactly
   // (free_flight.hpp), disabled in ODE meanwhile so its step leaves them alone.
-  for (Impl::Sphere& s : w.spheres)
+  for (Impl::Sphere& s : w.spheres) {
     if (!s.in_ode) w.fly_free(s, dt);
+    else s.stepped_quietly = false;
+  }
   if (any_in_ode) dWorldStep(w.world, dt);
+  ++w.steps;
   dJointGroupEmpty(w.contact_group);
   for (Impl::Sphere& s : w.spheres) {
+    s.stale = s.quiet;  // inside a stretch: its state is read from the span when asked for
+    if (s.stale) continue;
     w.read_state(s);
     const Vec3 v_com = s.in_ode ? vec(dBodyGetLinearVel(s.body)) : s.free.velocity;
     s.state.com_acceleration = (v_com - s.prev_com_velocity) / dt;

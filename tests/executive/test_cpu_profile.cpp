@@ -47,4 +47,14 @@ TEST_CASE("a profiled lockstep run flies the same bytes and puts every part's ti
   }
   CHECK(profile.total_ns > 0);
   CHECK(sum <= profile.total_ns);
+
+  // The profile's own clock reads, which bench speed takes out: one per plant step inside the
+  // plant's figure, one per propulsion tick of each of the two spheres, and two per timed region
+  // in all (the telemetry and mixing regions are the ones moved out of an enclosing job).
+  auto reads = [&](exec::ProfilePart p) { return profile.reads[static_cast<std::size_t>(p)]; };
+  CHECK(reads(exec::ProfilePart::Plant) == 30000);
+  CHECK(reads(exec::ProfilePart::Propulsion) == 2 * 30000);
+  CHECK(reads(exec::ProfilePart::Harness) == 0);
+  CHECK(profile.total_reads() ==
+        2 * (profile.harness_reads + reads(exec::ProfilePart::Mixing) + reads(exec::ProfilePart::Telemetry)));
 }

@@ -72,15 +72,19 @@ struct Accuracy {
   double rate = 0.0, angle = 0.0, momentum = 0.0, energy = 0.0;
 };
 
-// Flies sphere 0 of `sc` torque-free for `seconds`, comparing with the reference every second.
-Accuracy tumble(const plant::PlantScenario& sc, double seconds) {
+// Flies sphere 0 of `sc` torque-free for `seconds`, comparing with the reference every second
+// (after `offset` steps first: 0 compares the ends of quiet stretches, a step inside one compares
+// the states read from its span).
+Accuracy tumble(const plant::PlantScenario& sc, double seconds, int offset = 0) {
   const plant::SphereSetup& s = sc.spheres[0];
   World world(sc.testbed, sc.spheres);
+  for (int k = 0; k < offset; ++k) world.step(0.001);
   const Mat3& J = s.vehicle.inertia;
   const Vec3 h0 = theta(s.initial.attitude).transpose() * (J * s.initial.rate);
   const double t0 = 0.5 * s.initial.rate.dot(J * s.initial.rate);
   Y y;
   y << s.initial.rate, s.initial.attitude.v;
+  if (offset > 0) y = dopri(J, y, 0.001 * offset, 1e-13);
   Accuracy a;
   const int steps_per_s = 1000;
   for (int sec = 1; sec <= static_cast<int>(seconds); ++sec) {
@@ -110,6 +114,22 @@ TEST_CASE("free flight: a torque-free tumble stays within 1e-9 of an adaptive re
   CHECK(a.angle < 1e-9);
   CHECK(a.momentum < 1e-10);
   CHECK(a.energy < 1e-10);
+}
+
+TEST_CASE("free flight: the states inside quiet stretches (read from their spans) are as close to the reference",
+          "[plant][world][free_flight]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  sc.spheres[0].initial.rate = Vec3(0.3, 0.05, 0.02);
+  sc.spheres[0].initial.attitude = Quaternion::identity();
+  for (int offset : {3, 7}) {  // a stretch spans World::kMaxQuietSteps = 10 steps: both are inside one
+    const Accuracy a = tumble(sc, 10.0, offset);
+    INFO("offset " << offset << ": |Δω| " << a.rate << " rad/s, attitude " << a.angle << " rad, |ΔH|/H " << a.momentum
+                   << ", |ΔT|/T " << a.energy);
+    CHECK(a.rate < 1e-9);
+    CHECK(a.angle < 1e-9);
+    CHECK(a.momentum < 1e-10);
+    CHECK(a.energy < 1e-10);
+  }
 }
 
 TEST_CASE("free flight: a spin near the intermediate axis (unstable: it flips) follows the reference too",

@@ -213,3 +213,52 @@ TEST_CASE("under a steady pulse train the mean accelerometer reading is the mean
   REQUIRE(mean_true == Approx(mean_analytic).epsilon(1e-3));  // the world agrees with Eq. 2.3's profile
   REQUIRE(mean_read == Approx(mean_true).epsilon(0.01));
 }
+
+TEST_CASE("a quiet stretch gives the IMU the means that integrating its steps one by one gives", "[plant][imu][averaging]") {
+  // A tumble with a full inertia tensor, off-centre accelerometers and a moved centre of mass: ω,
+  // ω̇ and the centripetal terms all change over each sample period. One world integrates every
+  // step alone and its IMU adds each step's state; the other flies quiet stretches and its IMU
+  // adds each stretch whole (as Plant::step does). Noise-free, the samples must agree.
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  s.vehicle.center_of_mass = Vec3(0.002, -0.001, 0.0015);
+  s.initial.rate = Vec3(0.5, -0.3, 0.4);
+  s.initial.attitude = normalized(Quaternion(0.1, -0.2, 0.3, 0.9));
+  plant::World quiet_world(sc.testbed, sc.spheres), step_world(sc.testbed, sc.spheres);
+  plant::ImuModel quiet_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2)),
+      step_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2));
+  quiet_imu.start(quiet_world.state(0));
+  step_imu.start(step_world.state(0));
+  double worst_accel = 0.0, worst_gyro = 0.0, largest_centripetal = 0.0;
+  int quiet_steps = 0;
+  for (int k = 1; k <= 2000; ++k) {
+    const std::int64_t next_sample = (k + 9) / 10 * 10;
+    quiet_world.plan_quiet(0, true, next_sample);
+    step_world.plan_quiet(0, false, next_sample);
+    quiet_world.step(0.001);
+    step_world.step(0.001);
+    plant::QuietStretch q;
+    if (quiet_world.take_quiet(0, q)) quiet_imu.accumulate(q);
+    if (quiet_world.stepped_quietly(0)) ++quiet_steps;
+    else quiet_imu.accumulate(quiet_world.state(0), quiet_world.gravity());
+    step_imu.accumulate(step_world.state(0), step_world.gravity());
+    if (k % 10 != 0) continue;
+    REQUIRE(quiet_imu.accumulated_steps() == 10);  // no stretch straddles a sample
+    const hal::ImuSample a = quiet_imu.sample(k * 1000, 0.01), b = step_imu.sample(k * 1000, 0.01);
+    for (std::size_t i = 0; i < 3; ++i) {
+      worst_accel = std::max(worst_accel, std::fabs(a.accel[i] - b.accel[i]));
+      worst_gyro = std::max(worst_gyro, std::fabs(a.gyro[i] - b.gyro[i]));
+      largest_centripetal = std::max(largest_centripetal, std::fabs(b.accel[i]));
+    }
+  }
+  INFO("quiet steps " << quiet_steps << ", worst |Δa| " << worst_accel << " m/s² of " << largest_centripetal
+                      << ", |Δg| " << worst_gyro << " rad/s");
+  CHECK(quiet_steps == 2000);
+  CHECK(largest_centripetal > 0.01);  // the specific force is far from zero
+  // The step-by-step sums use each step's midpoint (second order in the 1 ms step: an error of
+  // dt²/12 ω̈ in the mean rate, ~1e-8 here at most); the stretch integrates the interpolant of a
+  // fourth-order trajectory. Measured: 2e-11 m/s² and 4e-10 rad/s.
+  CHECK(worst_accel < 1e-9);
+  CHECK(worst_gyro < 1e-8);
+}

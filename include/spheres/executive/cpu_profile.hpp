@@ -26,15 +26,33 @@ constexpr const char* profile_part_name(ProfilePart p) {
 struct CpuProfile {
   std::array<std::int64_t, kProfileParts> ns{};
   std::int64_t total_ns = 0;  ///< the whole loop, from its first tick to its last
+  // The profile's own cost, for bench speed to take out: a timed region reads the clock twice, one
+  // read falls inside the region's figure and the other outside it (in the harness for a job, in
+  // the enclosing job for a region moved out of one). `reads[p]`: clock reads inside part p's
+  // figure; `harness_reads`: those outside every part.
+  std::array<std::uint64_t, kProfileParts> reads{};
+  std::uint64_t harness_reads = 0;
 
   static std::int64_t now_ns() {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
   }
-  void add(ProfilePart p, std::int64_t dt) { ns[static_cast<std::size_t>(p)] += dt; }
+  void add(ProfilePart p, std::int64_t dt) {
+    ns[static_cast<std::size_t>(p)] += dt;
+    ++reads[static_cast<std::size_t>(p)];
+    ++harness_reads;
+  }
   /// Time that ran inside a job of part `from` but belongs to `to` (telemetry in the control task).
   void move(ProfilePart from, ProfilePart to, std::int64_t dt) {
     ns[static_cast<std::size_t>(from)] -= dt;
     ns[static_cast<std::size_t>(to)] += dt;
+    ++reads[static_cast<std::size_t>(from)];
+    ++reads[static_cast<std::size_t>(to)];
+  }
+  /// Clock reads in all (what the profile itself cost, at one read's cost each).
+  std::uint64_t total_reads() const {
+    std::uint64_t n = harness_reads;
+    for (std::uint64_t r : reads) n += r;
+    return n;
   }
   std::int64_t part(ProfilePart p) const { return ns[static_cast<std::size_t>(p)]; }
 };

@@ -29,4 +29,33 @@ struct FreeBody {
 void free_flight_step(FreeBody& b, double mass, const Mat3& inertia, const Mat3& inertia_inv, const Vec3& force,
                       const Vec3& torque_global, double dt);
 
+/// The rates of a body's rotation with no torque: q̇ (w, x, y, z, as FreeBody::q) and ω̇ (body).
+struct FreeRates {
+  double q_dot[4] = {0.0, 0.0, 0.0, 0.0};
+  Vec3 omega_dot = Vec3::Zero();
+};
+FreeRates torque_free_rates(const FreeBody& b, const Mat3& inertia, const Mat3& inertia_inv);
+
+/// A quiet span: free flight with no force and no torque from `start` over `length` seconds, its
+/// end integrated (free_flight_step in one step) and the rates at both ends known. The states in
+/// between are read from it, not integrated: the centre of mass moves exactly (v constant), the
+/// attitude and the rate follow the cubic Hermite interpolant of the two ends and their rates
+/// (error ~ (|ω| H)⁴ |ω| H / 384, 1e-14 at H = 5 ms and 0.3 rad/s). The IMU's integrals over it
+/// are those of the same interpolant: ∫ω dt is exact for a cubic (Hermite's end correction), ∫ωωᵀ dt
+/// by three-point Gauss–Legendre (exact to degree 5; the product is of degree 6).
+struct QuietSpan {
+  FreeBody start, end;
+  FreeRates start_rates, end_rates;
+  double length = 0.0;  ///< [s]
+
+  /// Integrates the end from `start` and `start_rates` (which the caller provides: often they are
+  /// the previous span's end rates).
+  void fly(double mass, const Mat3& inertia, const Mat3& inertia_inv, double seconds);
+  /// The state at start + tau·length, 0 ≤ tau ≤ 1.
+  FreeBody at(double tau) const;
+  Vec3 rate_at(double tau) const;
+  Vec3 rate_integral() const;        ///< ∫ω dt over the span (body) [rad]
+  Mat3 rate_outer_integral() const;  ///< ∫ωωᵀ dt over the span [rad²/s]
+};
+
 }  // namespace spheres::plant

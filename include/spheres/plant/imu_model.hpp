@@ -43,6 +43,11 @@ class ImuModel {
   /// Adds the 1 ms step that just ended: `s` is the world's state at its end (its accelerations
   /// are the step's means, its center_of_mass the current one). Never allocates.
   void accumulate(const BodyState& s, const Vec3& gravity);
+  /// Adds a quiet stretch of the world (world.hpp: free flight, no force, zero g) in one go: the
+  /// specific force's integral is Δω × r + (S − tr(S) I) r along each axis, with S = ∫ωωᵀ dt
+  /// (ω × (ω × r) = (ωωᵀ − ωᵀω I) r), the gyros' that of ω. The plant lets a stretch start only
+  /// while no gyro's signal is near its range, so none clips inside it.
+  void accumulate(const QuietStretch& q);
   /// One sample at time t_us: the means over the steps accumulated since the previous sample, plus
   /// bias and noise; starts the next period. dt is the time since the previous sample (for the
   /// bias random walk). A sample with no step accumulated repeats the previous period's means.

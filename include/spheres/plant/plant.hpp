@@ -76,6 +76,12 @@ class Plant {
 
   hal::Hardware& hardware(int sphere_id);
   const BodyState& truth(int sphere_id) const;
+  /// The sphere's true geometric centre within `slack` [m], without reading its whole state (see
+  /// World::centre_bound): for a test that needs the exact truth only near a bound.
+  Vec3 truth_centre_bound(int sphere_id, double& slack) const;
+  /// True when the sphere's shell is known to be more than 2 mm from every wall now, without a test
+  /// (World::clear_of_walls).
+  bool truth_clear_of_walls(int sphere_id) const;
   const ThrusterBank& thrusters(int sphere_id) const;
   const ImuModel& imu(int sphere_id) const;
   /// The most recent valve switches of a sphere, oldest first (a ring of kSwitchLog entries).

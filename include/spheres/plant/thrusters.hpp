@@ -30,8 +30,9 @@ class ThrusterBank {
   /// Commands the valves at time t [s] (bit i = thruster i+1). Faults override the command.
   void command(std::uint16_t open_mask, double t);
   /// Mean force of each thruster over [t0, t1] [N], exact for the piecewise-linear profile.
-  /// Also accumulates valve-open time, impulse and propellant over the interval.
-  void forces(double t0, double t1, std::array<double, kThrusterCount>& out);
+  /// Also accumulates valve-open time, impulse and propellant over the interval. False when every
+  /// valve was closed with its thrust gone (all forces zero, nothing computed).
+  bool forces(double t0, double t1, std::array<double, kThrusterCount>& out);
 
   std::uint16_t valve_mask() const { return valves_; }
   double valve_open_seconds(int id) const { return open_seconds_[static_cast<std::size_t>(id - 1)]; }

@@ -35,6 +35,19 @@ struct BodyState {
   }
 };
 
+/// What a quiet stretch (free flight with no force or torque, see World::step) gives the IMU: its
+/// integrals, handed over whole when it ends, and the state it ends in (imu_model.hpp).
+struct QuietStretch {
+  int steps = 0;                             ///< world steps it spans
+  double seconds = 0.0;                      ///< its length [s]
+  Vec3 rate_integral = Vec3::Zero();         ///< ∫ω dt, body [rad]
+  Mat3 rate_outer_integral = Mat3::Zero();   ///< ∫ωωᵀ dt, body [rad²/s]
+  Vec3 rate_change = Vec3::Zero();           ///< ω(end) − ω(start) = ∫ω̇ dt [rad/s]
+  Quaternion end_attitude;                   ///< global → body, at its end
+  Vec3 end_rate = Vec3::Zero();              ///< body, at its end [rad/s]
+  Vec3 center_of_mass = Vec3::Zero();        ///< body frame, from the geometric centre (fixed over it) [m]
+};
+
 class World {
  public:
   World(const Testbed& testbed, const std::vector<SphereSetup>& spheres);
@@ -43,6 +56,8 @@ class World {
   World& operator=(const World&) = delete;
 
   int size() const;
+  /// The body's truth at the current step. Inside a quiet stretch it is read from the stretch's span
+  /// when first asked for (so call it from the thread that steps the world).
   const BodyState& state(int index) const;
   /// Gravity in the global frame ([0 0 −9.80665] in the lab, tilted; zero in the volume).
   Vec3 gravity() const;
@@ -59,7 +74,33 @@ class World {
   /// the body-z component is ignored.
   void set_mass_properties(int index, double mass, const Mat3& inertia, const Vec3& center_of_mass);
   /// Advances by dt: contacts, lab friction, ODE step, then the truth states.
+  ///
+  /// Quiet stretches: a body in the zero-g volume that gets no force or torque in a step and has
+  /// nothing near it starts a stretch of up to kMaxQuietSteps steps of the same dt. Its end is
+  /// integrated at once (one fourth-order Runge–Kutta step over the stretch) and the steps in
+  /// between are read from it (QuietSpan): the truth of every step is there, without a rotation to
+  /// integrate per step. A force, a contact, a new mass or a different dt ends a stretch early: it is
+  /// then integrated to the current step, so the trajectory depends only on when such events come,
+  /// never on who reads the states (same seed, same bytes).
   void step(double dt);
+  static constexpr int kMaxQuietSteps = 10;
+  /// For the body's next quiet stretch: whether it may start one (false: every step is integrated
+  /// alone) and the world step by which it must end (the IMU's next sample, whose integrals a
+  /// stretch must not straddle; a step already passed puts no limit). Until set: allowed, no limit.
+  void plan_quiet(int index, bool allowed, std::int64_t end_by_step);
+  /// True when the last step was part of a quiet stretch: its share of the IMU's integrals comes
+  /// with take_quiet when the stretch ends, not from its state.
+  bool stepped_quietly(int index) const;
+  /// The body's geometric centre now, within `slack` [m]: exact (slack 0) unless inside a quiet
+  /// stretch, where it is the centre of mass (which moves exactly) and slack is |com|. Reads no state.
+  Vec3 centre_bound(int index, double& slack) const;
+  /// True when the body's centre is known to be farther than its radius + 2 mm from every wall at
+  /// this step without a test (inside the contact window of a free body with no force).
+  bool clear_of_walls(int index) const;
+  /// True while a quiet stretch is in progress (begun, its planned end not reached).
+  bool in_quiet_stretch(int index) const;
+  /// The quiet stretches that ended since the last call (summed), false if none.
+  bool take_quiet(int index, QuietStretch& out);
 
   std::uint64_t contacts() const;  ///< contact points handled so far (walls and spheres)
 

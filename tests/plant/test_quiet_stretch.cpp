@@ -1,0 +1,204 @@
+// Quiet stretches of the world (world.hpp): free flight with no force or torque integrated once
+// per stretch and read in between. Checked against the step-by-step integration of the same world
+// (plan_quiet(…, false)), against a fine quadrature of the step integrator for the IMU's integrals,
+// and for what must not change: reading the truth (or not) never moves the trajectory, and a body
+// coasting into a wall meets it at the same step.
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "plant_fixtures.hpp"
+#include "spheres/plant/free_flight.hpp"
+#include "spheres/plant/world.hpp"
+
+using namespace spheres;
+using plant::World;
+
+TEST_CASE("quiet stretches follow the step-by-step integration, also when a force or a new mass ends one early",
+          "[plant][world][quiet]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  s.initial.rate = Vec3(0.2, -0.1, 0.15);
+  s.initial.attitude = normalized(Quaternion(0.3, -0.1, 0.2, 0.9));
+  World quiet(sc.testbed, sc.spheres), stepwise(sc.testbed, sc.spheres);
+  double worst_pos = 0.0, worst_rate = 0.0, worst_angle = 0.0;
+  int quiet_steps = 0;
+  for (int k = 0; k < 3000; ++k) {
+    stepwise.plan_quiet(0, false, 0);  // every step integrated alone
+    for (World* w : {&quiet, &stepwise}) {
+      if (k % 97 == 43 || k % 97 == 44) w->add_body_force(0, Vec3(0.1, 0.0, 0.0), Vec3(0.0, 0.0965, 0.0));
+      if (k == 1234) w->set_mass_properties(0, 4.1, 1.02 * s.vehicle.inertia);
+      w->step(0.001);
+    }
+    if (quiet.stepped_quietly(0)) ++quiet_steps;
+    REQUIRE_FALSE(stepwise.stepped_quietly(0));
+    const plant::BodyState &a = quiet.state(0), &b = stepwise.state(0);
+    worst_pos = std::max(worst_pos, (a.position - b.position).norm());
+    worst_rate = std::max(worst_rate, (a.rate - b.rate).norm());
+    worst_angle = std::max(worst_angle, rotation_angle(attitude_error(a.attitude, b.attitude)));
+  }
+  INFO("quiet steps " << quiet_steps << ", worst |Δr| " << worst_pos << " m, |Δω| " << worst_rate << " rad/s, angle "
+                      << worst_angle << " rad");
+  CHECK(quiet_steps > 2500);  // most steps were quiet: pulses every 97 steps end a stretch early
+  CHECK(worst_pos < 1e-12);
+  CHECK(worst_rate < 1e-12);
+  CHECK(worst_angle < 1e-12);
+  CHECK(std::fabs(quiet.state(0).rate.x() - s.initial.rate.x()) > 0.01);  // the pulses changed the motion
+}
+
+TEST_CASE("a quiet stretch's integrals of ω and ωωᵀ are those of a fine quadrature", "[plant][world][quiet]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  s.initial.rate = Vec3(0.6, -0.3, 0.4);  // fast, so that ω and ωωᵀ change visibly over the stretch
+  World world(sc.testbed, sc.spheres);
+  world.plan_quiet(0, true, 7);  // the stretch must end by step 7
+  plant::QuietStretch q;
+  int k = 0;
+  while (!world.take_quiet(0, q)) {
+    world.step(0.001);
+    ++k;
+  }
+  REQUIRE(k == 7);
+  REQUIRE(q.steps == 7);
+  REQUIRE(q.seconds == Approx(0.007).margin(1e-15));
+  // The same 7 ms by the composite Simpson rule over 7000 substeps of the step integrator.
+  plant::FreeBody b;
+  b.q = Eigen::Quaterniond::Identity();  // the scenario's initial attitude is the identity, at the centre of mass
+  b.omega_body = s.initial.rate;
+  const Mat3 J = s.vehicle.inertia, J_inv = J.inverse();
+  const int n = 7000;
+  const double h = 0.007 / n;
+  Vec3 wi = Vec3::Zero();
+  Mat3 wwi = Mat3::Zero();
+  for (int i = 0; i <= n; ++i) {
+    const double c = (i == 0 || i == n) ? 1.0 : (i % 2 == 1 ? 4.0 : 2.0);
+    wi += c * b.omega_body;
+    wwi += c * b.omega_body * b.omega_body.transpose();
+    if (i < n) plant::free_flight_step(b, 1.0, J, J_inv, Vec3::Zero(), Vec3::Zero(), h);
+  }
+  wi *= h / 3.0;
+  wwi *= h / 3.0;
+  INFO("∫ω " << q.rate_integral.transpose() << " vs " << wi.transpose());
+  CHECK((q.rate_integral - wi).norm() < 1e-14);
+  CHECK((q.rate_outer_integral - wwi).norm() < 1e-14);
+  CHECK((q.rate_change - (b.omega_body - s.initial.rate)).norm() < 1e-13);
+  CHECK((q.end_rate - b.omega_body).norm() < 1e-13);
+  CHECK(q.rate_change.norm() > 1e-5);  // ω did change over the stretch: the integrals are not those of a constant
+}
+
+TEST_CASE("reading the truth inside quiet stretches never moves the trajectory: same bytes read or not", "[plant][world][quiet]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.initial.rate = Vec3(0.2, -0.1, 0.15);
+  s.initial.velocity = Vec3(0.01, 0.0, -0.005);
+  World every(sc.testbed, sc.spheres), seldom(sc.testbed, sc.spheres);
+  int compared = 0;
+  for (int k = 1; k <= 2000; ++k) {
+    for (World* w : {&every, &seldom}) {
+      if (k % 61 == 5) w->add_body_force(0, Vec3(0.05, 0.0, 0.0), Vec3(0.0, 0.0965, 0.0));
+      w->step(0.001);
+    }
+    const plant::BodyState& a = every.state(0);  // every step: most are read from a span
+    if (k % 37 != 0) continue;
+    const plant::BodyState& b = seldom.state(0);
+    ++compared;
+    REQUIRE(a.position == b.position);
+    REQUIRE(a.velocity == b.velocity);
+    REQUIRE(a.attitude.v == b.attitude.v);
+    REQUIRE(a.rate == b.rate);
+    REQUIRE(a.angular_acceleration == b.angular_acceleration);
+  }
+  REQUIRE(compared == 54);
+}
+
+TEST_CASE("a body coasting into a wall inside quiet stretches meets it at the step the step-by-step world does", "[plant][world][quiet]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.initial.rate = Vec3(0.0, 0.1, 0.3);
+  s.initial.velocity = Vec3(0.0437, 0.0, 0.0);  // towards the +x wall (touching it mid-step, not at a step's end)
+  World quiet(sc.testbed, sc.spheres), stepwise(sc.testbed, sc.spheres);
+  const double x_wall = sc.testbed.volume_max.x(), r = 0.5 * s.vehicle.shell_diameter;
+  const int steps = static_cast<int>((x_wall - r - s.initial.position.x()) / 0.0437 * 1000.0) + 3000;  // meets it, bounces
+  double worst_pos = 0.0, worst_rate = 0.0, worst_wdot = 0.0;
+  int quiet_steps = 0;
+  for (int k = 0; k < steps; ++k) {
+    stepwise.plan_quiet(0, false, 0);
+    quiet.step(0.001);
+    stepwise.step(0.001);
+    if (quiet.stepped_quietly(0)) ++quiet_steps;
+    if (k % 50 != 0 && std::fabs(stepwise.state(0).position.x() - (x_wall - r)) > 0.005) continue;  // read near the wall
+    INFO("step " << k << ": x " << quiet.state(0).position.x() << " (quiet) vs " << stepwise.state(0).position.x()
+                  << " (step by step), in a stretch: " << quiet.in_quiet_stretch(0));
+    REQUIRE(quiet.contacts() == stepwise.contacts());
+    const plant::BodyState &a = quiet.state(0), &b = stepwise.state(0);
+    worst_pos = std::max(worst_pos, (a.position - b.position).norm());
+    worst_rate = std::max(worst_rate, (a.rate - b.rate).norm());
+    worst_wdot = std::max(worst_wdot, (a.angular_acceleration - b.angular_acceleration).norm());
+  }
+  INFO("quiet steps " << quiet_steps << " of " << steps << ", contacts " << quiet.contacts() << ", worst |Δr| " << worst_pos
+                      << " m, |Δω| " << worst_rate << " rad/s, |Δω̇| " << worst_wdot << " rad/s²");
+  CHECK(quiet.contacts() > 0);                          // it did touch the wall
+  CHECK(quiet.state(0).velocity.x() < 0.0);             // and came back
+  CHECK(quiet_steps > steps / 2);                       // coasting in stretches on the way
+  CHECK(worst_pos < 1e-9);
+  CHECK(worst_rate < 1e-9);
+  CHECK(worst_wdot < 1e-8);  // a difference of rates 1e-13 apart over 1 ms
+}
+
+// Contact windows (world.cpp): a free body with no force is tested against the walls and the other
+// spheres only when its window ends. A window too long would let a body fly into a wall or another
+// sphere unseen; the first contact must come at the step the straight-line motion predicts.
+TEST_CASE("contact windows never let a coasting body meet a wall or another sphere late", "[plant][world][quiet]") {
+  SECTION("a wall") {
+    auto sc = test::scenario("plant_one_sphere.yaml");
+    auto& s = sc.spheres[0];
+    s.vehicle.center_of_mass = Vec3::Zero();  // the centre moves in a straight line
+    s.initial.rate = Vec3(0.0, 0.1, 0.3);
+    s.initial.velocity = Vec3(0.0, -0.0371, 0.0);  // towards the y = 0 wall
+    World world(sc.testbed, sc.spheres);
+    const double r = 0.5 * s.vehicle.shell_diameter;
+    const double t_touch = (s.initial.position.y() - sc.testbed.volume_min.y() - r) / 0.0371;
+    int first = -1;
+    for (int k = 1; k <= static_cast<int>(t_touch * 1000.0) + 500 && first < 0; ++k) {
+      world.step(0.001);
+      if (world.contacts() > 0) first = k;
+      if (first < 0 && k < static_cast<int>(t_touch * 1000.0) - 100) {
+        REQUIRE(world.state(0).position.y() - r > 0.0);  // never through the wall before
+      }
+    }
+    INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms");
+    REQUIRE(first > 0);
+    // ODE makes the contact at the step the shells overlap (a plane's at once, a sphere's from the
+    // step after): within 2.5 steps after the touch, never before it.
+    CHECK(first >= t_touch * 1000.0 - 0.5);
+    CHECK(first <= t_touch * 1000.0 + 2.5);
+  }
+  SECTION("another sphere") {
+    auto sc = test::scenario("plant_three_spheres.yaml");
+    sc.spheres.pop_back();  // spheres 1 and 2, 0.6 m apart along x
+    for (auto& s : sc.spheres) s.vehicle.center_of_mass = Vec3::Zero();
+    sc.spheres[0].initial.velocity = Vec3(0.0214, 0.0, 0.0);
+    sc.spheres[1].initial.velocity = Vec3(-0.0177, 0.0, 0.0);
+    sc.spheres[1].initial.rate = Vec3(0.05, 0.0, 0.2);
+    World world(sc.testbed, sc.spheres);
+    const double gap = sc.spheres[1].initial.position.x() - sc.spheres[0].initial.position.x() -
+                       0.5 * (sc.spheres[0].vehicle.shell_diameter + sc.spheres[1].vehicle.shell_diameter);
+    const double t_touch = gap / (0.0214 + 0.0177);
+    int first = -1;
+    for (int k = 1; k <= static_cast<int>(t_touch * 1000.0) + 500 && first < 0; ++k) {
+      world.step(0.001);
+      if (world.contacts() > 0) first = k;
+      if (k == 5000) {  // far from every wall, coasting: inside their wall windows (no test runs)
+        CHECK(world.clear_of_walls(0));
+        CHECK(world.clear_of_walls(1));
+      }
+    }
+    INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms");
+    REQUIRE(first > 0);
+    CHECK(first >= t_touch * 1000.0 - 0.5);
+    CHECK(first <= t_touch * 1000.0 + 2.5);
+    CHECK_FALSE(world.clear_of_walls(0));  // in ODE, touching: no window
+  }
+}
