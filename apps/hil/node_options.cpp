@@ -1,7 +1,11 @@
 #include "node_options.hpp"
 
+#include <array>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <exception>
 #include <filesystem>
 #include <stdexcept>
 
@@ -25,6 +29,34 @@ std::atomic<int>& stop_number() {
 extern "C" void on_stop_signal(int sig) {
   stop_number().store(sig);
   stop_flag().store(true);
+}
+
+/// What exit_on_teardown_failure set: the program's name and the exit code.
+struct TeardownExit {
+  std::array<char, 64> program{};
+  std::atomic<int> code{kExitNotFinished};
+};
+TeardownExit& teardown_exit() {
+  static TeardownExit t;
+  return t;
+}
+[[noreturn]] void on_teardown_terminate() {
+  std::string what = "std::terminate without an exception";
+  if (const std::exception_ptr e = std::current_exception()) {
+    try {
+      std::rethrow_exception(e);
+    } catch (const std::exception& x) {
+      what = x.what();
+    } catch (...) {
+      what = "an exception that is not a std::exception";
+    }
+  }
+  const TeardownExit& t = teardown_exit();
+  const int code = t.code.load();
+  std::fprintf(stderr, "%s: the DDS teardown failed after the peer vanished (%s): exiting %d\n", t.program.data(),
+               config::one_line(what).c_str(), code);
+  std::fflush(nullptr);
+  std::_Exit(code);
 }
 
 }  // namespace
@@ -118,6 +150,13 @@ int stop_signal() { return stop_number().load(); }
 int bad_environment(const std::string& program, const std::string& message) {
   fmt::print(stderr, "error: {}: {}\n", config::one_line(program), config::one_line(message));
   return kExitBadInput;
+}
+
+void exit_on_teardown_failure(const std::string& program, int code) {
+  TeardownExit& t = teardown_exit();
+  std::strncpy(t.program.data(), program.c_str(), t.program.size() - 1);
+  t.code.store(code);
+  std::set_terminate(on_teardown_terminate);
 }
 
 int guarded_main(const char* program, const std::function<int()>& body) {

@@ -132,6 +132,7 @@ int main(int argc, char** argv) {
     if (!(realtime ? link.play_realtime(station, stop, error) : link.play(station, stop, error))) {
       if (stop.load()) return 128 + hilnode::stop_signal();
       fmt::print(stderr, "sphere_ctl: {}\n", error);
+      hilnode::exit_on_teardown_failure("sphere_ctl", 1);
       return 1;
     }
     link.wait_plant_gone(std::chrono::seconds(10));

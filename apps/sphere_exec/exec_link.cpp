@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "node_options.hpp"
+
 #include "spheres/hil/convert.hpp"
 
 namespace spheres::hilnode {
@@ -171,9 +173,13 @@ bool ExecLink::window_end(bool done_flag) {
       }
     }
     if (stop_flag_ && stop_flag_->load()) return true;
-    if (plant_.gone())
+    if (plant_.gone()) {
+      // What guarded_main makes of the exception below (exit 2), also when the unwinding's DDS
+      // teardown finds a lock the dead plant held.
+      hilnode::exit_on_teardown_failure("sphere_exec " + std::to_string(sphere_), hilnode::kExitBadInput);
       throw std::runtime_error("sphere " + std::to_string(sphere_) +
                                ": sphere_plant vanished (its heartbeat lapsed) at t = " + std::to_string(now_) + " ms");
+    }
     if (!bell_.wait_for(slice)) {
       // Until the first grant, the report may have gone out before the plant's reader knew this
       // writer (a data-sharing reader starts at the writer's newest sample): say it again.

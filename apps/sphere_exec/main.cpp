@@ -217,6 +217,7 @@ int run_realtime(const exec::FlightSoftware& flight, int sphere, hil::Participan
     link.set_valves(hal::ValveCommand{link.now_ms(), 0});  // the propulsion stage's last word: all closed
     fmt::print(stderr, "sphere_exec {}: sphere_plant vanished (heartbeat lapsed) at t = {:.3f} s: valves closed, exiting\n",
                sphere, static_cast<double>(link.now_ms()) * 1e-3);
+    hilnode::exit_on_teardown_failure("sphere_exec " + std::to_string(sphere), 1);
     return 1;
   }
   if (!scheduler.report().notice.empty()) fmt::print(stderr, "sphere_exec {}: note: {}\n", sphere, scheduler.report().notice);

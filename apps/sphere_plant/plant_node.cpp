@@ -17,6 +17,7 @@
 #include "heartbeat.hpp"
 #include "inbox.hpp"
 #include "latency.hpp"
+#include "node_options.hpp"
 #include "spheres/config/yaml_node.hpp"
 #include "spheres/executive/flight_software.hpp"
 #include "spheres/executive/session_recorder.hpp"
@@ -691,6 +692,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
                          plant.time());
             if (lost.empty()) lost = "sphere " + std::to_string(s->id) + "'s executive vanished at t = " +
                                      std::to_string(plant.time()) + " s";
+            hilnode::exit_on_teardown_failure("sphere_plant", hilnode::kExitNotFinished);  // a lost sphere: exit 1
           }
           all_done = all_done && s->status_done;
         }
@@ -719,6 +721,7 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
         lost = "sphere " + std::to_string(s->id) + "'s executive vanished (heartbeat lost) at t = " + std::to_string(P) +
                " ms";
         std::fprintf(stderr, "sphere_plant: %s: the lockstep cannot go on\n", lost.c_str());
+        hilnode::exit_on_teardown_failure("sphere_plant", hilnode::kExitNotFinished);
       }
     return !lost.empty();
   };

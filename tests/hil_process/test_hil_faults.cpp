@@ -216,7 +216,10 @@ TEST_CASE("real time: kill -9 of sphere_plant makes every executive close its va
   INFO(read_file(s.dir + "/e1.err") + read_file(s.dir + "/e2.err"));
   CHECK(s.exec1.status == 1);
   CHECK(s.exec2.status == 1);
-  CHECK(exit_s < 2.0);
+  // The lease (300 ms) and the teardown; a plant killed while it pushed to an executive's
+  // shared-memory port leaves that port's lock held, and the executive's teardown then waits out
+  // Fast DDS's 1 s lock timeout before it ends with exit 1 (hilnode::exit_on_teardown_failure).
+  CHECK(exit_s < 3.0);
   CHECK(contains(s.dir + "/e1.err", "valves closed"));
   CHECK(contains(s.dir + "/e2.err", "valves closed"));
   CHECK(wait_for(s.ctl, std::chrono::seconds(10)));
