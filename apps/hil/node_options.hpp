@@ -71,8 +71,8 @@ int bad_environment(const std::string& program, const std::string& message);
 /// one-line note instead of an abort. Why: Fast DDS 2.9's shared-memory transport locks a port's
 /// mutex (not a robust one) while it pushes to that port; a sender killed inside that region leaves
 /// it locked, the receiver's own teardown then times out on it (1 s) and the exception escapes a
-/// destructor (seen: sphere_plant killed with SIGKILL, an executive's exit 134 instead of 1, about
-/// one run in 20 under load). The node's files in /dev/shm are then left, like the dead peer's, for
+/// destructor (seen: sphere_plant killed with SIGKILL, an executive's exit 134 instead of 1, in
+/// 1 of 7 runs of that test under load, 2 of 50 in another series). The node's files in /dev/shm are then left, like the dead peer's, for
 /// the next start's clean_stale_shm. Process-wide, like the stop flag: a terminate handler has no
 /// other way to know the program.
 void exit_on_teardown_failure(const std::string& program, int code);
