@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "spheres/config/yaml_node.hpp"
 #include "spheres/estimation/pads_config.hpp"
@@ -84,6 +85,7 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     if (!lockstep) {
       lockstep = std::make_unique<exec::LockstepScheduler>(*this, tasks());
       lockstep->set_profile(opt.profile);
+      lockstep->set_quiet_spans(opt.quiet_spans && opt.pace <= 0.0);  // paced: every ms meets the wall clock
       for (auto& v : vehicles) v->set_profile(opt.profile);
     }
     return *lockstep;
@@ -139,71 +141,121 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
     }
     ground->tick(plant->time());
     const hal::Millis now = plant->tick();
-    for (std::size_t i = 0; i < vehicles.size(); ++i) {
-      const int id = vehicles[i]->sphere_id();
-      Stats& st = stats[i];
-      const exec::VehicleStatus& vs = step_statuses.get(*vehicles[i], i);
-      const double wall_margin = 0.5 * scenario.spheres[i].vehicle.shell_diameter + 1e-3;
-      // The truth is read where it is used: inside one of the plant's quiet stretches reading it
-      // costs an interpolation (world.hpp). The telemetry join needs the millisecond a control job
-      // runs in (in lockstep: known here, before the job; in real time: any), the truth log every
-      // kTruthPeriodMs, the figures below every 100 ms and at a test's end; the wall test needs it
-      // only when the plant's bound on the centre cannot rule a touch out.
-      const bool control_now = !lockstep || lockstep->next_control_ms(i) <= now;
-      const bool log_now = !truth_logs.empty() && now % kTruthPeriodMs == 0;
-      auto far_from_walls = [&] {  // the shell more than 1 mm from every wall, without reading the truth
-        if (plant->truth_clear_of_walls(id)) return true;
-        double slack = 0.0;
-        const Vec3 centre = plant->truth_centre_bound(id, slack);
-        return scenario.testbed.inside(centre, wall_margin + slack);
-      };
-      if (!control_now && !log_now && now % 100 != 0 && vs.tests_completed == st.seen_tests && far_from_walls()) continue;
-      const State t = plant->truth(id).state();
-      truth->record(id, now, t.to_array());
-      if (log_now) truth_logs[i]->record({now * 1000, t.to_array()});
-      if (vs.tests_completed != st.seen_tests) {  // a test just ended: how close to its target?
-        st.seen_tests = vs.tests_completed;
-        const State target = State::from_array(vs.last_test_target);
-        st.final_pos = (target.position - t.position).norm();
-        st.final_att = rotation_angle(attitude_error(target.attitude, t.attitude)) * 180.0 / kPi;
+    for (std::size_t i = 0; i < vehicles.size(); ++i) watch(i, now);
+  }
+
+  // Quiet spans (LockstepScheduler::skip_quiet): the plant's (Plant::quiet_ms), bounded by what
+  // this harness does in a millisecond — a ground command due, the truth log's and the figures'
+  // periods, a test just ended, the end of the run (done(): the second after the last test).
+  hal::Millis quiet_ms() const override {
+    if (!lockstep) return 0;
+    const hal::Millis now = plant->tick();
+    hal::Millis n = plant->quiet_ms();
+    auto before_multiple = [now](hal::Millis period) { return (now / period + 1) * period - now - 1; };
+    n = std::min(n, before_multiple(100));
+    if (!truth_logs.empty()) n = std::min(n, before_multiple(kTruthPeriodMs));
+    const double g = ground->next_due();  // tick(t) sends what is due by t + 1e-9
+    if (g < std::numeric_limits<double>::infinity()) {
+      hal::Millis m = now + 1;
+      while (m <= now + n && !(g <= static_cast<double>(m) * plant::Plant::kStep + 1e-9)) ++m;
+      n = std::min(n, m - now - 1);
+    }
+    if (done_at >= 0) n = std::min(n, done_at + 1000 - now - 1);
+    for (std::size_t i = 0; i < vehicles.size() && n > 0; ++i)
+      if (vehicles[i]->status_version() != step_statuses.version[i] ||
+          step_statuses.status[i].tests_completed != stats[i].seen_tests)
+        return 0;  // a status to read first
+    return std::max<hal::Millis>(n, 0);
+  }
+  void step_quiet(hal::Millis n) override {
+    auto plant_step = [&](hal::Millis ms) {
+      if (!opt.profile) return plant->step_quiet(ms);
+      const std::int64_t t0 = exec::CpuProfile::now_ns();
+      plant->step_quiet(ms);
+      opt.profile->add(exec::ProfilePart::Plant, exec::CpuProfile::now_ns() - t0);
+    };
+    for (hal::Millis k = 0; k < n;) {
+      // The wall test is the only thing the harness may have to do in a quiet millisecond: where
+      // every sphere stays in its wall window it has nothing to do, and the plant flies them whole.
+      const hal::Millis clear = std::min(n - k, plant->walls_clear_ms());
+      if (clear > 0) {
+        plant_step(clear);
+        k += clear;
+        continue;
       }
-      // Tracking: mean |target − truth| per test maneuver, sampled with the estimation figures.
-      if (now % 100 == 0 && vs.phase == exec::Phase::Test) {
-        if (vs.maneuver != st.track_maneuver || vs.test != st.track_test) {
-          st.track_test = vs.test;
-          st.track_maneuver = vs.maneuver;
-          // Reserved before flight (no allocation while flying); maneuvers beyond it are counted.
-          st.track_listed = st.tracking.size() < st.tracking.capacity();
-          if (st.track_listed) st.tracking.push_back({vs.test, vs.maneuver, 0.0, 0.0});
-          else ++st.tracking_dropped;
-          st.track_sum = 0.0;
-          st.track_n = 0;
-        }
-        const Vec3 target(vs.target_position[0], vs.target_position[1], vs.target_position[2]);
-        st.track_sum += (target - t.position).norm();
-        ++st.track_n;
-        if (st.track_listed) {
-          st.tracking.back().duration_s = 0.1 * static_cast<double>(st.track_n);
-          st.tracking.back().mean_position_error_m = st.track_sum / static_cast<double>(st.track_n);
-        }
+      plant_step(1);
+      ++k;
+      const hal::Millis now = plant->tick();
+      for (std::size_t i = 0; i < vehicles.size(); ++i)
+        if (!plant->truth_clear_of_walls(vehicles[i]->sphere_id())) watch(i, now);
+    }
+  }
+
+  // What the harness does for vehicle i after the plant's step of millisecond `now`.
+  void watch(std::size_t i, hal::Millis now) {
+    const int id = vehicles[i]->sphere_id();
+    Stats& st = stats[i];
+    const exec::VehicleStatus& vs = step_statuses.get(*vehicles[i], i);
+    const double wall_margin = 0.5 * scenario.spheres[i].vehicle.shell_diameter + 1e-3;
+    // The truth is read where it is used: inside one of the plant's quiet stretches reading it
+    // costs an interpolation (world.hpp). The telemetry join needs the millisecond a control job
+    // runs in (in lockstep: known here, before the job; in real time: any), the truth log every
+    // kTruthPeriodMs, the figures below every 100 ms and at a test's end; the wall test needs it
+    // only when the plant's bound on the centre cannot rule a touch out.
+    const bool control_now = !lockstep || lockstep->next_control_ms(i) <= now;
+    const bool log_now = !truth_logs.empty() && now % kTruthPeriodMs == 0;
+    auto far_from_walls = [&] {  // the shell more than 1 mm from every wall, without reading the truth
+      if (plant->truth_clear_of_walls(id)) return true;
+      double slack = 0.0;
+      const Vec3 centre = plant->truth_centre_bound(id, slack);
+      return scenario.testbed.inside(centre, wall_margin + slack);
+    };
+    if (!control_now && !log_now && now % 100 != 0 && vs.tests_completed == st.seen_tests && far_from_walls()) return;
+    const State t = plant->truth(id).state();
+    truth->record(id, now, t.to_array());
+    if (log_now) truth_logs[i]->record({now * 1000, t.to_array()});
+    if (vs.tests_completed != st.seen_tests) {  // a test just ended: how close to its target?
+      st.seen_tests = vs.tests_completed;
+      const State target = State::from_array(vs.last_test_target);
+      st.final_pos = (target.position - t.position).norm();
+      st.final_att = rotation_angle(attitude_error(target.attitude, t.attitude)) * 180.0 / kPi;
+    }
+    // Tracking: mean |target − truth| per test maneuver, sampled with the estimation figures.
+    if (now % 100 == 0 && vs.phase == exec::Phase::Test) {
+      if (vs.maneuver != st.track_maneuver || vs.test != st.track_test) {
+        st.track_test = vs.test;
+        st.track_maneuver = vs.maneuver;
+        // Reserved before flight (no allocation while flying); maneuvers beyond it are counted.
+        st.track_listed = st.tracking.size() < st.tracking.capacity();
+        if (st.track_listed) st.tracking.push_back({vs.test, vs.maneuver, 0.0, 0.0});
+        else ++st.tracking_dropped;
+        st.track_sum = 0.0;
+        st.track_n = 0;
       }
-      // Judged with the truth: the true shell came within 1 mm of a wall (touched it). The flight
-      // rule (4.2.4) acts on the estimate, 1 mm inside the same bound, and may never trip when the
-      // estimate is wrong.
-      if (!scenario.testbed.inside(t.position, wall_margin)) st.left_volume = true;
-      if (now % 100 == 0 && vehicles[i]->powered()) {
-        const State e = vehicles[i]->estimate();
-        const double err = (e.position - t.position).norm();
-        st.est_err_max = std::max(st.est_err_max, err);
-        st.far_samples = err > kDivergedDistance ? st.far_samples + 1 : 0;
-        if (st.far_samples * 0.1 > kDivergedSeconds + 1e-9) st.diverged = true;
-        // Estimation RMS once PADS has its first fix (before it the estimate is the table's init).
-        if (vs.acquired) {
-          st.pos_sq += err * err;
-          const double a = rotation_angle(attitude_error(e.attitude, t.attitude));
-          st.att_sq += a * a;
-          ++st.n;
-        }
+      const Vec3 target(vs.target_position[0], vs.target_position[1], vs.target_position[2]);
+      st.track_sum += (target - t.position).norm();
+      ++st.track_n;
+      if (st.track_listed) {
+        st.tracking.back().duration_s = 0.1 * static_cast<double>(st.track_n);
+        st.tracking.back().mean_position_error_m = st.track_sum / static_cast<double>(st.track_n);
+      }
+    }
+    // Judged with the truth: the true shell came within 1 mm of a wall (touched it). The flight
+    // rule (4.2.4) acts on the estimate, 1 mm inside the same bound, and may never trip when the
+    // estimate is wrong.
+    if (!scenario.testbed.inside(t.position, wall_margin)) st.left_volume = true;
+    if (now % 100 == 0 && vehicles[i]->powered()) {
+      const State e = vehicles[i]->estimate();
+      const double err = (e.position - t.position).norm();
+      st.est_err_max = std::max(st.est_err_max, err);
+      st.far_samples = err > kDivergedDistance ? st.far_samples + 1 : 0;
+      if (st.far_samples * 0.1 > kDivergedSeconds + 1e-9) st.diverged = true;
+      // Estimation RMS once PADS has its first fix (before it the estimate is the table's init).
+      if (vs.acquired) {
+        st.pos_sq += err * err;
+        const double a = rotation_angle(attitude_error(e.attitude, t.attitude));
+        st.att_sq += a * a;
+        ++st.n;
       }
     }
   }
@@ -431,6 +483,8 @@ SimSummary Simulation::run() {
     });
     attempt([&] { ls.run(limit_ms, [&] { return m.done(); }); });
     ls.set_after_tick(nullptr);
+    out.quiet_ms = ls.quiet_ms_run();
+    out.quiet_spans = ls.quiet_spans_run();
   }
   const auto wall1 = std::chrono::steady_clock::now();
   if (m.opt.progress) std::fprintf(stderr, "\n");
@@ -613,6 +667,7 @@ nlohmann::json to_json(const SimSummary& s) {
               {"timing_clock", realtime ? "monotonic" : "thread_cpu"}, {"target_tolerance_m", s.target_tolerance},
               {"exit_code", s.exit_code}, {"failures", s.failures},
               {"interrupted", s.interrupted_by_signal != 0}};
+  if (s.scheduler == "lockstep") j["run"]["quiet_spans"] = {{"ms", s.quiet_ms}, {"spans", s.quiet_spans}};
   if (s.interrupted_by_signal != 0) j["run"]["interrupt_reason"] = signal_name(s.interrupted_by_signal);
   if (!s.error.empty()) j["run"]["error"] = s.error;
   if (!s.realtime_notice.empty()) j["run"]["notice"] = s.realtime_notice;

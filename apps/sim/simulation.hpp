@@ -48,6 +48,9 @@ struct SimOptions {
   std::vector<config::Override> overrides;
   std::optional<std::uint64_t> seed;       ///< overrides simulation.seed
   bool realtime = false;                   ///< real-time scheduler instead of lockstep
+  /// Lockstep: milliseconds in which nothing happens are flown in one go (quiet spans,
+  /// LockstepScheduler::set_quiet_spans); the same bytes either way. Off: every one stepped.
+  bool quiet_spans = true;
   std::string out_dir;                     ///< telemetry CSVs and summary.json; empty: none
   /// How an existing out_dir (and record_dir) is treated: the library's default clears an earlier
   /// run's files; sphere_sim run --out DIR without --force refuses a non-empty folder.
@@ -143,6 +146,10 @@ struct SimSummary {
   double sim_seconds = 0.0;
   double wall_seconds = 0.0;
   double speedup = 0.0;
+  /// Lockstep: the milliseconds flown in quiet spans (no task had work, the plant nothing to
+  /// deliver; LockstepScheduler::skip_quiet) and how many spans.
+  std::int64_t quiet_ms = 0;
+  std::uint64_t quiet_spans = 0;
   std::uint64_t seed = 0;
   std::string scheduler;     ///< "lockstep" | "realtime"
   std::string table;         ///< the table flown, absolute (sphere_view finds the scene by it)

@@ -106,6 +106,8 @@ void add_run_command(CLI::App& app, Action& action) {
   cmd->add_flag("--force", *force, "write into a non-empty --out (and --record): an earlier run's files there are removed first");
   auto* seed_opt = cmd->add_option("--seed", *seed, "overrides simulation.seed")->check(CLI::Range(0LL, 2147483647LL));
   cmd->add_flag("--realtime", opt->realtime, "real-time scheduler (threads, SCHED_FIFO) instead of lockstep");
+  cmd->add_flag("!--every-ms", opt->quiet_spans,
+                "lockstep: step every millisecond, none in quiet spans (the same bytes, slower: for checking that)");
   cmd->add_option("--record", opt->record_dir,
                   "folder for raw session logs: sphereN.rawlog (IMU, IR, ToF, valve commands) and sphereN.truth.rawlog");
   cmd->add_flag("--quiet", *quiet, "no live progress");

@@ -28,7 +28,8 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
   // Virtual time: lateness is zero by construction; a job's cost is its thread CPU time. Reading
   // that clock is a system call (0.2–0.5 µs here, more than a propulsion tick), so run times are
   // sampled: one in 32 control jobs, one in 1024 propulsion ticks, one in 128 of the others,
-  // chosen by count (the same jobs every run; the first of each task is always measured). Denser
+  // chosen by count (the same jobs every run; the first of each task is always measured; after a
+  // quiet span, whose idle ticks count as jobs, the next tick run is measured when it is due). Denser
   // sampling cost the flight 4 % (three spheres: ~80 reads a simulated second). The figures go to the summary only, never into telemetry or
   // the flight, so runs stay bit-reproducible.
   auto sample_every = [](TaskId id) -> std::uint64_t {
@@ -45,7 +46,7 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
       t.record(0, dt, false);
       return;
     }
-    if (t.samples() % sample_every(id) != 0) {
+    if (t.run_samples() * sample_every(id) > t.samples()) {  // (quiet spans count jobs by the many)
       body();
       t.record_unmeasured();
       return;
@@ -73,9 +74,39 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
     }
     if (after_tick_) after_tick_(now);
     ++ran;
+    if (quiet_spans_) ran += skip_quiet(now, max_ms - ran);
   }
   if (profile) profile->total_ns += CpuProfile::now_ns() - loop0;
   return ran;
+}
+
+// A quiet span: the milliseconds after `now` in which no task has work — every vehicle's
+// propulsion idle, no PADS data, no control or background job due — and the hardware delivers
+// nothing and takes nothing (SteppedHardware::quiet_ms). Flying them one by one would run the
+// same calls to the same effect: the tasks would return at once and the stop test would not
+// change its answer (the hardware's quiet_ms bounds it: sim's done() waits for a tick). So they
+// go in one call, and each vehicle counts them as idle propulsion ticks.
+hal::Millis LockstepScheduler::skip_quiet(hal::Millis now, hal::Millis left) {
+  if (left <= 1) return 0;  // the last millisecond of the run is a step of its own
+  const auto bg_period = static_cast<hal::Millis>(kPriorityTable[static_cast<std::size_t>(TaskId::Background)].period_ms);
+  hal::Millis n = std::min(left - 1, (now / bg_period + 1) * bg_period - now - 1);
+  for (std::size_t i = 0; i < vehicles_.size() && n > 0; ++i) {
+    const VehicleTasks& v = *vehicles_[i];
+    if (!v.propulsion_idle() || v.pads_has_work()) return 0;
+    n = std::min(n, next_control_[i] - now - 1);
+  }
+  if (n <= 0) return 0;
+  n = std::min(n, hw_.quiet_ms());
+  if (n <= 0) return 0;
+  hw_.step_quiet(n);
+  for (VehicleTasks* v : vehicles_) {
+    v->count_idle_ticks(n, now + n);
+    v->timing(TaskId::Propulsion).record_unmeasured(static_cast<std::uint64_t>(n));
+  }
+  ++quiet_spans_run_;
+  quiet_ms_run_ += n;
+  if (after_tick_) after_tick_(now + n);
+  return n;
 }
 
 }  // namespace spheres::exec

@@ -20,6 +20,17 @@ void Propulsion::set_enabled(bool enabled) {
   }
 }
 
+void Propulsion::count_idle_ticks(hal::Millis n, hal::Millis last_ms) {
+  if (n <= 0) return;
+  const hal::Millis first = last_ms - n + 1;
+  const hal::Millis elapsed = started_ ? first - last_tick_ : 1;
+  started_ = true;
+  last_tick_ = last_ms;
+  stats_.ticks += static_cast<std::uint64_t>(n);
+  if (elapsed > 1) ++stats_.late_ticks;
+  stats_.max_gap_ms = std::max(stats_.max_gap_ms, n > 1 ? std::max<hal::Millis>(elapsed, 1) : elapsed);
+}
+
 std::uint16_t Propulsion::tick(hal::Millis now) {
   const hal::Millis elapsed = started_ ? now - last_tick_ : 1;
   started_ = true;

@@ -42,6 +42,31 @@ void Vehicle::propulsion_task(hal::Millis now) {
   }
 }
 
+// Idle: the tick above would take nothing (no new command, no new estimate for the volume rule,
+// no change of enable), charge nothing and send nothing, and return before its bookkeeping. The
+// lockstep asks after the millisecond's tasks; nothing changes these until a task runs again.
+// A new estimate (PADS publishes one each IMU sample) is judged here as the tick would judge it,
+// and taken by count_idle_ticks: it keeps the tick after each PADS job out of the span's way.
+bool Vehicle::propulsion_idle() const {
+  if (prop_command_.version() != prop_command_version_) return false;
+  bool outside = prop_state_outside_;
+  if (published_state_.version() != prop_state_version_) {
+    std::uint32_t v = 0;
+    outside = outside_volume(published_state_.load(v));
+  }
+  const bool left = left_volume_.load();
+  if (outside && !left && sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire))
+    return false;  // the rule would trip at the next tick
+  return propulsion_enabled(left) == prop_.enabled() && prop_.idle() && prop_last_mask_ == 0 &&
+         sent_valves_.open_mask == 0 && prop_.stats().ticks >= 1;
+}
+
+void Vehicle::count_idle_ticks(hal::Millis n, hal::Millis last_ms) {
+  if (published_state_.version() != prop_state_version_)  // what the first of the ticks would take
+    prop_state_outside_ = outside_volume(published_state_.load(prop_state_version_));
+  prop_.count_idle_ticks(n, last_ms);
+}
+
 // The valve states of this tick with each open valve's close timer (ValveCommand::open_for_ms):
 // the driver ends the pulse on time by itself if a later tick runs late.
 hal::ValveCommand Vehicle::valve_command(const Propulsion& prop, hal::Millis now) {

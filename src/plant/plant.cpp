@@ -4,7 +4,9 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <stdexcept>
+#include <string>
 
 #include "spheres/util/histogram.hpp"
 #include "spheres/util/spsc_ring.hpp"
@@ -356,32 +358,12 @@ void Plant::step() {
       s.mass_update_propellant = used;
     }
   }
-  // Quiet stretches (world.hpp) must end by the IMU's next sample, and may start only while no gyro
-  // signal is near its range (inside one the IMU cannot clip per step).
-  for (auto& sp : spheres_) {
-    SphereSim& s = *sp;
-    if (world_.in_quiet_stretch(s.index)) continue;  // planned when it began
-    const Vec3& w = world_.state(s.index).rate;
-    const VehicleModel& v = s.setup.vehicle;
-    bool allowed = true;
-    for (std::size_t i = 0; i < 3; ++i)
-      if (std::fabs(v.imu.gyros[i].axis.dot(w)) + std::fabs(s.imu.gyro_bias()[i]) > v.imu.gyro_range - kQuietGyroMargin)
-        allowed = false;
-    world_.plan_quiet(s.index, allowed, (s.next_imu_us + 999) / 1000);
-  }
-  world_.step(kStep);
-  tick_.fetch_add(1, std::memory_order_release);
-  ++counters_.steps;
+  step_world();
 
-  // Sensors at the new time. The IMU integrates every step and reports the means over its sample
-  // period (imu_model.hpp): thruster pulses cannot alias into its samples. A quiet stretch gives
-  // its steps' share whole, when it ends.
+  // Sensors at the new time: the IMU's integrals (step_world), and its sample when one is due.
   const hal::Micros now_us = tick() * 1000;
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
-    QuietStretch quiet;
-    if (world_.take_quiet(s.index, quiet)) s.imu.accumulate(quiet);
-    if (!world_.stepped_quietly(s.index)) s.imu.accumulate(world_.state(s.index), world_.gravity());
     if (now_us >= s.next_imu_us) {
       s.next_imu_us += s.imu_period_us;
       const double dt = static_cast<double>(now_us - s.last_imu_us) * 1e-6;
@@ -428,6 +410,107 @@ void Plant::step() {
   }
   deliver_events();
 }
+
+// The world's step, its quiet stretches planned, and each IMU's integrals over it.
+void Plant::step_world() {
+  // Quiet stretches (world.hpp) must end by the IMU's next sample, and may start only while no gyro
+  // signal is near its range (inside one the IMU cannot clip per step).
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    if (world_.in_quiet_stretch(s.index)) continue;  // planned when it began
+    const Vec3& w = world_.state(s.index).rate;
+    const VehicleModel& v = s.setup.vehicle;
+    bool allowed = true;
+    for (std::size_t i = 0; i < 3; ++i)
+      if (std::fabs(v.imu.gyros[i].axis.dot(w)) + std::fabs(s.imu.gyro_bias()[i]) > v.imu.gyro_range - kQuietGyroMargin)
+        allowed = false;
+    world_.plan_quiet(s.index, allowed, (s.next_imu_us + 999) / 1000);
+  }
+  world_.step(kStep);
+  tick_.fetch_add(1, std::memory_order_release);
+  ++counters_.steps;
+  // The IMU integrates every step and reports the means over its sample period (imu_model.hpp):
+  // thruster pulses cannot alias into its samples. A quiet stretch gives its steps' share whole,
+  // when it ends.
+  for (auto& sp : spheres_) {
+    SphereSim& s = *sp;
+    QuietStretch quiet;
+    if (world_.take_quiet(s.index, quiet)) s.imu.accumulate(quiet);
+    if (!world_.stepped_quietly(s.index)) s.imu.accumulate(world_.state(s.index), world_.gravity());
+  }
+}
+
+hal::Millis Plant::quiet_ms() const {
+  const hal::Millis now = tick();
+  const double t = time();
+  hal::Millis n = std::numeric_limits<hal::Millis>::max();
+  // Steps from now whose start is before `until` [s] (the first starts at t).
+  auto steps_before = [&](double until) -> hal::Millis {
+    if (!(until < std::numeric_limits<double>::infinity())) return std::numeric_limits<hal::Millis>::max();
+    if (until <= t) return 0;
+    return static_cast<hal::Millis>(std::floor((until - t) / kStep - 1e-6)) + 1;  // rounding: one fewer
+  };
+  for (const auto& sp : spheres_) {
+    const SphereSim& s = *sp;
+    // Anything the flight software handed over, or the driver still holds open, is a step's work.
+    if (!s.valve_queue.empty() || !s.radio_out.empty() || s.driver_mask != 0 ||
+        s.flash_requested.load(std::memory_order_acquire) || s.ir_pending || s.frame_pending)
+      return 0;
+    n = std::min(n, steps_before(s.thrusters.quiet_until(t)));
+    // The step whose end reaches the next IMU sample delivers it: ms ceil(next_imu_us / 1000).
+    n = std::min(n, (s.next_imu_us + 999) / 1000 - now - 1);
+  }
+  // A flash in progress: quiet until the step that sends its next ping or completes its frames
+  // (step m does either when m kStep + 1e-9 reaches its time, as in step()). A beacon_dead fault
+  // is judged at every step of a flash, so a flash with one anywhere is stepped whole.
+  if (flash_active_) {
+    for (const auto& sp : spheres_)
+      for (const SensorFault& f : sp->setup.sensor_faults)
+        if (f.type == SensorFaultType::BeaconDead) return 0;
+    double next = frame_done_time_;
+    for (int tx = 0; tx < hal::kTransmitters; ++tx) {
+      if (pinged_[static_cast<std::size_t>(tx)]) continue;
+      double delay = -1.0;
+      if (tx < hal::kBeacons) delay = scenario_.testbed.beacons[static_cast<std::size_t>(tx)].ping_delay;
+      else if (has_sphere(tx - hal::kBeacons + 1)) delay = scenario_.testbed.sphere_ping_delays[static_cast<std::size_t>(tx - hal::kBeacons)];
+      if (delay < 0.0) return 0;  // absent: marked at the next step
+      next = std::min(next, flash_time_ + delay);
+    }
+    hal::Millis m = now + 1;
+    while (m <= now + n && !(static_cast<double>(m) * kStep + 1e-9 >= next)) ++m;
+    n = std::min(n, m - now - 1);
+  }
+  // deliver_until(m kStep) hands out the arrivals at or before it: step m is quiet when m kStep < arrival.
+  for (const RadioChannel* ch : {&sts_, &stl_}) {
+    const double a = ch->next_arrival();
+    if (!(a < std::numeric_limits<double>::infinity())) continue;
+    // The first step that would deliver it, m: the least m > now with m kStep >= a.
+    hal::Millis m = std::max<hal::Millis>(now + 1, static_cast<hal::Millis>(std::floor(a / kStep)));
+    while (m > now + 1 && static_cast<double>(m - 1) * kStep >= a) --m;
+    while (static_cast<double>(m) * kStep < a) ++m;
+    n = std::min(n, m - now - 1);
+  }
+  return std::max<hal::Millis>(n, 0);
+}
+
+void Plant::step_quiet(hal::Millis n) {
+  if (n > quiet_ms()) throw std::logic_error("Plant::step_quiet: " + std::to_string(n) + " ms asked, " + std::to_string(quiet_ms()) + " quiet");
+  // Where every body is inside its stretch, the world only counts the steps (World::coast).
+  for (hal::Millis k = 0; k < n;) {
+    const hal::Millis c = std::min<hal::Millis>(n - k, world_.coast_steps(kStep));
+    if (c > 0) {
+      world_.coast(c, kStep);
+      tick_.fetch_add(c, std::memory_order_release);
+      counters_.steps += static_cast<std::uint64_t>(c);
+      k += c;
+    } else {
+      step_world();
+      ++k;
+    }
+  }
+}
+
+hal::Millis Plant::walls_clear_ms() const { return world_.untested_steps(kStep); }
 
 void Plant::deliver_events() {
   for (auto& sp : spheres_) {

@@ -37,6 +37,7 @@ ThrusterBank::ThrusterBank(const VehicleModel& v, const HardwareModel& hardware,
 }
 
 void ThrusterBank::apply_faults(double t) {
+  faults_applied_at_ = std::max(faults_applied_at_, t);
   std::uint16_t mask = commanded_;
   for (const ThrusterFault& f : faults_) {
     if (t < f.at) continue;
@@ -94,6 +95,21 @@ double ThrusterBank::level_integral(int j, double t0, double t1) const {
   if (fall <= 0.0 || t0 >= tc + fall || level_at_close_[jj] <= 0.0) return 0.0;
   // level_at_close · (1 − clamp((t − tc)/fall, 0, 1)) over [t0, t1] with t0 ≥ tc.
   return level_at_close_[jj] * ((t1 - t0) - ramp_integral(tc, fall, t0, t1));
+}
+
+double ThrusterBank::quiet_until(double t) const {
+  if (valves_ != 0) return t;
+  // An empty tank pushes nothing (forces() returns at once); otherwise a closing valve's tail.
+  const bool empty = propellant_remaining() <= 0.0;
+  if (!empty && t < last_close_ + valve_fall_time_) return t;
+  // apply_faults(t0) recomputes the valves from the command and the faults acting by t0: with
+  // the ones it has already applied it changes nothing; a later one may (stuck open) and ends
+  // the span at its time.
+  double until = std::numeric_limits<double>::infinity();
+  if (!empty)
+    for (const ThrusterFault& f : faults_)
+      if (f.at > faults_applied_at_) until = std::fmin(until, f.at);
+  return until;
 }
 
 bool ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCount>& out) {

@@ -1,6 +1,9 @@
 #include "spheres/plant/world.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 #include <thread>
 
 #include <ode/ode.h>
@@ -429,6 +432,48 @@ Vec3 World::centre_bound(int i, double& slack) const {
 }
 
 bool World::clear_of_walls(int i) const { return impl_->steps < impl_->spheres[static_cast<std::size_t>(i)].clear_until; }
+
+std::int64_t World::untested_steps(double dt) const {
+  const Impl& w = *impl_;
+  if (w.lab || dt != w.window_dt) return 0;
+  std::int64_t n = std::numeric_limits<std::int64_t>::max();
+  for (std::size_t i = 0; i < w.spheres.size(); ++i) {
+    const Impl::Sphere& s = w.spheres[i];
+    if (s.in_ode) return 0;
+    // Step j (0-based) tests the walls when steps + j >= clear_until; clear_of_walls() after it
+    // holds while steps + j + 1 < clear_until.
+    n = std::min(n, s.clear_until - w.steps - 1);
+    for (std::size_t j = i + 1; j < w.spheres.size(); ++j)
+      n = std::min(n, impl_->pair_clear_until[i * w.pair_stride + j] - w.steps);
+  }
+  return std::max<std::int64_t>(n, 0);
+}
+
+std::int64_t World::coast_steps(double dt) const {
+  const Impl& w = *impl_;
+  std::int64_t n = untested_steps(dt);
+  for (const Impl::Sphere& s : w.spheres) {
+    if (!s.quiet || s.quiet_dt != dt) return 0;
+    n = std::min(n, s.quiet_to - w.steps - 1);  // the step reaching quiet_to ends the stretch: step() it
+  }
+  return std::max<std::int64_t>(n, 0);
+}
+
+// What step(dt) does in such a step: no test, no ODE, every body's step_quietly inside its
+// stretch (its state stays stale, read from the span when asked for).
+void World::coast(std::int64_t n, double dt) {
+  if (n <= 0) return;
+  if (n > coast_steps(dt)) throw std::logic_error("World::coast: more steps than coast_steps()");
+  Impl& w = *impl_;
+  w.steps += n;
+  for (Impl::Sphere& s : w.spheres) {
+    s.near_contact = false;
+    s.stepped_quietly = true;
+    s.stale = true;
+    s.force.setZero();
+    s.torque.setZero();
+  }
+}
 
 bool World::in_quiet_stretch(int i) const { return impl_->spheres[static_cast<std::size_t>(i)].quiet; }
 

@@ -16,11 +16,14 @@ TEST_CASE("a profiled lockstep run flies the same bytes and puts every part's ti
     sim::Simulation s(o);
     const sim::SimSummary sum = s.run();
     REQUIRE(sum.error.empty());
-    return std::make_pair(s.memory(1).records, s.memory(2).records);
+    return std::make_tuple(s.memory(1).records, s.memory(2).records, sum);
   };
   exec::CpuProfile profile;
-  const auto plain = fly(nullptr);
-  const auto profiled = fly(&profile);
+  const auto [plain_1, plain_2, plain_sum] = fly(nullptr);
+  const auto [profiled_1, profiled_2, profiled_sum] = fly(&profile);
+  const auto plain = std::make_pair(plain_1, plain_2);
+  const auto profiled = std::make_pair(profiled_1, profiled_2);
+  CHECK(profiled_sum.quiet_ms == plain_sum.quiet_ms);  // the profile changes no span
   REQUIRE(plain.first.size() > 100);
   REQUIRE(plain.first.size() == profiled.first.size());
   REQUIRE(plain.second.size() == profiled.second.size());
@@ -49,11 +52,16 @@ TEST_CASE("a profiled lockstep run flies the same bytes and puts every part's ti
   CHECK(sum <= profile.total_ns);
 
   // The profile's own clock reads, which bench speed takes out: one per plant step inside the
-  // plant's figure, one per propulsion tick of each of the two spheres, and two per timed region
-  // in all (the telemetry and mixing regions are the ones moved out of an enclosing job).
+  // plant's figure (a quiet span's plant steps are timed in one to a few regions), one per
+  // propulsion tick run of each of the two spheres (a span's idle ticks are not run), and two
+  // per timed region in all (the telemetry and mixing regions are the ones moved out of an
+  // enclosing job).
   auto reads = [&](exec::ProfilePart p) { return profile.reads[static_cast<std::size_t>(p)]; };
-  CHECK(reads(exec::ProfilePart::Plant) == 30000);
-  CHECK(reads(exec::ProfilePart::Propulsion) == 2 * 30000);
+  const std::uint64_t stepped = 30000 - static_cast<std::uint64_t>(profiled_sum.quiet_ms);
+  REQUIRE(profiled_sum.quiet_ms > 10000);  // most of the flight is quiet
+  CHECK(reads(exec::ProfilePart::Plant) >= stepped + profiled_sum.quiet_spans);
+  CHECK(reads(exec::ProfilePart::Plant) < stepped + 3 * profiled_sum.quiet_spans);
+  CHECK(reads(exec::ProfilePart::Propulsion) == 2 * stepped);
   CHECK(reads(exec::ProfilePart::Harness) == 0);
   CHECK(profile.total_reads() ==
         2 * (profile.harness_reads + reads(exec::ProfilePart::Mixing) + reads(exec::ProfilePart::Telemetry)));

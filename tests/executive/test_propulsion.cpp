@@ -121,3 +121,40 @@ TEST_CASE("disabled thrusters close within one tick and ignore commands", "[exec
   p.command(times({{6, 5}}), 3);
   REQUIRE(p.tick(3) == 0b100000);
 }
+
+TEST_CASE("idle ticks counted in one go (quiet spans) leave the same counters as ticked one by one",
+          "[executive][propulsion][quiet_spans]") {
+  Propulsion ticked, counted;
+  CHECK_FALSE(ticked.idle());  // not started: its first tick sends the closed valves
+  for (Propulsion* p : {&ticked, &counted}) {
+    p->command(times({{2, 12}}), 5);
+    for (spheres::hal::Millis t = 1; t <= 20; ++t) p->tick(t);  // the pulse: 5..16
+    REQUIRE(p->idle());
+    REQUIRE(p->mask() == 0);
+  }
+  for (spheres::hal::Millis t = 21; t <= 57; ++t) ticked.tick(t);
+  counted.count_idle_ticks(37, 57);
+  // Then a late tick (a gap of 3 ms) and a new pulse, on both.
+  for (Propulsion* p : {&ticked, &counted}) {
+    p->tick(60);
+    p->command(times({{7, 4}}), 61);
+    for (spheres::hal::Millis t = 61; t <= 70; ++t) p->tick(t);
+  }
+  const auto &a = ticked.stats(), &b = counted.stats();
+  CHECK(a.ticks == 20 + 37 + 1 + 10);
+  CHECK(b.ticks == a.ticks);
+  CHECK(b.late_ticks == a.late_ticks);
+  CHECK(a.late_ticks == 1);
+  CHECK(b.max_gap_ms == a.max_gap_ms);
+  CHECK(a.max_gap_ms == 3);
+  CHECK(b.overshoot_ms == a.overshoot_ms);
+  CHECK(counted.tank_time_ms() == ticked.tank_time_ms());
+  CHECK(ticked.tank_time_ms() == 12 + 4);
+  // A count that starts after a gap is a late tick too, as the first of those ticks would be.
+  Propulsion gap;
+  gap.tick(1);
+  gap.count_idle_ticks(5, 10);  // ticks 6..10: 5 ms after the last
+  CHECK(gap.stats().late_ticks == 1);
+  CHECK(gap.stats().max_gap_ms == 5);
+  CHECK(gap.stats().ticks == 6);
+}

@@ -39,6 +39,11 @@ class Propulsion {
   void command(const std::array<int, hal::kThrusters>& on_ms, hal::Millis start_ms);
   /// Runs the tick of time now_ms; returns the valve mask to apply (bit i = thruster i+1).
   std::uint16_t tick(hal::Millis now_ms);
+  /// True when the next tick() would only count itself: started, every valve closed (so no
+  /// on-time left) and no command waiting.
+  bool idle() const { return started_ && mask_ == 0 && !command_pending_; }
+  /// Counts n idle ticks, 1 ms apart and the last at last_ms, as those n tick() calls would.
+  void count_idle_ticks(hal::Millis n, hal::Millis last_ms);
   /// Thrusters disabled (abort, out of volume, power off, control off): all closed now and every
   /// command ignored until enabled again.
   void set_enabled(bool enabled);

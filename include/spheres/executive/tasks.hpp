@@ -53,6 +53,13 @@ class VehicleTasks {
   virtual int sphere_id() const = 0;
   /// Propulsion tick of millisecond `now_ms` (onboard clock).
   virtual void propulsion_task(hal::Millis now_ms) = 0;
+  /// True when the next propulsion ticks, until a task runs or the hardware delivers an event,
+  /// would only count themselves (no command or estimate to take, every valve closed and sent
+  /// closed): the lockstep may then skip them (quiet spans). Default: never.
+  virtual bool propulsion_idle() const { return false; }
+  /// Counts n idle propulsion ticks, the last at `last_ms`, as n propulsion_task calls would
+  /// (only when propulsion_idle()).
+  virtual void count_idle_ticks(hal::Millis /*n*/, hal::Millis /*last_ms*/) {}
   /// True when an IMU sample or a ToF frame is waiting for the PADS task.
   virtual bool pads_has_work() const = 0;
   virtual void pads_task(hal::Millis now_ms) = 0;

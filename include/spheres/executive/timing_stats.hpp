@@ -17,9 +17,9 @@ class TimingStats {
 
   void record(std::int64_t lateness_ns, std::int64_t run_ns, bool overrun);
   /// A job whose run time was not measured (lockstep samples run times: see lockstep_scheduler).
-  void record_unmeasured() {
-    ++bins_[0];
-    ++samples_;
+  void record_unmeasured(std::uint64_t jobs = 1) {
+    bins_[0] += jobs;
+    samples_ += jobs;
   }
   std::uint64_t samples() const { return samples_; }          ///< jobs
   std::uint64_t run_samples() const { return run_samples_; }  ///< jobs whose run time was measured

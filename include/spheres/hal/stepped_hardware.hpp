@@ -20,6 +20,15 @@ class Clock {
 class SteppedHardware : public Clock {
  public:
   virtual void step_1ms() = 0;  ///< advance one propulsion tick and deliver that millisecond's events
+  /// Quiet spans: how many of the milliseconds after now_ms() the hardware can advance in one go
+  /// because none delivers an event, takes an input or is watched by the harness. The lockstep
+  /// skips them when no flight task has work either (lockstep_scheduler.hpp). 0: the next
+  /// millisecond must be a step_1ms (the default: a hardware that cannot tell).
+  virtual Millis quiet_ms() const { return 0; }
+  /// Advances n <= quiet_ms() milliseconds, as n calls of step_1ms would.
+  virtual void step_quiet(Millis n) {
+    for (Millis k = 0; k < n; ++k) step_1ms();
+  }
 };
 
 }  // namespace spheres::hal

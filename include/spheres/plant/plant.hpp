@@ -67,6 +67,18 @@ class Plant {
   void step();
   /// Advances whole milliseconds until time() >= t.
   void run_until(double t);
+  /// Quiet spans (the lockstep's, hal::SteppedHardware::quiet_ms): how many of the milliseconds
+  /// after now step() would fly with nothing to do but the world's step and the IMU's integrals —
+  /// no valve open or commanded, no thrust tail or fault to come, no radio packet to send or
+  /// deliver, no flash, no IMU sample due. 0 when the next must be a step().
+  hal::Millis quiet_ms() const;
+  /// Advances n <= quiet_ms() milliseconds exactly as n step() calls would (the same world steps,
+  /// stretches and IMU integrals), skipping the parts that have nothing to do. Throws
+  /// std::logic_error when n > quiet_ms().
+  void step_quiet(hal::Millis n);
+  /// Milliseconds ahead after each of which truth_clear_of_walls() holds for every sphere (no
+  /// contact test runs in them: World::untested_steps). 0 on the lab table.
+  hal::Millis walls_clear_ms() const;
 
   std::int64_t tick() const { return tick_.load(std::memory_order_acquire); }   ///< ms since start
   double time() const { return static_cast<double>(tick()) * kStep; }
@@ -103,6 +115,7 @@ class Plant {
   SphereSim& sphere(int id);
   const SphereSim& sphere(int id) const;
   void apply_valves();
+  void step_world();
   void log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mask);
   void end_pulse(SphereSim& s, std::size_t thruster, hal::Millis commanded_close, bool by_timer);
   void start_flash(int master_id);

@@ -33,6 +33,11 @@ class ThrusterBank {
   /// Also accumulates valve-open time, impulse and propellant over the interval. False when every
   /// valve was closed with its thrust gone (all forces zero, nothing computed).
   bool forces(double t0, double t1, std::array<double, kThrusterCount>& out);
+  /// The plant's quiet spans (Plant::quiet_ms): with no command, forces() over a step starting
+  /// at t0 returns false and changes nothing for every t0 in [t, quiet_until(t)): every valve
+  /// closed, its thrust gone, and no fault yet to act (one that acts at f.at may open a valve).
+  /// Returns t when the next step is not quiet; +infinity when none will be.
+  double quiet_until(double t) const;
 
   std::uint16_t valve_mask() const { return valves_; }
   double valve_open_seconds(int id) const { return open_seconds_[static_cast<std::size_t>(id - 1)]; }
@@ -69,6 +74,7 @@ class ThrusterBank {
   std::uint16_t valves_ = 0;        // what the valves do (faults applied)
   std::array<double, kThrusterCount> opened_at_{};   // t_o of the current/last opening
   std::array<double, kThrusterCount> closed_at_{};   // t_c of the last closing (< t_o while open)
+  double faults_applied_at_ = -1e300;                // the latest t apply_faults ran for
   double last_close_ = -1e300;                       // the latest of closed_at_: all idle after it + fall
   std::array<double, kThrusterCount> level_at_close_{};
   std::array<double, kThrusterCount> weak_factor_{};

@@ -101,6 +101,14 @@ class World {
   bool in_quiet_stretch(int index) const;
   /// The quiet stretches that ended since the last call (summed), false if none.
   bool take_quiet(int index, QuietStretch& out);
+  /// Steps of dt ahead in which no contact test runs (every body free of ODE and inside its wall
+  /// and pair windows) and after each of which clear_of_walls() still holds for every body: a
+  /// caller that watches the walls need not look during them. 0 on the lab table (ODE's bodies).
+  std::int64_t untested_steps(double dt) const;
+  /// Steps of dt ahead that are the inside of every body's quiet stretch (none starts or ends
+  /// in them) and untested: step() would only count them. coast(n) does that for n of them.
+  std::int64_t coast_steps(double dt) const;
+  void coast(std::int64_t n, double dt);
 
   std::uint64_t contacts() const;  ///< contact points handled so far (walls and spheres)
 

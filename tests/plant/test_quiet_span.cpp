@@ -1,0 +1,187 @@
+// The plant's quiet spans (plant.hpp: quiet_ms, step_quiet; world.hpp: coast): milliseconds with
+// nothing to do but the world's step and the IMU's integrals. Checked for what bounds a span (an
+// IMU sample, a valve, a thrust tail, a radio packet, a fault's time) and against step(): the same
+// inputs flown with spans wherever they are allowed give the same events, truth and counters.
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include "plant_fixtures.hpp"
+#include "spheres/plant/plant.hpp"
+
+using namespace spheres;
+
+namespace {
+
+// Every event's fields, as bytes (padding left out).
+struct Events : hal::HardwareListener {
+  std::vector<double> data;
+  void on_imu(const hal::ImuSample& s) override {
+    data.push_back(static_cast<double>(s.t_us));
+    data.insert(data.end(), s.accel.begin(), s.accel.end());
+    data.insert(data.end(), s.gyro.begin(), s.gyro.end());
+  }
+  void on_ir(const hal::IrEvent& e) override { data.push_back(static_cast<double>(e.t_us)); }
+  void on_tof(const hal::TofFrame& f) override {
+    data.push_back(static_cast<double>(f.flash_t_us));
+    for (int t = 0; t < hal::kTransmitters; ++t)
+      for (int fi = 0; fi < hal::kFaces; ++fi)
+        for (int r = 0; r < hal::kReceiversPerFace; ++r)
+          if (f.is_valid(t, fi, r)) data.push_back(f.tof[static_cast<std::size_t>(t)][static_cast<std::size_t>(fi)][static_cast<std::size_t>(r)]);
+  }
+  void on_radio(const hal::RadioPacket& p) override { data.push_back(static_cast<double>(p.sent_us)); }
+};
+
+// Inputs at fixed ticks: flashes, pulses on two spheres, a radio message.
+bool input_at(std::int64_t k) { return k % 125 == 0 || k % 100 == 0 || k % 100 == 23 || k % 300 == 7; }
+void give_inputs(plant::Plant& p, std::int64_t k) {
+  if (k % 125 == 0) p.hardware(1).request_ir_flash();
+  if (k % 100 == 0) p.hardware(2).set_valves({p.tick(), 0b1});
+  if (k % 100 == 23) p.hardware(2).set_valves({p.tick(), 0});
+  if (k % 300 == 7) {
+    p.hardware(3).set_valves({p.tick(), 0b100000});
+    p.hardware(3).set_valves({p.tick() + 4, 0});
+    hal::RadioPacket m;
+    m.channel = hal::Channel::STS;
+    m.to_mask = hal::sphere_mask(1) | hal::sphere_mask(2);
+    m.length = 8;
+    p.hardware(3).radio_send(m);
+  }
+}
+
+struct Flight {
+  std::vector<std::vector<double>> events;
+  std::vector<double> truth;
+  std::uint64_t steps = 0, imu = 0, frames = 0;
+  std::int64_t quiet_ms = 0;
+};
+
+Flight fly(bool spans, std::int64_t ticks) {
+  auto sc = test::scenario("plant_three_spheres.yaml");
+  sc.spheres[0].faults.push_back({4, plant::FaultType::StuckOpen, 1.0, 2.5345});  // a fault inside a span
+  plant::Plant p(sc);
+  std::vector<Events> ev(3);
+  for (int id = 1; id <= 3; ++id) p.hardware(id).set_listener(&ev[static_cast<std::size_t>(id - 1)]);
+  Flight f;
+  for (std::int64_t k = 0; k < ticks;) {
+    if (input_at(k)) give_inputs(p, k);
+    hal::Millis n = spans ? p.quiet_ms() : 0;
+    for (hal::Millis j = 1; j <= n; ++j)  // a span stops short of the next input
+      if (input_at(k + j) || k + j >= ticks) n = j - 1;
+    if (n > 0) {
+      p.step_quiet(n);
+      f.quiet_ms += n;
+      k += n;
+    } else {
+      p.step();
+      ++k;
+    }
+    REQUIRE(p.tick() == k);
+  }
+  for (auto& e : ev) f.events.push_back(e.data);
+  for (int id = 1; id <= 3; ++id) {
+    const plant::BodyState& s = p.truth(id);
+    for (int i = 0; i < 3; ++i) f.truth.push_back(s.position[i]);
+    for (int i = 0; i < 3; ++i) f.truth.push_back(s.rate[i]);
+    for (int i = 0; i < 4; ++i) f.truth.push_back(s.attitude.v[i]);
+    f.truth.push_back(p.thrusters(id).propellant_used());
+  }
+  f.steps = p.counters().steps;
+  f.imu = p.counters().imu_samples;
+  f.frames = p.counters().tof_frames;
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("quiet spans fly to the same events, truth and counters as step()", "[plant][quiet_span]") {
+  const Flight a = fly(false, 3000), b = fly(true, 3000);
+  INFO("milliseconds in spans: " << b.quiet_ms);
+  CHECK(b.quiet_ms > 1000);  // most of the flight
+  CHECK(a.quiet_ms == 0);
+  CHECK(b.steps == a.steps);
+  CHECK(b.imu == a.imu);
+  CHECK(b.frames == a.frames);
+  CHECK(a.imu == 3 * 300);
+  REQUIRE(b.events.size() == a.events.size());
+  for (std::size_t i = 0; i < a.events.size(); ++i) {
+    REQUIRE(b.events[i].size() == a.events[i].size());
+    CHECK(std::memcmp(b.events[i].data(), a.events[i].data(), a.events[i].size() * sizeof(double)) == 0);
+  }
+  REQUIRE(b.truth.size() == a.truth.size());
+  CHECK(std::memcmp(b.truth.data(), a.truth.data(), a.truth.size() * sizeof(double)) == 0);
+}
+
+TEST_CASE("a quiet span ends before an IMU sample, a valve, a thrust tail, a radio arrival and a fault", "[plant][quiet_span]") {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  sc.spheres[0].faults.push_back({5, plant::FaultType::StuckOpen, 1.0, 0.0555});
+  const double fall = sc.spheres[0].hardware.valve_fall_time;
+  REQUIRE(fall > 0.0);
+  REQUIRE(sc.spheres[0].hardware.imu_sample_rate == 100.0);
+  plant::Plant p(sc);
+
+  p.step();  // tick 1; the IMU sampled at tick 0's step? its next sample is at tick 10
+  CHECK(p.quiet_ms() == 8);  // ticks 2..9 quiet; the step to tick 10 delivers a sample
+  CHECK_THROWS_AS(p.step_quiet(9), std::logic_error);
+  p.step_quiet(8);
+  CHECK(p.tick() == 9);
+  CHECK(p.quiet_ms() == 0);
+  p.step();  // tick 10: the sample
+  CHECK(p.quiet_ms() == 9);
+
+  // A valve command waiting, then the valve open: no span.
+  p.hardware(1).set_valves({p.tick(), 0b1});
+  CHECK(p.quiet_ms() == 0);
+  p.step();
+  CHECK(p.thrusters(1).valve_mask() == 0b1);
+  CHECK(p.quiet_ms() == 0);
+  p.hardware(1).set_valves({p.tick(), 0});
+  p.step();  // tick 12: closed at 11 ms; its thrust decays for `fall`
+  CHECK(p.thrusters(1).valve_mask() == 0);
+  const auto tail_ticks = static_cast<std::int64_t>(std::ceil(fall / 0.001 - 1e-9));
+  std::int64_t waited = 0;
+  while (p.quiet_ms() == 0 && p.tick() < 19) {
+    p.step();
+    ++waited;
+  }
+  CHECK(waited + 1 >= tail_ticks);  // no span while the tail is still pushing
+  REQUIRE(p.tick() < 19);
+
+  // A radio packet handed over (sent at the next step), then in flight: the span ends before
+  // the step that delivers it.
+  while (p.tick() < 20) p.step();
+  CHECK(p.quiet_ms() == 9);
+  p.radio(hal::Channel::STS).set_participants(0b0011);  // the ground and sphere 1
+  hal::RadioPacket m;
+  m.channel = hal::Channel::STS;
+  m.to_mask = hal::kGroundMask;
+  m.length = 4;
+  REQUIRE(p.hardware(1).radio_send(m));
+  CHECK(p.quiet_ms() == 0);
+  p.step();
+  const double arrival = p.radio(hal::Channel::STS).next_arrival();
+  REQUIRE(arrival > p.time());
+  REQUIRE(arrival < 0.029);  // before the next IMU sample, so it is what bounds the span
+  std::int64_t due = p.tick() + 1;
+  while (static_cast<double>(due) * 0.001 < arrival) ++due;
+  CHECK(p.quiet_ms() == due - p.tick() - 1);
+  p.step_quiet(p.quiet_ms());
+  CHECK(p.quiet_ms() == 0);
+  p.step();  // delivers it
+  CHECK(p.radio(hal::Channel::STS).next_arrival() == std::numeric_limits<double>::infinity());
+
+  // The stuck-open fault at 55.5 ms: steps starting at 50..55 ms are quiet, the one at 56 ms
+  // applies it.
+  while (p.tick() < 50) p.step();
+  CHECK(p.quiet_ms() == 6);
+  p.step_quiet(6);
+  CHECK(p.thrusters(1).valve_mask() == 0);
+  CHECK(p.quiet_ms() == 0);
+  p.step();
+  CHECK(p.thrusters(1).valve_mask() == 0b10000);
+  CHECK(p.quiet_ms() == 0);  // a valve open: never quiet
+}
