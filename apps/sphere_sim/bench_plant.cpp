@@ -1,5 +1,6 @@
 #include "bench_plant.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 #include <cstdint>
@@ -48,7 +49,7 @@ plant::PlantScenario make_scenario(int n) {
   return sc;
 }
 
-nlohmann::json run_once(int n, double seconds) {
+nlohmann::json run_once(int n, double seconds, bool every_ms) {
   plant::Plant p(make_scenario(n));
   std::vector<Sink> sinks(static_cast<std::size_t>(n));
   for (int id = 1; id <= n; ++id) p.hardware(id).set_listener(&sinks[static_cast<std::size_t>(id - 1)]);
@@ -59,8 +60,21 @@ nlohmann::json run_once(int n, double seconds) {
   // has work and the bodies stay in free flight (only the thrust scatter moves them). Before, one
   // thruster of the "pair" fired alone: the spheres were pushed into the walls and the figure was
   // mostly ODE's contact solver.
+  // Between the pattern's inputs the plant flies its quiet spans as the lockstep has it do
+  // (Plant::quiet_ms: no valve open or waiting, no flash ping or IMU sample due).
+  std::int64_t quiet_ms = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t k = 0; k < steps; ++k) {
+    if (!every_ms && k % 100 != 0 && k % 125 != 0) {
+      const std::int64_t next_input = std::min((k / 100 + 1) * 100, (k / 125 + 1) * 125);
+      const std::int64_t q = std::min({p.quiet_ms(), next_input - k, steps - k});
+      if (q > 0) {  // iterations k … k + q − 1 have no input
+        p.step_quiet(q);
+        quiet_ms += q;
+        k += q - 1;
+        continue;
+      }
+    }
     if (k % 125 == 0) p.hardware(1).request_ir_flash();  // 8 Hz global updates
     if (k % 100 == 0) {
       for (int id = 1; id <= n; ++id) {
@@ -88,17 +102,18 @@ nlohmann::json run_once(int n, double seconds) {
           {"speedup", seconds / wall},
           {"wall_us_per_sim_second", wall / seconds * 1e6},
           {"imu_samples", imu},
+          {"quiet_ms", quiet_ms},
           {"tof_frames", tof},
           {"receptions", p.ultrasound().receptions()}};
 }
 
 // The host steals the CPU now and then (MACHINE.md): the best of three runs is the figure, the
 // others are reported too.
-nlohmann::json run_case(int n, double seconds) {
+nlohmann::json run_case(int n, double seconds, bool every_ms) {
   nlohmann::json best;
   std::vector<double> walls;
   for (int rep = 0; rep < 3; ++rep) {
-    nlohmann::json r = run_once(n, seconds);
+    nlohmann::json r = run_once(n, seconds, every_ms);
     walls.push_back(r["wall_seconds"].get<double>());
     if (best.is_null() || r["wall_seconds"].get<double>() < best["wall_seconds"].get<double>()) best = r;
   }
@@ -108,19 +123,22 @@ nlohmann::json run_case(int n, double seconds) {
 
 }  // namespace
 
-double plant_speedup(int spheres, double seconds) { return run_case(spheres, seconds)["speedup"].get<double>(); }
+double plant_speedup(int spheres, double seconds, bool every_ms) {
+  return run_case(spheres, seconds, every_ms)["speedup"].get<double>();
+}
 
 int bench_plant(const BenchPlantOptions& o) {
   std::vector<int> cases = o.spheres ? std::vector<int>{*o.spheres} : std::vector<int>{1, 3};
   nlohmann::json all = nlohmann::json::array();
   for (int n : cases) {
-    nlohmann::json r = run_case(n, o.seconds);
+    nlohmann::json r = run_case(n, o.seconds, o.every_ms);
     if (!o.json)
       fmt::print("plant, {} sphere{}: {:.0f} s simulated in {:.3f} s wall = {:.0f}x real time "
-                 "({:.0f} us per simulated second; {} IMU samples, {} ToF frames, {} receptions)\n",
+                 "({:.0f} us per simulated second; {} IMU samples, {} ToF frames, {} receptions; {} ms in quiet spans)\n",
                  n, n > 1 ? "s" : "", o.seconds, r["wall_seconds"].get<double>(), r["speedup"].get<double>(),
                  r["wall_us_per_sim_second"].get<double>(), r["imu_samples"].get<std::uint64_t>(),
-                 r["tof_frames"].get<std::uint64_t>(), r["receptions"].get<std::uint64_t>());
+                 r["tof_frames"].get<std::uint64_t>(), r["receptions"].get<std::uint64_t>(),
+                 r["quiet_ms"].get<std::int64_t>());
     all.push_back(r);
   }
   if (o.json) fmt::print("{}\n", (o.spheres ? all[0] : all).dump(2));
@@ -134,6 +152,7 @@ void add_bench_plant_command(CLI::App& bench, Action& action) {
   auto* spheres_opt = cmd->add_option("--spheres", *n, "1, 2 or 3 (default: run 1 and 3)")->check(CLI::Range(1, 3));
   cmd->add_option("--seconds", opt->seconds, "simulated seconds per case")->check(CLI::Range(0.1, 36000.0));
   cmd->add_flag("--json", opt->json, "print JSON");
+  cmd->add_flag("--every-ms", opt->every_ms, "step every millisecond (Plant::step), no quiet spans between the inputs");
   cmd->callback([&action, opt, n, spheres_opt] {
     action = [opt, n, spheres_opt] {
       if (*spheres_opt) opt->spheres = *n;
