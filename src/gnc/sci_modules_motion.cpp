@@ -235,13 +235,32 @@ class MixSimple final : public MixerModule {
   void reset() override { output_.reset(); }
   void step(MixerContext& c) override {
     const VehicleModel& v = c.vehicle();
+    // M depends only on the thruster geometry: inverted again only when that changes, not at
+    // every control job (the 6×6 inverse was most of this module's cost). Same M, same bits.
+    if (!have_mixing_ || !same_geometry(v)) {
+      mixing_ = gnc::pair_mixing(v);
+      thrusters_ = v.thrusters;
+      pairs_ = v.pairs;
+      have_mixing_ = true;
+    }
     const Vec6 wrench = gnc::body_wrench(c.estimate().attitude, c.control());
-    const ThrusterVector force = gnc::split_pairs(v, gnc::pair_forces(gnc::pair_mixing(v), wrench));
+    const ThrusterVector force = gnc::split_pairs(v, gnc::pair_forces(mixing_, wrench));
     c.set_on_times(output_.on_times(force, v, c.control_period()));
   }
 
  private:
+  bool same_geometry(const VehicleModel& v) const {
+    for (std::size_t j = 0; j < thrusters_.size(); ++j)
+      if (thrusters_[j].position != v.thrusters[j].position || thrusters_[j].direction != v.thrusters[j].direction) return false;
+    for (std::size_t i = 0; i < pairs_.size(); ++i)
+      if (pairs_[i].positive != v.pairs[i].positive || pairs_[i].negative != v.pairs[i].negative) return false;
+    return true;
+  }
   gnc::ThrusterOutput output_;
+  gnc::PairMixing mixing_;  // about the body origin, for the geometry below
+  std::array<Thruster, kThrusterCount> thrusters_{};
+  std::array<ThrusterPair, kPairCount> pairs_{};
+  bool have_mixing_ = false;
 };
 
 // --- plan checks (plan_checks.hpp): what each module's parameters must satisfy in this room ----

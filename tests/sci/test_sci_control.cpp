@@ -185,3 +185,30 @@ TEST_CASE("closed loop: regulate_specified + nlpd + pd + mix_simple converge on 
   REQUIRE(rotation_angle(plant.state().attitude) < 8.0 * kPi / 180.0);
   REQUIRE(plant.state().velocity.norm() < 0.01);
 }
+
+TEST_CASE("mix_simple keeps its mixing matrix only while the thruster geometry stays the same", "[sci][mixer]") {
+  Builtins b;
+  FakeSphere s;
+  auto mix = b.make("mix_simple", {{"min_pulse_ms", {15}}});
+  s.out.control << 0.05, 0, 0, 0, 0, 0;
+  s.run(*mix);
+  REQUIRE(firing(s.out.on_times_ms) == std::vector<int>{1, 2});
+  // The same module on a vehicle whose thrusters 1/7 and 2/8 swap places with 3/9 and 4/10 (the
+  // x pairs now push along y and back): it must mix with that vehicle's M, as a new module does.
+  VehicleModel turned = flight();
+  for (int j : {0, 1, 6, 7}) std::swap(turned.thrusters[static_cast<std::size_t>(j)], turned.thrusters[static_cast<std::size_t>(j + 2)]);
+  for (auto& t : turned.thrusters) t.id = 0;
+  s.vehicle = &turned;
+  mix->reset();
+  s.run(*mix);
+  const auto reused = s.out.on_times_ms;
+  auto fresh = b.make("mix_simple", {{"min_pulse_ms", {15}}});
+  s.run(*fresh);
+  CHECK(reused == s.out.on_times_ms);
+  CHECK(firing(reused) != std::vector<int>{1, 2});  // the swap changed which thrusters push +x
+  // And back on the flight vehicle: its own matrix again.
+  s.vehicle = &flight();
+  mix->reset();
+  s.run(*mix);
+  CHECK(firing(s.out.on_times_ms) == std::vector<int>{1, 2});
+}
