@@ -205,6 +205,6 @@ TEST_CASE("the lockstep's quiet spans skip only milliseconds without a job, and 
   exec::LockstepScheduler three(hw3, {&v3});
   three.run(300, nullptr);
   CHECK(hw3.now == 300);
-  CHECK(ls.quiet_ms_run() > 0);
+  CHECK(three.quiet_ms_run() > 0);  // spans were flown, each within the hardware's 2 ms
   CHECK(three.quiet_ms_run() <= 2 * static_cast<hal::Millis>(three.quiet_spans_run()));
 }

@@ -124,7 +124,7 @@ TEST_CASE("a quiet span ends before an IMU sample, a valve, a thrust tail, a rad
   REQUIRE(sc.spheres[0].hardware.imu_sample_rate == 100.0);
   plant::Plant p(sc);
 
-  p.step();  // tick 1; the IMU sampled at tick 0's step? its next sample is at tick 10
+  p.step();  // tick 1, with the IMU's first sample; its next is at tick 10
   CHECK(p.quiet_ms() == 8);  // ticks 2..9 quiet; the step to tick 10 delivers a sample
   CHECK_THROWS_AS(p.step_quiet(9), std::logic_error);
   p.step_quiet(8);
