@@ -12,6 +12,7 @@
 #include <fstream>
 #include <limits>
 
+#include "spheres/config/documents.hpp"
 #include "spheres/config/yaml_node.hpp"
 #include "spheres/estimation/pads_config.hpp"
 #include "spheres/executive/flight_software.hpp"
@@ -286,8 +287,12 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
   m.truth = std::make_unique<TruthHistory>(options.realtime ? TruthHistory::kRealtimeMillis : TruthHistory::kLockstepMillis);
   const config::Node root = config::Node::load_file(options.table);
   config::apply_overrides(root, options.overrides);
-  m.flight = std::make_unique<exec::FlightSoftware>(root);
-  m.scenario = plant::parse_plant_scenario(root);
+  // The files the table names parse ahead on other threads while the plan is read, each once for
+  // the flight software and the plant (config/documents.hpp).
+  config::Documents docs;
+  exec::FlightSoftware::prefetch(root, docs);
+  m.flight = std::make_unique<exec::FlightSoftware>(root, &docs);
+  m.scenario = plant::parse_plant_scenario(root, &docs);
   const sci::Plan& plan = m.flight->plan();
   const RunLimits limits = read_run_limits(root);
   m.duration_limit = options.duration_limit.value_or(limits.duration_limit);

@@ -11,6 +11,7 @@
 
 #include "command.hpp"
 #include "spheres/config/paths.hpp"
+#include "spheres/math/quaternion.hpp"
 #include "spheres/plant/plant.hpp"
 
 namespace spheres::app {
@@ -49,8 +50,47 @@ plant::PlantScenario make_scenario(int n) {
   return sc;
 }
 
+// Station keeping for the bench's pattern: the thrust scatter makes the opposed pairs' forces
+// cancel only on average, so over a few hundred seconds the spheres drift into the walls, and a
+// body resting on a wall is ODE's to step (World::step), which is not the free flight the bench
+// is for (500 s of the old pattern: 9,802 contact points, the figure 40 % lower). Every 100 ms a
+// sphere more than 2 cm from its place, or drifting over 0.5 mm/s, fires the one thruster
+// that best points along the velocity change wanted (its place at 1 mm/s at most, from the truth),
+// for as long as that change needs (at most 20 ms), instead of the window's pair.
+struct Correction {
+  std::uint16_t mask = 0;
+  std::int64_t ms = 0;
+};
+struct StationKeeper {
+  std::vector<Vec3> places;
+  const VehicleModel* vehicle = nullptr;
+  Correction correction(std::size_t i, const plant::BodyState& truth) const {
+    const Vec3 off = truth.position - places[i];
+    Vec3 want = -0.05 * off;  // 1/s: back to the place in ~20 s
+    if (want.norm() > 1e-3) want *= 1e-3 / want.norm();
+    const Vec3 dv = want - truth.velocity;
+    if (off.norm() < 0.02 && truth.velocity.norm() < 5e-4) return {};
+    if (dv.norm() < 2e-4) return {};
+    const Mat3 body_to_global = theta(truth.attitude).transpose();
+    int best = 0;
+    double best_cos = -2.0;
+    for (int t = 0; t < kThrusterCount; ++t) {
+      const double c = (body_to_global * vehicle->thrusters[static_cast<std::size_t>(t)].direction).dot(dv) / dv.norm();
+      if (c > best_cos) best_cos = c, best = t;
+    }
+    const double accel = vehicle->thrust / vehicle->mass * best_cos;  // along dv [m/s²]
+    if (accel <= 0.0) return {};
+    const auto ms = static_cast<std::int64_t>(std::lround(dv.norm() / accel * 1e3));
+    return {static_cast<std::uint16_t>(1U << best), std::clamp<std::int64_t>(ms, 1, 20)};
+  }
+};
+
 nlohmann::json run_once(int n, double seconds, bool every_ms) {
-  plant::Plant p(make_scenario(n));
+  const plant::PlantScenario scenario = make_scenario(n);
+  plant::Plant p(scenario);
+  StationKeeper keeper;
+  keeper.vehicle = &scenario.spheres[0].vehicle;
+  for (const plant::SphereSetup& s : scenario.spheres) keeper.places.push_back(s.initial.position);
   std::vector<Sink> sinks(static_cast<std::size_t>(n));
   for (int id = 1; id <= n; ++id) p.hardware(id).set_listener(&sinks[static_cast<std::size_t>(id - 1)]);
   const std::int64_t steps = static_cast<std::int64_t>(seconds * 1000.0);
@@ -63,6 +103,7 @@ nlohmann::json run_once(int n, double seconds, bool every_ms) {
   // Between the pattern's inputs the plant flies its quiet spans as the lockstep has it do
   // (Plant::quiet_ms: no valve open or waiting, no flash ping or IMU sample due).
   std::int64_t quiet_ms = 0;
+  double farthest = 0.0;  // [m] from a sphere's place, at the 100 ms checks
   const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t k = 0; k < steps; ++k) {
     if (!every_ms && k % 100 != 0 && k % 125 != 0) {
@@ -78,14 +119,26 @@ nlohmann::json run_once(int n, double seconds, bool every_ms) {
     if (k % 125 == 0) p.hardware(1).request_ir_flash();  // 8 Hz global updates
     if (k % 100 == 0) {
       for (int id = 1; id <= n; ++id) {
-        hal::Hardware& hw = p.hardware(id);
+        const auto i = static_cast<std::size_t>(id - 1);
         constexpr unsigned kXzPairs[4] = {0, 1, 4, 5};  // 1/7, 2/8, 5/11, 6/12: none of the couple's
         const unsigned j = kXzPairs[(k / 100 + id) % 4];
         const auto pair = static_cast<std::uint16_t>((1U << j) | (1U << (j + 6)));
         const auto couple = static_cast<std::uint16_t>((k / 100) % 2 == 0 ? (1U << 2) | (1U << 9) : (1U << 8) | (1U << 3));
-        hw.set_valves({k, static_cast<std::uint16_t>(pair | couple)});
-        hw.set_valves({k + 10, pair});
-        hw.set_valves({k + 20, 0});
+        const plant::BodyState& truth = p.truth(id);
+        farthest = std::max(farthest, (truth.position - keeper.places[i]).norm());
+        const Correction c = keeper.correction(i, truth);
+        // The correcting thruster fires instead of the window's pair, which would give no force.
+        const std::uint16_t main = c.ms > 0 ? c.mask : pair;
+        const std::int64_t main_ms = c.ms > 0 ? c.ms : 20;
+        std::int64_t changes[3] = {10, main_ms, 20};
+        std::sort(std::begin(changes), std::end(changes));
+        hal::Hardware& hw = p.hardware(id);
+        hw.set_valves({k, static_cast<std::uint16_t>(main | couple)});
+        for (std::size_t c_i = 0; c_i < 3; ++c_i) {
+          const std::int64_t t = changes[c_i];
+          if (c_i > 0 && t == changes[c_i - 1]) continue;
+          hw.set_valves({k + t, static_cast<std::uint16_t>((t < 10 ? couple : 0U) | (t < main_ms ? main : 0U))});
+        }
       }
     }
     p.step();
@@ -104,6 +157,8 @@ nlohmann::json run_once(int n, double seconds, bool every_ms) {
           {"imu_samples", imu},
           {"quiet_ms", quiet_ms},
           {"tof_frames", tof},
+          {"contacts", p.world().contacts()},
+          {"farthest_from_place_m", farthest},
           {"receptions", p.ultrasound().receptions()}};
 }
 
@@ -134,11 +189,12 @@ int bench_plant(const BenchPlantOptions& o) {
     nlohmann::json r = run_case(n, o.seconds, o.every_ms);
     if (!o.json)
       fmt::print("plant, {} sphere{}: {:.0f} s simulated in {:.3f} s wall = {:.0f}x real time "
-                 "({:.0f} us per simulated second; {} IMU samples, {} ToF frames, {} receptions; {} ms in quiet spans)\n",
+                 "({:.0f} us per simulated second; {} IMU samples, {} ToF frames, {} receptions, {} contact points, {:.3f} m at most "
+                 "from a place; {} ms in quiet spans)\n",
                  n, n > 1 ? "s" : "", o.seconds, r["wall_seconds"].get<double>(), r["speedup"].get<double>(),
                  r["wall_us_per_sim_second"].get<double>(), r["imu_samples"].get<std::uint64_t>(),
                  r["tof_frames"].get<std::uint64_t>(), r["receptions"].get<std::uint64_t>(),
-                 r["quiet_ms"].get<std::int64_t>());
+                 r["contacts"].get<std::uint64_t>(), r["farthest_from_place_m"].get<double>(), r["quiet_ms"].get<std::int64_t>());
     all.push_back(r);
   }
   if (o.json) fmt::print("{}\n", (o.spheres ? all[0] : all).dump(2));

@@ -5,6 +5,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "spheres/config/documents.hpp"
 #include "spheres/config/yaml_node.hpp"
 #include "spheres/model/vehicle.hpp"
 
@@ -238,6 +239,8 @@ VehicleModel parse_vehicle(const Node& root) {
   return v;
 }
 
-VehicleModel load_vehicle(const std::string& path) { return parse_vehicle(Node::load_file(path)); }
+VehicleModel load_vehicle(const std::string& path, config::Documents* docs) {
+  return parse_vehicle(config::load_document(path, docs));
+}
 
 }  // namespace spheres

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <set>
@@ -248,9 +249,29 @@ std::vector<Node> Node::elements() const {
   return out;
 }
 
+namespace {
+
+// A plain, untagged scalar that std::from_chars reads whole as a finite number that is normal (or
+// zero): what yaml-cpp's conversion (a std::stringstream, ~1 µs a number) gives for it too, the
+// same correctly rounded double, at a twentieth of the cost (the PADS bias table alone has 648).
+// Anything else ("+1", "1e400", a denormal, ".inf", a tag, a quoted string) goes the long way, with
+// its messages.
+bool plain_double(const YAML::Node& n, double& x) {
+  if (!n.IsScalar() || n.Tag() != "?") return false;
+  const std::string& s = n.Scalar();
+  const char* end = s.data() + s.size();
+  const auto r = std::from_chars(s.data(), end, x, std::chars_format::general);
+  if (r.ec != std::errc() || r.ptr != end) return false;
+  const int kind = std::fpclassify(x);
+  return kind == FP_NORMAL || kind == FP_ZERO;
+}
+
+}  // namespace
+
 double Node::as_double(const Range& range) const {
-  expect_plain_scalar("a number");
   double x = 0.0;
+  if (plain_double(node_, x) && range.contains(x)) return x;
+  expect_plain_scalar("a number");
   try {
     x = node_.as<double>();
   } catch (const YAML::BadConversion&) {
@@ -304,7 +325,11 @@ Eigen::VectorXd Node::as_vector(int n, const Range& element_range) const {
   if (static_cast<int>(node_.size()) != n)
     fail("expected a list of " + std::to_string(n) + " numbers, got " + std::to_string(node_.size()));
   Eigen::VectorXd v(n);
-  for (int i = 0; i < n; ++i) v[i] = (*this)[static_cast<std::size_t>(i)].as_double(element_range);
+  for (int i = 0; i < n; ++i) {
+    // The element's own Node (its key path, for a message) only when the quick read is not enough.
+    const auto k = static_cast<std::size_t>(i);
+    if (!plain_double(node_[k], v[i]) || !element_range.contains(v[i])) v[i] = (*this)[k].as_double(element_range);
+  }
   return v;
 }
 

@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "spheres/config/documents.hpp"
+
 namespace spheres::estimation {
 namespace {
 
@@ -97,7 +99,9 @@ BiasTable parse_bias_table(const config::Node& root) {
   return BiasTable(std::move(phi), std::move(psi), std::move(range), std::move(values));
 }
 
-BiasTable load_bias_table(const std::string& path) { return parse_bias_table(config::Node::load_file(path)); }
+BiasTable load_bias_table(const std::string& path, config::Documents* docs) {
+  return parse_bias_table(config::load_document(path, docs));
+}
 
 std::string bias_table_yaml(const BiasTable& t, const std::string& header) {
   std::ostringstream o;

@@ -95,14 +95,32 @@ void read_mekf(const Node& n, MekfConfig& c) {
 
 const char* filter_name(FilterKind kind) { return kind == FilterKind::Mekf ? "mekf" : "thesis"; }
 
-PadsConfig default_pads_config() {
+PadsConfig default_pads_config(config::Documents* docs) {
   PadsConfig c;
-  c.bias_table_source = config::resolve("pads", "bias_table");
-  c.bias_table = load_bias_table(c.bias_table_source);
+  c.bias_table_source = pads_bias_table_path(nullptr);
+  c.bias_table = load_bias_table(c.bias_table_source, docs);
   return c;
 }
 
-PadsConfig parse_pads_config(const Node& pads) {
+std::string pads_bias_table_path(const Node* pads) {
+  if (!pads) return config::resolve("pads", "bias_table");
+  std::string table = "bias_table";
+  std::optional<Node> table_node = pads->find("bias_table");
+  if (table_node) table = table_node->as_string();
+  if (table == "none") return "";
+  const bool is_path = table.find('/') != std::string::npos || std::filesystem::path(table).extension() == ".yaml";
+  std::string target = table;
+  if (is_path && std::filesystem::path(table).is_relative() && table_node)
+    target = (std::filesystem::path(table_node->file()).parent_path() / table).string();
+  try {
+    return config::resolve("pads", target);
+  } catch (const config::ConfigError& e) {
+    if (table_node) table_node->fail(e.message() + (is_path ? " (" + target + ")" : ""));
+    throw;
+  }
+}
+
+PadsConfig parse_pads_config(const Node& pads, config::Documents* docs) {
   expect_map(pads);
   pads.expect_keys({"filter", "acquire", "global_rate", "bias_table", "logic", "thesis", "mekf", "saturation"});
   PadsConfig c;
@@ -110,21 +128,10 @@ PadsConfig parse_pads_config(const Node& pads) {
   if (auto g = pads.find("global_rate")) c.global_rate = g->as_double(config::Range::closed(0.0, 8.0));
   if (auto f = pads.find("filter")) c.filter = f->as_enum({"thesis", "mekf"}) == "mekf" ? FilterKind::Mekf : FilterKind::Thesis;
   read(pads, "acquire", c.acquire);
-  std::string table = "bias_table";
-  std::optional<Node> table_node = pads.find("bias_table");
-  if (table_node) table = table_node->as_string();
-  if (table != "none") {
-    const bool is_path = table.find('/') != std::string::npos || std::filesystem::path(table).extension() == ".yaml";
-    std::string target = table;
-    if (is_path && std::filesystem::path(table).is_relative() && table_node)
-      target = (std::filesystem::path(table_node->file()).parent_path() / table).string();
-    try {
-      c.bias_table_source = config::resolve("pads", target);
-    } catch (const config::ConfigError& e) {
-      if (table_node) table_node->fail(e.message() + (is_path ? " (" + target + ")" : ""));
-      throw;
-    }
-    c.bias_table = load_bias_table(c.bias_table_source);
+  const std::string table = pads_bias_table_path(&pads);
+  if (!table.empty()) {
+    c.bias_table_source = table;
+    c.bias_table = load_bias_table(c.bias_table_source, docs);
   }
   if (auto n = pads.find("logic")) read_logic(*n, c.logic);
   if (auto n = pads.find("thesis")) read_thesis(*n, c.thesis);

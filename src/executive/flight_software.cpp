@@ -1,16 +1,18 @@
 #include "spheres/executive/flight_software.hpp"
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 
+#include "spheres/config/documents.hpp"
 #include "spheres/config/paths.hpp"
 
 namespace spheres::exec {
 namespace {
 
 // The flight side reads the nominal test bed (core skips its plant-only sections).
-Testbed load_nominal_testbed(const config::Node& ref) {
-  return parse_testbed(config::Node::load_file(config::resolve_reference(ref, "testbeds")));
+Testbed load_nominal_testbed(const config::Node& ref, config::Documents* docs = nullptr) {
+  return parse_testbed(config::load_document(config::resolve_reference(ref, "testbeds"), docs));
 }
 
 sci::SphereWorld world_of(const Testbed& tb, const VehicleModel& v) {
@@ -30,16 +32,42 @@ std::map<int, sci::SphereWorld> flight_worlds(const config::Node& table) {
   return worlds;
 }
 
-FlightSoftware::FlightSoftware(const config::Node& table) {
+void FlightSoftware::prefetch(const config::Node& table, config::Documents& docs) {
+  // Each name on its own: one that does not resolve (or a table not yet checked) stops only itself.
+  auto ahead = [&docs](auto&& path_of) {
+    try {
+      const std::string path = path_of();
+      if (!path.empty()) docs.prefetch(path);
+    } catch (const std::exception&) {
+    }
+  };
+  // The bias table first: the largest file (3 ms of yaml-cpp), needed first (parse_pads_config).
+  ahead([&] {
+    const std::optional<config::Node> pads = table.find("pads");
+    return estimation::pads_bias_table_path(pads ? &*pads : nullptr);
+  });
+  ahead([&] { return config::resolve_reference(table.at("testbed"), "testbeds"); });
+  ahead([&] { return config::resolve_reference(table.at("vehicle"), "vehicles"); });
+  try {
+    for (const config::Node& s : table.at("spheres").elements())
+      ahead([&] {
+        const auto v = s.find("vehicle");
+        return v ? config::resolve_reference(*v, "vehicles") : std::string();
+      });
+  } catch (const std::exception&) {
+  }
+}
+
+FlightSoftware::FlightSoftware(const config::Node& table, config::Documents* docs) {
   sci::register_builtin_modules(registry_);
   plan_ = std::make_unique<sci::Plan>(sci::parse_table(table, registry_, plugins_));
-  pads_ = table.has("pads") ? estimation::parse_pads_config(table.at("pads")) : estimation::default_pads_config();
-  testbed_ = load_nominal_testbed(table.at("testbed"));
-  const VehicleModel nominal = load_vehicle(config::resolve_reference(table.at("vehicle"), "vehicles"));
+  pads_ = table.has("pads") ? estimation::parse_pads_config(table.at("pads"), docs) : estimation::default_pads_config(docs);
+  testbed_ = load_nominal_testbed(table.at("testbed"), docs);
+  const VehicleModel nominal = load_vehicle(config::resolve_reference(table.at("vehicle"), "vehicles"), docs);
   for (const config::Node& s : table.at("spheres").elements()) {
     const int id = s.at("id").as_int(1, 3);
     const auto v = s.find("vehicle");
-    vehicles_.emplace(id, v ? load_vehicle(config::resolve_reference(*v, "vehicles")) : nominal);
+    vehicles_.emplace(id, v ? load_vehicle(config::resolve_reference(*v, "vehicles"), docs) : nominal);
   }
   std::map<int, sci::SphereWorld> worlds;
   for (const auto& [id, v] : vehicles_) worlds[id] = world_of(testbed_, v);

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <set>
 
+#include "spheres/config/documents.hpp"
 #include "spheres/config/paths.hpp"
 #include "spheres/config/table_keys.hpp"
 
@@ -104,8 +105,8 @@ void read_faults(const Node& n, const SphereSetup& s, const Testbed& tb, std::ve
 
 }  // namespace
 
-void load_plant_testbed(const std::string& path, PlantScenario& sc) {
-  const Node root = Node::load_file(path);
+void load_plant_testbed(const std::string& path, PlantScenario& sc, config::Documents* docs) {
+  const Node root = config::load_document(path, docs);
   sc.testbed = parse_testbed(root);
   sc.ultrasound = parse_ultrasound_model(root);
   const Node radio = root.at("radio");
@@ -114,19 +115,19 @@ void load_plant_testbed(const std::string& path, PlantScenario& sc) {
   sc.stl = parse_radio_channel(radio.at("stl"));
 }
 
-void load_plant_vehicle(const std::string& path, SphereSetup& s) {
-  const Node root = Node::load_file(path);
+void load_plant_vehicle(const std::string& path, SphereSetup& s, config::Documents* docs) {
+  const Node root = config::load_document(path, docs);
   s.vehicle = parse_vehicle(root);
   s.hardware = parse_hardware_model(root, s.vehicle);
 }
 
-PlantScenario parse_plant_scenario(const Node& root) {
+PlantScenario parse_plant_scenario(const Node& root, config::Documents* docs) {
   root.expect_keys(config::table_keys());
   PlantScenario sc;
   const Node tb_node = root.at("testbed");
-  load_plant_testbed(config::resolve_reference(tb_node, "testbeds"), sc);
+  load_plant_testbed(config::resolve_reference(tb_node, "testbeds"), sc, docs);
   SphereSetup default_unit;  // the table's vehicle: nominal model + hardware model
-  load_plant_vehicle(config::resolve_reference(root.at("vehicle"), "vehicles"), default_unit);
+  load_plant_vehicle(config::resolve_reference(root.at("vehicle"), "vehicles"), default_unit, docs);
 
   if (auto sim = root.find("simulation")) {
     sim->expect_keys({"seed", "duration_limit", "gravity", "target_tolerance", "true_testbed"});
@@ -136,7 +137,7 @@ PlantScenario parse_plant_scenario(const Node& root) {
     // ultrasound and radio models may differ.
     if (auto tt = sim->find("true_testbed")) {
       PlantScenario truth;
-      load_plant_testbed(config::resolve_reference(*tt, "testbeds"), truth);
+      load_plant_testbed(config::resolve_reference(*tt, "testbeds"), truth, docs);
       const Testbed& nominal = sc.testbed;
       if (truth.testbed.gravity != nominal.gravity)
         tt->fail("the true testbed's gravity differs from testbed '" + nominal.name + "'");
@@ -170,7 +171,7 @@ PlantScenario parse_plant_scenario(const Node& root) {
     if (!ids.insert(setup.id).second) id.fail("sphere " + std::to_string(setup.id) + " is listed twice");
     setup.vehicle = default_unit.vehicle;
     setup.hardware = default_unit.hardware;
-    if (auto v = s.find("vehicle")) load_plant_vehicle(config::resolve_reference(*v, "vehicles"), setup);
+    if (auto v = s.find("vehicle")) load_plant_vehicle(config::resolve_reference(*v, "vehicles"), setup, docs);
     const Node init = s.at("true_initial_state");
     setup.initial = read_initial_state(init);
     const Node pos = init.at("position");

@@ -2,6 +2,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstring>
+
 #include <catch2/catch.hpp>
 
 #include "../support/config_error.hpp"
@@ -138,4 +140,40 @@ TEST_CASE("an error stays one line and sends no control character to the termina
   REQUIRE(what.find(R"(x\ny\x1b[31mred\tz\x7f)") != std::string::npos);
   REQUIRE(e.message().find("x\ny") != std::string::npos);  // the raw text is still there for programs
   REQUIRE(spheres::config::one_line("plain text / ü") == "plain text / ü");
+}
+
+TEST_CASE("as_double reads every number as yaml-cpp's own conversion does", "[config]") {
+  // as_double has a quick path (std::from_chars) beside yaml-cpp's stream conversion: both must give
+  // the same double, bit for bit, and whatever the quick path does not take must fail or pass as
+  // before. The reference is yaml-cpp's YAML::Node::as<double>() on the same scalar.
+  const char* numbers[] = {"0", "-0", "0.1", "1e-5", "1E5", "-2.5e+3", ".5", "5.", "-.25", "3.141592653589793238",
+                           "123456789012345678901234567890", "2.2250738585072014e-308", "9.99e299",
+                           "+1.5", "0.30000000000000004", "9007199254740993", "1e-400"};
+  for (const char* text : numbers) {
+    INFO(text);
+    const YAML::Node y = YAML::Load(std::string("v: ") + text)["v"];
+    const double want = y.as<double>();
+    const Node n = Node::load_string(std::string("v: ") + text, "n.yaml");
+    const double got = n.at("v").as_double();
+    REQUIRE(std::memcmp(&got, &want, sizeof got) == 0);
+    const Node list = Node::load_string(std::string("v: [") + text + ", 1]", "n.yaml");
+    const double in_list = list.at("v").as_vector(2)[0];
+    REQUIRE(std::memcmp(&in_list, &want, sizeof in_list) == 0);
+  }
+  // Not numbers, or not ones a configuration may hold: each fails with the key named.
+  const char* rejected[] = {"1e400", "4.9e-324", "0x10", "1.5e", "1_000", "inf", "nan", ".inf", "'1.5'", "!!str 2"};
+  for (const char* text : rejected) {
+    INFO(text);
+    const Node n = Node::load_string(std::string("v: ") + text, "n.yaml");
+    const ConfigError e = spheres::test::expect_config_error([&] { n.at("v").as_double(); });
+    REQUIRE(e.key_path() == "v");
+    const Node list = Node::load_string(std::string("v: [1, ") + text + "]", "n.yaml");
+    const ConfigError el = spheres::test::expect_config_error([&] { list.at("v").as_vector(2); });
+    REQUIRE(el.key_path() == "v[1]");
+  }
+  // Out of range on the quick path: the message names the range, as before.
+  const Node r = Node::load_string("v: [0.5, 2.5]", "n.yaml");
+  const ConfigError er = spheres::test::expect_config_error([&] { r.at("v").as_vector(2, Range::closed(0.0, 1.0)); });
+  REQUIRE(er.key_path() == "v[1]");
+  REQUIRE(er.message().find("out of range [0, 1]") != std::string::npos);
 }

@@ -21,6 +21,8 @@
 
 namespace spheres::config {
 
+class Documents;  // a run's files parsed once (documents.hpp)
+
 /// Where something is in a configuration file. line/column are 1-based; 0 means unknown.
 struct Location {
   std::string file;

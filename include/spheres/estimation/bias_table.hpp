@@ -39,7 +39,8 @@ class BiasTable {
 /// Reads a `format: spheres-pads-bias/1` document (see config/pads/bias_table.yaml). Every problem
 /// is a config::ConfigError naming file:line:column and key path.
 BiasTable parse_bias_table(const config::Node& root);
-BiasTable load_bias_table(const std::string& path);
+/// parse_bias_table of a file (from `docs`, when given: config/documents.hpp).
+BiasTable load_bias_table(const std::string& path, config::Documents* docs = nullptr);
 
 /// The YAML text of a table (used by the calibration command that writes the shipped file).
 std::string bias_table_yaml(const BiasTable& table, const std::string& header_comment);

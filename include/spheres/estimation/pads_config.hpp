@@ -92,12 +92,16 @@ struct PadsConfig {
 
 /// Code defaults plus the shipped bias table config/pads/bias_table.yaml (throws config::ConfigError
 /// when that file cannot be read).
-PadsConfig default_pads_config();
+/// `docs`, when given, has the files parsed once per run (config/documents.hpp).
+PadsConfig default_pads_config(config::Documents* docs = nullptr);
 
 /// The maneuver table's top-level `pads:` map, e.g. {filter: mekf, mekf: {range_sigma: 0.004}}.
 /// Keys: filter, acquire, global_rate, bias_table (a name under config/pads, a path relative to the
 /// table's folder, or `none`), logic, thesis, mekf, saturation. Unknown keys, wrong types and out-of-range values are
 /// config::ConfigError with file:line:column and key path. Missing keys keep their defaults.
-PadsConfig parse_pads_config(const config::Node& pads);
+PadsConfig parse_pads_config(const config::Node& pads, config::Documents* docs = nullptr);
+/// The bias table file parse_pads_config (`pads` given) or default_pads_config (null) would read;
+/// empty for `bias_table: none`. Throws what they would throw for a bad name.
+std::string pads_bias_table_path(const config::Node* pads);
 
 }  // namespace spheres::estimation

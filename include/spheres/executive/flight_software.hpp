@@ -33,8 +33,13 @@ std::map<int, sci::SphereWorld> flight_worlds(const config::Node& table);
 class FlightSoftware {
  public:
   /// Loads and checks the flight side of `table`, the plan against the room and the vehicles too
-  /// (sci::check_plan); throws config::ConfigError, sci::PluginError.
-  explicit FlightSoftware(const config::Node& table);
+  /// (sci::check_plan); throws config::ConfigError, sci::PluginError. The files it names come from
+  /// `docs` when given (parsed once per run, config/documents.hpp).
+  explicit FlightSoftware(const config::Node& table, config::Documents* docs = nullptr);
+  /// Starts parsing the files `table` names (test bed, vehicles, PADS bias table) ahead, on threads
+  /// of their own, while the caller goes on reading the table. Never throws: a name that does not
+  /// resolve is left for the constructor to report, in its order.
+  static void prefetch(const config::Node& table, config::Documents& docs);
   FlightSoftware(const FlightSoftware&) = delete;
   FlightSoftware& operator=(const FlightSoftware&) = delete;
 

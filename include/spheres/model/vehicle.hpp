@@ -18,6 +18,7 @@ namespace spheres {
 
 namespace config {
 class Node;
+class Documents;
 }  // namespace config
 
 /// One cold-gas thruster (Tables 2.1 and 2.3, converted from cm to m).
@@ -124,7 +125,7 @@ MassProperties mass_properties(const VehicleModel& v, double propellant);
 /// inconsistent geometry). `hardware_model` is a known key that is not read here (the plant's:
 /// plant::parse_hardware_model); it may be absent.
 VehicleModel parse_vehicle(const config::Node& root);
-/// parse_vehicle of a file.
-VehicleModel load_vehicle(const std::string& path);
+/// parse_vehicle of a file (from `docs`, when given: parsed once per run, config/documents.hpp).
+VehicleModel load_vehicle(const std::string& path, config::Documents* docs = nullptr);
 
 }  // namespace spheres

@@ -80,15 +80,16 @@ struct PlantScenario {
 /// Reads testbed + radio (or simulation.true_testbed), vehicle, simulation.seed/gravity and the spheres' true initial states
 /// and faults. Rejects beacons outside the volume, spheres starting in a wall or in each other,
 /// unknown fault types, and so on, naming the key.
-PlantScenario parse_plant_scenario(const config::Node& root);
+/// `docs`, when given, has the files parsed once per run (config/documents.hpp).
+PlantScenario parse_plant_scenario(const config::Node& root, config::Documents* docs = nullptr);
 PlantScenario load_plant_scenario(const std::string& path);
 
 /// Loads a testbed file with its plant-only sections: sc.testbed (core's parse_testbed), then
 /// sc.ultrasound and sc.sts / sc.stl (both sections required here).
-void load_plant_testbed(const std::string& path, PlantScenario& sc);
+void load_plant_testbed(const std::string& path, PlantScenario& sc, config::Documents* docs = nullptr);
 
 /// Loads a vehicle file with its plant-only section: s.vehicle (core's parse_vehicle), then
 /// s.hardware (hardware_model, required here).
-void load_plant_vehicle(const std::string& path, SphereSetup& s);
+void load_plant_vehicle(const std::string& path, SphereSetup& s, config::Documents* docs = nullptr);
 
 }  // namespace spheres::plant
