@@ -190,9 +190,11 @@ MassProperties mass_properties(const VehicleModel& v, double propellant) {
   MassProperties out;
   out.mass = m_dry + m_p;
   out.center_of_mass = (m_dry * c_dry + m_p * tank.center) / out.mass;
-  out.inertia = j_dry + m_dry * parallel_axis(c_dry - out.center_of_mass) + tank_inertia(tank, m_p) +
-                m_p * parallel_axis(tank.center - out.center_of_mass);
-  out.inertia = 0.5 * (out.inertia + out.inertia.transpose());  // exactly symmetric
+  const Mat3 j = j_dry + m_dry * parallel_axis(c_dry - out.center_of_mass) + tank_inertia(tank, m_p) +
+                 m_p * parallel_axis(tank.center - out.center_of_mass);
+  // Exactly symmetric. Into another matrix: `J = 0.5 (J + Jᵀ)` in place reads entries it has
+  // already written (Eigen checks that aliasing only in debug builds).
+  out.inertia = 0.5 * (j + j.transpose());
   return out;
 }
 

@@ -152,7 +152,7 @@ UpdateReport ThesisFilter::update_once(const hal::TofFrame& frame) {
   x << after.position, after.velocity;
   const Vec6 x0 = x;
   if (meas_.size > 0 &&
-      ekf_position_update(x, P_, meas_, vehicle_, logic_.transmitters(), poses, config_.thesis.range_variance, ws_)) {
+      ekf_position_update(x, P_, meas_, vehicle_, logic_.transmitters(), poses, config_.thesis.range_variance)) {
     prop_.apply_correction(x.head<3>() - x0.head<3>(), x.tail<3>() - x0.tail<3>(), after.attitude);
     rep.ranges_used = meas_.size;
     rep.accepted = true;

@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
-#include "linalg.hpp"
 
 namespace spheres::estimation {
 namespace {
@@ -481,51 +481,46 @@ Vec3 range_gradient(const Vec3& r, const Quaternion& q, const Vec3& sigma, const
 }
 
 bool ekf_position_update(Vec6& x, Mat6& P, const MeasurementList& meas, const VehicleModel& v, const Transmitters& tx,
-                         const EpochPoses& poses, double range_variance, EkfWorkspace& ws) {
+                         const EpochPoses& poses, double range_variance) {
   const int M = meas.size;
-  if (M <= 0) return false;
-  double* H = ws.H.data();
-  double* G = ws.G.data();
-  double* S = ws.S.data();
-  double* y = ws.y.data();
+  // R = r·I (Eq. 3.70) must be positive definite; then so is S = H P Hᵀ + R for any P ≥ 0.
+  if (M <= 0 || !(range_variance > 0.0) || !std::isfinite(range_variance)) return false;
+  // Only the position columns of H are nonzero (Eqs. 3.66–3.68). With H₃ those M×3 columns and
+  // P₃ = P(0:3, 0:3), the push-through identity H₃ᵀ (H₃ P₃ H₃ᵀ + r I)⁻¹ = (N P₃ + r I)⁻¹ H₃ᵀ,
+  // N = H₃ᵀ H₃, turns the M×M inverse of Eq. 3.37 (M up to 192) into a 3×3 one:
+  //   K = P(:, 0:3) A⁻¹ H₃ᵀ with A = N P₃ + r I, so
+  //   x⁺ = x + P(:, 0:3) A⁻¹ H₃ᵀ y                  (Eq. 3.38)
+  //   P⁺ = P − P(:, 0:3) A⁻¹ N P(0:3, :)            (Eq. 3.39)
+  // The same update in exact arithmetic, for 3·3 numbers per measurement instead of an M×M
+  // Cholesky factorisation (tests/estimation/test_thesis_steps.cpp checks it against the dense form).
+  // A's eigenvalues are those of P₃^½ N P₃^½ + r I, all ≥ r: it is never singular.
+  Mat3 N = Mat3::Zero();
+  Vec3 b = Vec3::Zero();  // H₃ᵀ y
+  int theta_tx = -1;
+  Mat3 theta_t;  // Θᵀ(q) of the current transmitter's reception pose (measurements come by beacon)
   for (int m = 0; m < M; ++m) {
     const RangeMeasurement& z = meas.m[static_cast<std::size_t>(m)];
     const Snapshot& pose = poses.pose[z.tx];
-    const Vec3& sigma = receiver_body(v, z.face, z.rx);
-    const Vec3& t = tx.position[z.tx];
-    const Vec3 h = range_gradient(pose.position, pose.attitude, sigma, t);  // row m of H (Eq. 3.69)
-    for (int k = 0; k < 3; ++k) H[m * 3 + k] = h[k];
-    y[m] = z.z - expected_range(pose.position, pose.attitude, sigma, t);   // z − h(x̂) (Eq. 3.38)
-    // G = H P (M×6): the velocity columns of H are zero (Eqs. 3.66–3.68).
-    for (int c = 0; c < 6; ++c) G[m * 6 + c] = h[0] * P(0, c) + h[1] * P(1, c) + h[2] * P(2, c);
-  }
-  // S = H P Hᵀ + R (the matrix inverted in Eq. 3.37), R = range_variance · I (Eq. 3.70).
-  for (int a = 0; a < M; ++a)
-    for (int b = 0; b <= a; ++b) {
-      const double s = G[a * 6 + 0] * H[b * 3 + 0] + G[a * 6 + 1] * H[b * 3 + 1] + G[a * 6 + 2] * H[b * 3 + 2];
-      S[a * M + b] = s;
-      S[b * M + a] = s;
+    if (z.tx != theta_tx) {
+      theta_t = theta(pose.attitude).transpose();
+      theta_tx = z.tx;
     }
-  for (int a = 0; a < M; ++a) S[a * M + a] += range_variance;
-  if (!detail::cholesky(S, M)) return false;
-  // X = S⁻¹ H P, so K = P Hᵀ S⁻¹ = Xᵀ (Eq. 3.37), stored over G.
-  detail::cholesky_solve(S, M, G, 6);
-  Vec6 dx = Vec6::Zero();
-  Mat6 KHP = Mat6::Zero();
-  for (int m = 0; m < M; ++m) {
-    for (int a = 0; a < 6; ++a) dx[a] += G[m * 6 + a] * y[m];  // Eq. 3.38
+    // Eqs. 3.59–3.65: the bracket Θᵀσ − t + r; its norm is the expected range, its direction
+    // row m of H (Eq. 3.69).
+    const Vec3 bracket = theta_t * receiver_body(v, z.face, z.rx) - tx.position[z.tx] + pose.position;
+    const double range = bracket.norm();
+    const Vec3 h = range > 0.0 ? Vec3(bracket / range) : Vec3::Zero();
+    N.noalias() += h * h.transpose();
+    b += h * (z.z - range);  // z − h(x̂) (Eq. 3.38)
   }
-  // K H P = Xᵀ (H P); H P is rebuilt from H and P (G now holds X).
-  for (int m = 0; m < M; ++m) {
-    double hp[6];
-    for (int c = 0; c < 6; ++c) hp[c] = H[m * 3 + 0] * P(0, c) + H[m * 3 + 1] * P(1, c) + H[m * 3 + 2] * P(2, c);
-    for (int a = 0; a < 6; ++a) {
-      const double xa = G[m * 6 + a];
-      for (int c = 0; c < 6; ++c) KHP(a, c) += xa * hp[c];
-    }
-  }
-  Mat6 Pn = P - KHP;  // Eq. 3.39
-  Pn = 0.5 * (Pn + Pn.transpose());
+  const Mat3 A = N * P.topLeftCorner<3, 3>() + range_variance * Mat3::Identity();
+  Eigen::Matrix<double, 3, 7> rhs;
+  rhs.col(0) = b;
+  rhs.rightCols<6>().noalias() = N * P.topRows<3>();
+  const Eigen::Matrix<double, 3, 7> X = A.partialPivLu().solve(rhs);
+  const Vec6 dx = P.leftCols<3>() * X.col(0);
+  const Mat6 Pu = P - P.leftCols<3>() * X.rightCols<6>();
+  const Mat6 Pn = 0.5 * (Pu + Pu.transpose());  // into a new matrix: in place, Eigen would alias
   if (!dx.allFinite() || !Pn.allFinite()) return false;
   x += dx;
   P = Pn;

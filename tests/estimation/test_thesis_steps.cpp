@@ -2,6 +2,7 @@
 // values come from the reference's formulas written out here, plane-wave geometry, or the
 // noise-free plant; step 10 (the q-method) is in test_qmethod.cpp.
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -567,6 +568,29 @@ TEST_CASE("step 12: measurements are ordered by beacon, then face, then receiver
   }
 }
 
+namespace {
+
+// Eqs. 3.37–3.39 dense, with an explicit M×M inverse: K = P Hᵀ (H P Hᵀ + R)⁻¹, x⁺ = x + K (z − h),
+// P⁺ = (I − K H) P — the textbook form the O(M) update must equal.
+void dense_ekf_update(const MeasurementList& meas, const VehicleModel& v, const Transmitters& tx, const EpochPoses& poses,
+                      double R, Vec6& x, Mat6& P) {
+  const int M = meas.size;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(M, 6);
+  Eigen::VectorXd y(M);
+  for (int k = 0; k < M; ++k) {
+    const auto& m = meas.m[static_cast<std::size_t>(k)];
+    const Snapshot& pose = poses.pose[m.tx];
+    H.row(k).head<3>() = range_gradient(pose.position, pose.attitude, receiver_body(v, m.face, m.rx), tx.position[m.tx]).transpose();
+    y[k] = m.z - expected_range(pose.position, pose.attitude, receiver_body(v, m.face, m.rx), tx.position[m.tx]);
+  }
+  const Eigen::MatrixXd S = H * P * H.transpose() + R * Eigen::MatrixXd::Identity(M, M);
+  const Eigen::MatrixXd K = P * H.transpose() * S.inverse();
+  x = x + K * y;
+  P = (Mat6::Identity() - K * H) * P;
+}
+
+}  // namespace
+
 TEST_CASE("step 12: the EKF update is Eqs. 3.37–3.39 with R = r·I (Eq. 3.70)", "[estimation][thesis][step12]") {
   const auto sc = exact_scenario();
   const VehicleModel& v = sc.spheres[0].vehicle;
@@ -598,35 +622,77 @@ TEST_CASE("step 12: the EKF update is Eqs. 3.37–3.39 with R = r·I (Eq. 3.70)"
   Vec6 x0;
   x0 << r, vel;
   const double R = 2.5e-3;
-  // Dense, with an explicit inverse: K = P Hᵀ (H P Hᵀ + R)⁻¹, x⁺ = x + K (z − h), P⁺ = (I − K H) P.
-  const int M = meas.size;
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(M, 6);
-  Eigen::VectorXd y(M);
-  for (int k = 0; k < M; ++k) {
-    const auto& m = meas.m[static_cast<std::size_t>(k)];
-    const Snapshot& pose = poses.pose[m.tx];
-    H.row(k).head<3>() = range_gradient(pose.position, pose.attitude, receiver_body(v, m.face, m.rx), tx.position[m.tx]).transpose();
-    y[k] = m.z - expected_range(pose.position, pose.attitude, receiver_body(v, m.face, m.rx), tx.position[m.tx]);
-  }
-  const Eigen::MatrixXd S = H * P0 * H.transpose() + R * Eigen::MatrixXd::Identity(M, M);
-  const Eigen::MatrixXd K = P0 * H.transpose() * S.inverse();
-  const Vec6 x_expected = x0 + K * y;
-  const Mat6 P_expected = (Mat6::Identity() - K * H) * P0;
+  Vec6 x_expected = x0;
+  Mat6 P_expected = P0;
+  dense_ekf_update(meas, v, tx, poses, R, x_expected, P_expected);
 
   Vec6 x = x0;
   Mat6 P = P0;
-  auto ws = std::make_unique<EkfWorkspace>();
-  REQUIRE(ekf_position_update(x, P, meas, v, tx, poses, R, *ws));
+  REQUIRE(ekf_position_update(x, P, meas, v, tx, poses, R));
   REQUIRE((x - x_expected).norm() < 1e-12);
   REQUIRE((P - P_expected).norm() < 1e-12 * P0.norm() + 1e-15);
   // The update moves the position towards the offset the ranges were made with.
   REQUIRE((x.head<3>() - r - Vec3(0.003, -0.002, 0.001)).norm() < (Vec3(0.003, -0.002, 0.001)).norm());
-  // No measurement or a non-positive-definite S: nothing changes.
+  // No measurement, or a range variance that is not positive (R = r·I not positive definite):
+  // nothing changes.
   MeasurementList none;
   Vec6 x2 = x0;
   Mat6 P2 = P0;
-  REQUIRE_FALSE(ekf_position_update(x2, P2, none, v, tx, poses, R, *ws));
-  REQUIRE_FALSE(ekf_position_update(x2, P2, meas, v, tx, poses, -1.0, *ws));
+  REQUIRE_FALSE(ekf_position_update(x2, P2, none, v, tx, poses, R));
+  for (const double bad : {-1.0, 0.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()})
+    REQUIRE_FALSE(ekf_position_update(x2, P2, meas, v, tx, poses, bad));
   REQUIRE(x2 == x0);
   REQUIRE(P2 == P0);
+}
+
+TEST_CASE("step 12: the EKF update equals the dense form for any number of ranges, poses and order", "[estimation][thesis][step12]") {
+  // Each transmitter's reception pose has its own attitude and position, the measurements come in
+  // a shuffled order (not by beacon), and M runs from 1 (one range: a rank-one update) to all 96.
+  const auto sc = exact_scenario();
+  const VehicleModel& v = sc.spheres[0].vehicle;
+  const Transmitters tx = Transmitters::from_testbed(sc.testbed);
+  test::Random rnd(83);
+  EpochPoses poses;
+  for (int t = 0; t < kTx; ++t) {
+    poses.pose[t].position = Vec3(1.0, 1.0, 1.0) + Vec3(rnd.uniform(-0.3, 0.3), rnd.uniform(-0.3, 0.3), rnd.uniform(-0.3, 0.3));
+    poses.pose[t].attitude = rnd.unit_quaternion();
+  }
+  std::vector<RangeMeasurement> all;
+  for (int t = 0; t < 4; ++t)
+    for (int f = 0; f < kFaces; ++f)
+      for (int h = 0; h < kRx; ++h) {
+        RangeMeasurement m;
+        m.tx = static_cast<std::int8_t>(t);
+        m.face = static_cast<std::int8_t>(f);
+        m.rx = static_cast<std::int8_t>(h);
+        m.z = expected_range(poses.pose[t].position, poses.pose[t].attitude, receiver_body(v, f, h), tx.position[t]) +
+              rnd.uniform(-0.01, 0.01);
+        all.push_back(m);
+      }
+  for (std::size_t i = all.size() - 1; i > 0; --i)  // Fisher–Yates with the test's own stream
+    std::swap(all[i], all[static_cast<std::size_t>(rnd.uniform(0.0, 1.0) * static_cast<double>(i + 1)) % (i + 1)]);
+  Mat6 A;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) A(i, j) = rnd.uniform(-1.0, 1.0);
+  const Mat6 P0 = A * A.transpose() * 1e-4 + 1e-6 * Mat6::Identity();
+  Vec6 x0;
+  x0 << 1.0, 1.0, 1.0, 0.01, -0.02, 0.005;
+  for (const int M : {1, 2, 3, 7, 40, static_cast<int>(all.size())}) {
+    for (const double R : {1e-6, 2.5e-3, 1.0}) {
+      MeasurementList meas;
+      for (int k = 0; k < M; ++k) meas.m[static_cast<std::size_t>(meas.size++)] = all[static_cast<std::size_t>(k)];
+      Vec6 x_expected = x0;
+      Mat6 P_expected = P0;
+      dense_ekf_update(meas, v, tx, poses, R, x_expected, P_expected);
+      Vec6 x = x0;
+      Mat6 P = P0;
+      INFO("M = " << M << ", R = " << R);
+      REQUIRE(ekf_position_update(x, P, meas, v, tx, poses, R));
+      CHECK((x - x_expected).norm() < 1e-10 * (x0.norm() + 1.0));
+      CHECK((P - P_expected).norm() < 1e-9 * P0.norm());
+      CHECK((P - P.transpose()).norm() == 0.0);
+      // The update shrinks the position covariance (information can only be added).
+      CHECK(P.topLeftCorner<3, 3>().trace() < P0.topLeftCorner<3, 3>().trace());
+    }
+  }
 }

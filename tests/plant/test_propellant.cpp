@@ -120,6 +120,9 @@ TEST_CASE("mass properties of a full, half and empty tank: hand figures and the 
     REQUIRE((mp.center_of_mass - e.com).norm() < 1e-12);
     // Quadrature error of the cylinder (~1e-3 of its ~2 % share) bounds the agreement.
     REQUIRE((mp.inertia - e.inertia).cwiseAbs().maxCoeff() < 2e-7);
+    // Exactly symmetric, bit for bit (ODE and the free-flight integrator take it as a symmetric tensor).
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) REQUIRE(mp.inertia(i, j) == mp.inertia(j, i));
   }
   // The full tank gives back the vehicle file's values exactly (rounding aside).
   const MassProperties wet = mass_properties(g, full);

@@ -54,7 +54,6 @@ class ThesisFilter final : public Estimator {
   std::uint64_t reacquisitions_ = 0;
   FixVelocity fixes_;  ///< the memoryless fixes' velocity: what a re-acquisition restarts from
   MeasurementList meas_;
-  EkfWorkspace ws_;
 };
 
 }  // namespace spheres::estimation

@@ -135,19 +135,12 @@ void order_measurements(const RangeSet& ranges, const FacePairs& pairs, Measurem
 /// ∂λ/∂r of Eqs. 3.62–3.65 for receiver σ (body) at position r, attitude q, beacon t.
 Vec3 range_gradient(const Vec3& r, const Quaternion& q, const Vec3& sigma, const Vec3& t);
 
-/// Working memory of step 12 (M×M innovation covariance for M ≤ kMaxRanges), allocated once.
-struct EkfWorkspace {
-  std::array<double, kMaxRanges * kMaxRanges> S{};
-  std::array<double, kMaxRanges * 6> G{};   ///< H P (M×6), row-major; then S⁻¹ H P
-  std::array<double, kMaxRanges * 3> H{};   ///< position columns of H (Eq. 3.69), row-major
-  std::array<double, kMaxRanges> y{};       ///< innovations z − h
-};
-
 /// Step 12: EKF update of position and velocity (Eqs. 3.37–3.39), H of Eqs. 3.62–3.69 evaluated at
 /// each transmitter's reception pose (velocity columns zero, Eqs. 3.66–3.68), R = range_variance · I
-/// (Eq. 3.70). x = [r; v] at the update time. Returns false (state untouched) if S is not positive
-/// definite or the result is not finite.
+/// (Eq. 3.70). x = [r; v] at the update time. Returns false (state untouched) for no measurement,
+/// a range variance that is not positive, or a result that is not finite. Costs O(M), not O(M³):
+/// the M×M inverse of Eq. 3.37 is turned into a 3×3 one (thesis_steps.cpp).
 bool ekf_position_update(Vec6& x, Mat6& P, const MeasurementList& meas, const VehicleModel& v, const Transmitters& tx,
-                         const EpochPoses& poses, double range_variance, EkfWorkspace& ws);
+                         const EpochPoses& poses, double range_variance);
 
 }  // namespace spheres::estimation
