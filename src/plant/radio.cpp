@@ -122,6 +122,7 @@ bool RadioChannel::send(const hal::RadioPacket& p, double t_now) {
     if (uniform01() < cfg_.loss) e.lost_mask = static_cast<std::uint8_t>(e.lost_mask | (1U << dest));
   }
   ++s.count;
+  ++queued_;
   ++counters_.sent;
   counters_.bytes_sent += static_cast<std::uint64_t>(bytes);
   return true;
@@ -129,6 +130,7 @@ bool RadioChannel::send(const hal::RadioPacket& p, double t_now) {
 
 int RadioChannel::next_due(double t_now) const {
   int best = -1;
+  if (queued_ == 0) return best;
   for (int node = 0; node < kNodes; ++node) {
     const Sender& s = senders_[static_cast<std::size_t>(node)];
     if (s.count == 0) continue;
@@ -148,10 +150,12 @@ void RadioChannel::retire_front(int node) {
   Sender& s = senders_[static_cast<std::size_t>(node)];
   s.head = (s.head + 1) % cfg_.queue_capacity;
   --s.count;
+  --queued_;
 }
 
 double RadioChannel::next_arrival() const {
   double t = std::numeric_limits<double>::infinity();
+  if (queued_ == 0) return t;
   for (int node = 0; node < kNodes; ++node) {
     const Sender& s = senders_[static_cast<std::size_t>(node)];
     if (s.count > 0) t = std::fmin(t, slot(node, s.head).arrival);

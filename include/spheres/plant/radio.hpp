@@ -125,6 +125,7 @@ class RadioChannel {
   std::uint8_t participants_ = 0;
   std::uint64_t next_seq_ = 0;
   std::array<Sender, kNodes> senders_{};
+  int queued_ = 0;  ///< packets in all rings: the plant asks every millisecond, and most find none
   std::vector<Entry> ring_;  ///< kNodes * queue_capacity entries, sized once in the constructor
   RadioCounters counters_;
 };
