@@ -121,6 +121,7 @@ void Vehicle::flush() {
 }
 
 void Vehicle::drain_telemetry() {
+  if (!telemetry_.peek()) return;  // most ticks have none: no record is built (and zeroed) for nothing
   TelemetryRecord r;
   while (telemetry_.pop(r)) {
     if (!sink_) continue;

@@ -49,7 +49,7 @@ void Vehicle::pads_task(hal::Millis now) {
   }
   gyro_saturated_.store(estimator_->gyro_saturated(), std::memory_order_relaxed);
   reacquisitions_.store(estimator_->reacquisitions(), std::memory_order_relaxed);
-  hal::TofFrame f;
+  hal::TofFrame& f = tof_in_;
   while (tof_ring_.pop(f)) {
     const std::uint8_t valid = peer_valid_.load(std::memory_order_acquire);
     for (int k = 1; k <= 3; ++k)

@@ -281,6 +281,7 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   // Hand-over buffers (one writer each).
   util::SpscRing<hal::ImuSample, 64> imu_ring_;        // hardware → PADS
   util::SpscRing<hal::TofFrame, 4> tof_ring_;          // hardware → PADS
+  hal::TofFrame tof_in_;  // the PADS task pops frames into it (1.5 KB: zeroing one a tick cost more than PADS's own bookkeeping)
   util::SpscRing<hal::RadioPacket, 64> rx_ring_;       // hardware → background
   util::SpscRing<ControlEvent, 64> control_events_;    // background → control
   util::SpscRing<OutgoingMessage, 64> tx_ring_;        // control → background
