@@ -8,6 +8,7 @@
 #include <exception>
 #include <filesystem>
 #include <stdexcept>
+#include <thread>
 
 #include <fmt/core.h>
 
@@ -157,6 +158,16 @@ void exit_on_teardown_failure(const std::string& program, int code) {
   std::strncpy(t.program.data(), program.c_str(), t.program.size() - 1);
   t.code.store(code);
   std::set_terminate(on_teardown_terminate);
+}
+
+void bound_teardown(const std::string& program, int code, double seconds) {
+  std::thread([program, code, seconds] {
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    fmt::print(stderr, "{}: its DDS teardown did not finish within {:g} s of the run's end; exiting with {}\n",
+               config::one_line(program), seconds, code);
+    std::fflush(stderr);
+    std::_Exit(code);
+  }).detach();
 }
 
 int guarded_main(const char* program, const std::function<int()>& body) {

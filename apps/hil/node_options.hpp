@@ -77,4 +77,13 @@ int bad_environment(const std::string& program, const std::string& message);
 /// other way to know the program.
 void exit_on_teardown_failure(const std::string& program, int code);
 
+/// Call once a node's results are written (its files closed, summary.json whole): what is left is
+/// deleting its DDS entities and participant, and that gets `seconds`; past them the node says so
+/// in one line and exits with `code`, the code it would have had. Why: a secured sphere_plant was
+/// seen spinning at full CPU in its teardown after writing its summary (Fast DDS 2.9.1, once in
+/// about ten HIL series under load), holding its sphere_hil and the test that started it for
+/// minutes. A watchdog thread, detached: a teardown that finishes in time simply exits.
+void bound_teardown(const std::string& program, int code, double seconds);
+inline constexpr double kTeardownSeconds = 20.0;  ///< what a node's teardown gets (ms, normally)
+
 }  // namespace spheres::hilnode

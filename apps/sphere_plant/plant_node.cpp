@@ -914,6 +914,9 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
     out.exit_code = 1;
   }
   if (!opt.out_dir.empty()) sim::write_summary(opt.out_dir + "/summary.json", out);  // whole or not at all, checked
+  // All is written: the endpoints' and the participant's teardown (from here on) is bounded.
+  const int code = !log_error.empty() ? kExitBadInput : stop_signal() != 0 ? 128 + stop_signal() : out.exit_code;
+  bound_teardown("sphere_plant", code, kTeardownSeconds);
   if (!log_error.empty()) throw std::runtime_error(log_error);
   return out;
 }

@@ -69,6 +69,16 @@ inline void kill_and_reap(Proc& p) {
   wait_for(p, std::chrono::milliseconds(5000));
 }
 
+/// Stops `p` with SIGTERM, by PID, and after `grace` kills it: the cleanup of a sphere_hil, which
+/// on SIGTERM stops its own children by PID (SIGTERM, then SIGKILL after its grace). Killed outright
+/// it could not, and a child stuck where SIGTERM does not reach (its PR_SET_PDEATHSIG signal) would
+/// outlive the test.
+inline void stop_and_reap(Proc& p, std::chrono::milliseconds grace = std::chrono::milliseconds(15000)) {
+  if (p.pid <= 0 || p.exited) return;
+  kill(p.pid, SIGTERM);
+  if (!wait_for(p, grace)) kill_and_reap(p);
+}
+
 /// Runs argv to its end (at most `timeout`, then killed); returns its status (-1 on timeout).
 inline int run(const std::vector<std::string>& argv, const std::string& out_file, const std::string& err_file,
                std::chrono::milliseconds timeout) {

@@ -105,8 +105,8 @@ TEST_CASE("secure sessions: a participant without a certificate reads no telemet
                      base + "/hil.out", base + "/hil.err");
       },
       hil, true, false);
-  const bool ended = wait_for(hil, kRunTimeout);
-  kill_and_reap(hil);
+  const bool ended = wait_for(hil, std::chrono::milliseconds(15000));  // the intruder waited for it already
+  stop_and_reap(hil);
   INFO(read_file(base + "/hil.err"));
   REQUIRE(ended);
   REQUIRE(hil.status == 0);
@@ -139,7 +139,7 @@ TEST_CASE("without --secure the same intruder hears telemetry and its valve comm
         hil, false, true);
     kill(hil.pid, SIGTERM);  // sphere_hil stops its children by PID
     CHECK(wait_for(hil, std::chrono::seconds(15)));
-    kill_and_reap(hil);
+    stop_and_reap(hil);
     CHECK(seen.telemetry_matched_max >= 1);
     CHECK(seen.telemetry > 0);
   }
@@ -152,7 +152,9 @@ TEST_CASE("without --secure the same intruder hears telemetry and its valve comm
                        base + "/hil2.err");
         },
         hil, true, false);
-    REQUIRE(wait_for(hil, kRunTimeout));
+    const bool ended = wait_for(hil, std::chrono::milliseconds(15000));  // the intruder waited for it already
+    stop_and_reap(hil);
+    REQUIRE(ended);
     const std::string err = read_file(base + "/hil2.err");
     INFO(err);
     CHECK(seen.valves_matched_max >= 1);

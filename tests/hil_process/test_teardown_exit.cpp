@@ -103,3 +103,31 @@ TEST_CASE("without it the same teardown aborts the node (what the handler change
   CHECK(e.err.find("the DDS teardown failed") == std::string::npos);
   fs::remove_all(fs::path(scratch_file("x")).parent_path());
 }
+
+// hilnode::bound_teardown: once a node's results are written, a teardown that hangs (spins, as a
+// secured sphere_plant's once did in Fast DDS) ends after the bound with the node's own exit code
+// and one line; a teardown that finishes in time ends as it would have, without that line.
+TEST_CASE("a teardown that hangs past its bound ends the node with its exit code and one line, one in time is untouched",
+          "[hil][teardown]") {
+  const ChildEnd hung = run_child(scratch_file("hung.err"), [] {
+    spheres::hilnode::bound_teardown("sphere_plant", 1, 0.3);
+    volatile bool spin = true;
+    while (spin) {
+    }  // the hang: never returns
+  });
+  INFO(hung.err);
+  CHECK(hung.exited);
+  CHECK(hung.code == 1);
+  CHECK(hung.err.find("sphere_plant: its DDS teardown did not finish within 0.3 s of the run's end; exiting with 1") !=
+        std::string::npos);
+
+  const ChildEnd in_time = run_child(scratch_file("in_time.err"), [] {
+    spheres::hilnode::bound_teardown("sphere_plant", 1, 5.0);
+    std::exit(0);  // the teardown done: the program's own end (atexit, flushed files) comes first
+  });
+  INFO(in_time.err);
+  CHECK(in_time.exited);
+  CHECK(in_time.code == 0);
+  CHECK(in_time.err.find("did not finish") == std::string::npos);
+  fs::remove_all(fs::path(scratch_file("x")).parent_path());
+}
