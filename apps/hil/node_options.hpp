@@ -84,6 +84,6 @@ void exit_on_teardown_failure(const std::string& program, int code);
 /// about ten HIL series under load), holding its sphere_hil and the test that started it for
 /// minutes. A watchdog thread, detached: a teardown that finishes in time simply exits.
 void bound_teardown(const std::string& program, int code, double seconds);
-inline constexpr double kTeardownSeconds = 20.0;  ///< what a node's teardown gets (ms, normally)
+inline constexpr double kTeardownSeconds = 20.0;  ///< what a node's teardown gets (it takes milliseconds)
 
 }  // namespace spheres::hilnode

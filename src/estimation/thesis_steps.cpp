@@ -6,7 +6,6 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
-
 namespace spheres::estimation {
 namespace {
 
