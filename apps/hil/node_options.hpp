@@ -5,6 +5,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -54,6 +55,14 @@ std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv);
 const std::atomic<bool>& install_stop_signals();
 /// The signal that set the flag (0: none).
 int stop_signal();
+
+/// Under DDS Security a participant joins once its handshake with each peer is done. Fast DDS 2.9
+/// resends a lost handshake message after 0.5 s, then 1, 2, 4, 8 s (hard-coded), and nodes were
+/// seen not to join within 20 s (a restarted sphere_exec in real time; one of three executives, or
+/// sphere_ctl, of a lockstep session starting together under load). A secured sphere_exec or
+/// sphere_ctl not joined within this long starts over with a new participant (a new GUID, fresh
+/// handshakes); a handshake that works takes 34-45 ms here.
+inline constexpr std::chrono::milliseconds kSecureJoinAttempt{1500};
 
 /// The exit codes of every spheres program (README, "Exit codes").
 inline constexpr int kExitCompleted = 0;

@@ -11,6 +11,8 @@
 // Exit codes: 0 the run ended, 1 the plant vanished, 2 bad input, 130/143 stopped by a signal.
 #include <stdlib.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -38,19 +40,20 @@ using namespace spheres;
 // with sphere_ctl: the viewer first (by its PID), then the feed; a temporary folder goes last.
 class View {
  public:
-  View(hil::Participant& participant, const std::string& table, int port, std::string dir)
-      : dir_(std::move(dir)), temporary_(dir_.empty()) {
+  View(const std::string& table, int port, std::string dir) : dir_(std::move(dir)), temporary_(dir_.empty()) {
     if (temporary_) {
       std::string templ = (std::filesystem::temp_directory_path() / "sphere_ctl_view.XXXXXX").string();
       if (!mkdtemp(templ.data())) throw std::runtime_error("cannot make a temporary folder for the view");
       dir_ = templ;
     }
-    feed_ = std::make_unique<hilnode::ViewFeed>(participant, dir_);
     children_.start("sphere_view", {hilnode::find_program("sphere_view"), dir_, "--follow", "--port", std::to_string(port),
                                     "--table", table});
     fmt::print("view: http://127.0.0.1:{}/ (the telemetry the ground hears, in {})\n", port, dir_);
     std::fflush(stdout);
   }
+  /// The feed's readers belong to `participant`: unfollow() (or the View's end) before it ends.
+  void follow(hil::Participant& participant) { feed_ = std::make_unique<hilnode::ViewFeed>(participant, dir_); }
+  void unfollow() { feed_.reset(); }
   ~View() {
     children_.stop_all(std::chrono::milliseconds(2000));
     if (feed_ && !feed_->error().empty()) fmt::print(stderr, "sphere_ctl: the view's files: {}\n", feed_->error());
@@ -111,7 +114,10 @@ int main(int argc, char** argv) {
     if (script.empty()) {
       hil::Participant participant(wires.participant("sphere_ctl panel", "ground"));
       std::unique_ptr<View> shown;
-      if (view) shown = std::make_unique<View>(participant, table, view_port, view_dir);
+      if (view) {
+        shown = std::make_unique<View>(table, view_port, view_dir);
+        shown->follow(participant);
+      }
       const int rc = hilnode::run_panel(participant, std::cin, stop, wait_peers);
       shown.reset();
       return stop.load() ? 128 + hilnode::stop_signal() : rc;
@@ -119,23 +125,47 @@ int main(int argc, char** argv) {
     const config::Node root = config::Node::load_file(script);
     exec::FlightSoftware flight(root);
     sci::check_ground_script(flight.plan(), sim::read_run_limits(root).duration_limit);  // as sphere_sim run checks it
-    hil::Participant participant(wires.participant("sphere_ctl", "ground"));
+    // Declared in this order so that they end in the other: the station, the link, the view's feed,
+    // then the participant they all use.
+    std::unique_ptr<hil::Participant> participant;
     std::unique_ptr<View> shown;
-    if (view) shown = std::make_unique<View>(participant, table, view_port, view_dir);
-    hilnode::GroundLink link(participant, realtime);
-    link.set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
-    exec::GroundStation station(flight.plan().ground(), link, flight.plan().participants());
-    if (!link.wait_plant(std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0)))) {
-      return hilnode::bad_environment("sphere_ctl", fmt::format("no sphere_plant on domain {} within {} s", wires.domain, wait_peers));
+    if (view) shown = std::make_unique<View>(table, view_port, view_dir);
+    std::unique_ptr<hilnode::GroundLink> link;
+    std::unique_ptr<exec::GroundStation> station;
+    // Under DDS Security the join waits for a handshake with the plant, and one was seen never to
+    // finish within the 20 s of --wait-peers under the test suite's load (Fast DDS 2.9.1; the
+    // plant's README, "DDS Security"). As sphere_exec does, a secured sphere_ctl not joined within
+    // kSecureJoinAttempt starts over with a new participant (a new GUID, fresh handshakes); the last
+    // attempt gets what is left of --wait-peers. Nothing has flown then: the plant starts only once
+    // every node's endpoints match, and it counts the ground's current matches, not past ones.
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
+    for (int attempt = 1;; ++attempt) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const bool last = !wires.secure || left <= hilnode::kSecureJoinAttempt;
+      station.reset();
+      link.reset();
+      if (shown) shown->unfollow();
+      participant = std::make_unique<hil::Participant>(wires.participant("sphere_ctl", "ground"));
+      if (shown) shown->follow(*participant);
+      link = std::make_unique<hilnode::GroundLink>(*participant, realtime);
+      link->set_progress_timeout(std::chrono::milliseconds(static_cast<long long>(node_timeout * 1000.0)));
+      station = std::make_unique<exec::GroundStation>(flight.plan().ground(), *link, flight.plan().participants());
+      if (link->wait_plant(last ? std::max(left, std::chrono::milliseconds(1)) : hilnode::kSecureJoinAttempt)) break;
+      if (stop.load()) return 128 + hilnode::stop_signal();
+      if (last)
+        return hilnode::bad_environment("sphere_ctl", fmt::format("no sphere_plant on domain {} within {} s", wires.domain, wait_peers));
+      fmt::print(stderr, "sphere_ctl: not joined after {} s under DDS Security: starting over with a new participant\n",
+                 static_cast<double>(attempt * hilnode::kSecureJoinAttempt.count()) / 1000.0);
     }
     std::string error;
-    if (!(realtime ? link.play_realtime(station, stop, error) : link.play(station, stop, error))) {
+    if (!(realtime ? link->play_realtime(*station, stop, error) : link->play(*station, stop, error))) {
       if (stop.load()) return 128 + hilnode::stop_signal();
       fmt::print(stderr, "sphere_ctl: {}\n", error);
       hilnode::exit_on_teardown_failure("sphere_ctl", 1);
       return 1;
     }
-    link.wait_plant_gone(std::chrono::seconds(10));
+    link->wait_plant_gone(std::chrono::seconds(10));
     return 0;
   });
 }

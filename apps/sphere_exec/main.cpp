@@ -313,14 +313,11 @@ int run(const std::string& table, int sphere, const hilnode::WireOptions& wires,
     root.at("spheres").fail("sphere " + std::to_string(sphere) + " has no tests in this table");
   const auto peers = std::chrono::milliseconds(static_cast<long long>(wait_peers * 1000.0));
   const hil::ParticipantOptions po = wires.participant("sphere_exec s" + std::to_string(sphere), hil::sphere_identity(sphere));
-  // Under DDS Security a participant joins once its handshake with each peer is done; Fast DDS
-  // 2.9 resends a lost handshake message after 0.5 s, then 1, 2, 4, 8 s (hard-coded), and an
-  // executive was seen not to join the plant within 20 s (a restarted one in real time, one of
-  // three starting together in lockstep). A participant that has not joined within
-  // kSecureJoinAttempt gives way to a new one (a new GUID, a fresh handshake; not with
-  // --record, whose log file the first attempt already made). Nothing has flown then: the plant
-  // starts only once every node's endpoints match.
-  constexpr auto kSecureJoinAttempt = std::chrono::milliseconds(1500);
+  // Under DDS Security a participant that has not joined within hilnode::kSecureJoinAttempt gives
+  // way to a new one (a new GUID, a fresh handshake; not with --record, whose log file the first
+  // attempt already made). Nothing has flown then: the plant starts only once every node's
+  // endpoints match.
+  using hilnode::kSecureJoinAttempt;
   const auto deadline = std::chrono::steady_clock::now() + peers;
   for (int attempt = 1;; ++attempt) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());

@@ -11,6 +11,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <thread>
 
 #include "../hil/hil_fixtures.hpp"
 #include "process.hpp"
@@ -25,7 +26,8 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 const std::string kConfig = SPHERES_SOURCE_CONFIG_DIR;
-const std::string kSim = SPHERE_SIM_EXE, kHil = SPHERE_HIL_EXE, kExec = SPHERE_EXEC_EXE, kPlant = SPHERE_PLANT_EXE;
+const std::string kSim = SPHERE_SIM_EXE, kHil = SPHERE_HIL_EXE, kExec = SPHERE_EXEC_EXE, kPlant = SPHERE_PLANT_EXE,
+                  kCtl = SPHERE_CTL_EXE;
 constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
 
 std::string scratch(const std::string& name) {
@@ -166,6 +168,51 @@ TEST_CASE("without --secure the same intruder hears telemetry and its valve comm
   // 2.9; seen in about one run in ten, more often under ASan). Every process of the session has
   // ended and the intruder is gone, so whatever is left is no one's.
   hilnode::clean_stale_shm("/dev/shm", 0.0);
+}
+
+TEST_CASE("secure sessions: a sphere_ctl that cannot join starts over with new participants, and the session it joins flies",
+          "[hil][process][security]") {
+  // The start-over path of a secured ground (hilnode::kSecureJoinAttempt): sphere_ctl starts seconds
+  // before the plant, so its first participants find no one and give way to new ones; the one
+  // alive when the plant comes must join it, and the flight must be the in-process one.
+  const std::string base = scratch("ctl_start_over");
+  const std::string table = kConfig + "/tests/example1_waypoints.yaml";
+  const std::string set = base + "/set";
+  REQUIRE(run({SPHERE_SECURITY_SCRIPT, set, "--quiet"}, base + "/set.out", base + "/set.err", kRunTimeout) == 0);
+  REQUIRE(run({kSim, "run", table, "--out", base + "/sim", "--quiet"}, base + "/sim.out", base + "/sim.err", kRunTimeout) == 0);
+  hilnode::clean_stale_shm("/dev/shm", 0.0);
+  const std::vector<std::string> wires = {"--domain", "157", "--secure", "--security-dir", set};
+  auto with = [&](std::vector<std::string> a) {
+    a.insert(a.end(), wires.begin(), wires.end());
+    return a;
+  };
+  struct Procs {  // whatever a failed check leaves running: by PID only
+    Proc ctl, plant, exec;
+    ~Procs() {
+      for (Proc* p : {&ctl, &exec, &plant}) kill_and_reap(*p);
+    }
+  } s;
+  s.ctl = spawn(with({kCtl, "--script", table, "--wait-peers", "60"}), base + "/ctl.out", base + "/ctl.err");
+  const std::string said = "sphere_ctl: not joined after 3 s under DDS Security: starting over with a new participant";
+  const auto t0 = Clock::now();
+  while (read_file(base + "/ctl.err").find(said) == std::string::npos && Clock::now() - t0 < std::chrono::seconds(30))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  INFO(read_file(base + "/ctl.err"));
+  REQUIRE(read_file(base + "/ctl.err").find(said) != std::string::npos);  // two attempts gone
+  REQUIRE(pid_alive(s.ctl.pid));
+  s.plant = spawn(with({kPlant, table, "--out", base + "/hil"}), base + "/plant.out", base + "/plant.err");
+  s.exec = spawn(with({kExec, table, "--sphere", "1"}), base + "/exec.out", base + "/exec.err");
+  CHECK(wait_for(s.plant, kRunTimeout));
+  CHECK(wait_for(s.exec, std::chrono::seconds(30)));
+  CHECK(wait_for(s.ctl, std::chrono::seconds(30)));
+  INFO(read_file(base + "/plant.err") << read_file(base + "/exec.err"));
+  CHECK(s.plant.status == 0);
+  CHECK(s.exec.status == 0);
+  CHECK(s.ctl.status == 0);
+  const std::string f = "/sphere1_test1_1.csv";
+  CHECK(read_file(base + "/sim" + f).size() > 1000);
+  CHECK(read_file(base + "/hil" + f) == read_file(base + "/sim" + f));
+  CHECK(read_file(base + "/hil/summary.json").find("\"exit_code\": 0") != std::string::npos);
 }
 
 TEST_CASE("secure sessions without a usable set: the HIL programs say so in one line and exit 2", "[hil][process][security]") {
