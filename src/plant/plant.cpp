@@ -49,6 +49,9 @@ struct Plant::SphereSim {
   std::array<hal::Millis, hal::kThrusters> open_applied{};      // tick the valve opened
   ValveTiming timing;
   std::atomic<bool> flash_requested{false};
+  // The moment of thruster j's unit thrust about the body origin, p_j × d_j: with the directions
+  // d_j, the columns of the bank's effectiveness matrix (wrench = B · thrusts).
+  std::array<Vec3, kThrusterCount> unit_moment{};
 
   hal::Micros imu_period_us = 10000;
   hal::Micros next_imu_us = 0;
@@ -99,6 +102,8 @@ Plant::SphereSim::SphereSim(Plant& plant, const SphereSetup& s, int idx)
       setup(s),
       thrusters(s.vehicle, s.hardware, draw_scatter(s, plant.scenario_.seed), s.faults),
       imu(s.vehicle, s.hardware, RandomStream(plant.scenario_.seed, kStreamImu + static_cast<std::uint64_t>(s.id))) {
+  for (std::size_t j = 0; j < kThrusterCount; ++j)
+    unit_moment[j] = s.vehicle.thrusters[j].position.cross(s.vehicle.thrusters[j].direction);
   imu_period_us = static_cast<hal::Micros>(std::llround(1e6 / s.hardware.imu_sample_rate));
   next_imu_us = imu_period_us;
   imu.start(plant.world_.state(idx));
@@ -337,11 +342,17 @@ void Plant::step() {
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
     if (s.thrusters.forces(t0, t0 + kStep, f)) {
-      for (int j = 0; j < kThrusterCount; ++j) {
-        if (f[static_cast<std::size_t>(j)] == 0.0) continue;
-        const Thruster& th = s.setup.vehicle.thrusters[static_cast<std::size_t>(j)];
-        world_.add_body_force(s.index, f[static_cast<std::size_t>(j)] * th.direction, th.position);
+      // The bank's thrusts as one wrench, through the effectiveness matrix's columns: the world
+      // turns it into the global frame once, not once per thruster.
+      Vec3 force = Vec3::Zero(), moment = Vec3::Zero();
+      bool any = false;
+      for (std::size_t j = 0; j < kThrusterCount; ++j) {
+        if (f[j] == 0.0) continue;
+        force += f[j] * s.setup.vehicle.thrusters[j].direction;
+        moment += f[j] * s.unit_moment[j];
+        any = true;
       }
+      if (any) world_.add_body_wrench(s.index, force, moment);
     }
     // Propellant leaves from the tank (2.1.1): mass, centre of mass and inertia follow the tank
     // model of ThrusterBank::mass_properties. Refreshed every 0.1 g (a CoM step of 0.44 µm and an

@@ -487,16 +487,20 @@ bool World::take_quiet(int i, QuietStretch& out) {
   return true;
 }
 
-void World::add_body_force(int i, const Vec3& f, const Vec3& point) {
+void World::add_body_force(int i, const Vec3& f, const Vec3& point) { add_body_wrench(i, f, point.cross(f)); }
+
+void World::add_body_wrench(int i, const Vec3& f, const Vec3& moment) {
   Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
-  const Vec3 r = point - s.com;  // ODE's relative positions are from the centre of mass
-  if (s.in_ode) return dBodyAddRelForceAtRelPos(s.body, f.x(), f.y(), f.z(), r.x(), r.y(), r.z());
+  const Vec3 torque = moment - s.com.cross(f);  // about the centre of mass, where ODE's body is
+  if (s.in_ode) {
+    dBodyAddRelForce(s.body, f.x(), f.y(), f.z());
+    return dBodyAddRelTorque(s.body, torque.x(), torque.y(), torque.z());
+  }
   impl_->end_quiet_early(s);  // the force acts from this step on: its rotation is the integrated one
   impl_->forget_windows(s);
-  // As ODE does it: the body-frame force and arm turned into the global frame at the step's start.
-  const Vec3 fg = s.rotation * f;
-  s.force += fg;
-  s.torque += (s.rotation * r).cross(fg);
+  // As ODE does it: the body-frame force and torque turned into the global frame at the step's start.
+  s.force += s.rotation * f;
+  s.torque += s.rotation * torque;
 }
 
 void World::set_mass_properties(int i, double mass, const Mat3& I, const Vec3& center_of_mass) {

@@ -1,5 +1,6 @@
 // Rigid-body dynamics of the plant against independent references: Euler's equations integrated
 // separately, conservation laws, the frame conventions, contact, and the planar lab table.
+#include <array>
 #include <cmath>
 
 #include <catch2/catch.hpp>
@@ -96,6 +97,43 @@ TEST_CASE("centre-of-mass offset: an off-axis force spins the body about the tru
   // Torque about the centre of mass: (0 − c) × F = (0, −0.01, 0) × (0.1, 0, 0) = (0, 0, 0.001) N m.
   const Vec3 alpha = I.inverse() * Vec3(0.0, 0.0, 0.001);
   REQUIRE((world.state(0).angular_acceleration - alpha).norm() < 1e-6 * alpha.norm() + 1e-9);
+}
+
+TEST_CASE("a wrench of forces at points moves the body as Newton-Euler says, flying free and in ODE", "[plant][world]") {
+  // Three forces at points (body frame, from the body origin) given to the world as one wrench
+  // (their sum and their moment about the body origin): the world must shift the moment to the
+  // centre of mass. The reference is the sum of (p_j − c) × F_j written out here, for a body far
+  // from everything (free flight) and one 1 mm from the x = 0 wall (stepped by ODE, 2 mm rule).
+  const std::array<Vec3, 3> F = {Vec3(0.11, 0.0, -0.02), Vec3(0.0, -0.13, 0.05), Vec3(0.03, 0.04, 0.12)};
+  const std::array<Vec3, 3> p = {Vec3(0.0, 0.0965, 0.0), Vec3(-0.0965, 0.0, 0.0516), Vec3(0.0516, -0.0516, -0.0965)};
+  const Vec3 c(0.002, -0.01, 0.004);
+  Vec3 sum = Vec3::Zero(), moment = Vec3::Zero(), torque_c = Vec3::Zero();
+  for (std::size_t j = 0; j < 3; ++j) {
+    sum += F[j];
+    moment += p[j].cross(F[j]);
+    torque_c += (p[j] - c).cross(F[j]);
+  }
+  for (const double x : {1.0, 0.105 + 0.001}) {
+    INFO("body centre at x = " << x << " m");
+    auto sc = test::scenario("plant_one_sphere.yaml");
+    auto& s = sc.spheres[0];
+    s.vehicle.center_of_mass = c;
+    s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+    s.initial.position.x() = x;
+    World one_wrench(sc.testbed, sc.spheres), force_by_force(sc.testbed, sc.spheres);
+    one_wrench.add_body_wrench(0, sum, moment);
+    for (std::size_t j = 0; j < 3; ++j) force_by_force.add_body_force(0, F[j], p[j]);
+    one_wrench.step(0.001);
+    force_by_force.step(0.001);
+    // ω = 0 at the start; the gyroscopic term ω × Iω the step's own rate adds is about 1e-8 of α
+    // (the moment left about the body origin, not shifted to c, is 23 % off here).
+    const Vec3 alpha = s.vehicle.inertia.inverse() * torque_c;
+    const plant::BodyState& b = one_wrench.state(0);
+    CHECK((b.angular_acceleration - alpha).norm() < 1e-6 * alpha.norm());
+    CHECK((b.com_acceleration - sum / s.vehicle.mass).norm() < 1e-9 * sum.norm() / s.vehicle.mass);
+    CHECK((b.rate - force_by_force.state(0).rate).norm() < 1e-15);
+    CHECK((b.velocity - force_by_force.state(0).velocity).norm() < 1e-15);
+  }
 }
 
 TEST_CASE("walls and other spheres stop a sphere", "[plant][world]") {

@@ -62,8 +62,14 @@ class World {
   /// Gravity in the global frame ([0 0 −9.80665] in the lab, tilted; zero in the volume).
   Vec3 gravity() const;
 
-  /// Adds a force (body frame) at a point (body frame, from the body origin) for the next step.
+  /// Adds a force (body frame) at a point (body frame, from the body origin) for the next step:
+  /// add_body_wrench(index, force, point × force).
   void add_body_force(int index, const Vec3& force, const Vec3& point);
+  /// Adds forces F_j at points p_j (body frame, from the body origin) for the next step, given as
+  /// their sum `force` = Σ F_j and their moment about the body origin `moment` = Σ p_j × F_j: the
+  /// world shifts the moment to the centre of mass c (Σ (p_j − c) × F_j = moment − c × force)
+  /// and turns both into the global frame once, however many forces there are.
+  void add_body_wrench(int index, const Vec3& force, const Vec3& moment);
   /// Replaces mass and inertia (about the centre of mass, body axes), e.g. as propellant is used;
   /// the centre of mass stays where it is.
   void set_mass_properties(int index, double mass, const Mat3& inertia);
