@@ -321,11 +321,15 @@ InertialPropagator::Step InertialPropagator::propagate(const hal::ImuSample& imu
   // model's value at the sample: the interval's mean is the average with the previous one.
   const Vec3 w_mean = sat != 0 && have_sample_ ? Vec3(0.5 * (w + last_rate_)) : w;
 
-  // Quaternion: q̇ = ½ Ω(ω) q (Eq. 3.50, 3.54), exact for the interval's mean rate.
-  const Quaternion q = normalized(spheres::propagate(state_.attitude, w_mean, dt));
-  // Acceleration of the origin, global: Θᵀ f + g (Eq. 3.48 with the measured specific force), the
-  // interval's mean specific force turned with the attitude at mid-interval.
-  const Quaternion q_mid = normalized(spheres::propagate(state_.attitude, w_mean, 0.5 * dt));
+  // Quaternion: q̇ = ½ Ω(ω) q (Eq. 3.50, 3.54), exact for the interval's mean rate. Acceleration of
+  // the origin, global: Θᵀ f + g (Eq. 3.48 with the measured specific force), the interval's mean
+  // specific force turned with the attitude at mid-interval. Both attitudes are spheres::propagate
+  // of the same q and ω, sharing its Ω(ω) q.
+  const Vec4 wq = omega_matrix(w_mean) * state_.attitude.v;
+  const double rate = w_mean.norm();
+  const RotationCoefficients whole = rotation_coefficients(rate, dt), mid = rotation_coefficients(rate, 0.5 * dt);
+  const Quaternion q = normalized(Quaternion(whole.c * state_.attitude.v + whole.s * wq));
+  const Quaternion q_mid = normalized(Quaternion(mid.c * state_.attitude.v + mid.s * wq));
   Vec3 a = theta(q_mid).transpose() * f + gravity_;
   if (planar_) a.z() = 0.0;
   const Vec3 a_mean = a;

@@ -111,22 +111,25 @@ inline Mat4 omega_matrix(const Vec3& w) {
   return m;
 }
 
-/// Exact solution of q̇ = ½ Ω(ω) q over dt for a constant body rate ω.
-/// Ω(ω)² = −|ω|² I, so exp(½ Ω dt) = cos(|ω|dt/2) I + sin(|ω|dt/2)/|ω| Ω(ω); the series form is used
-/// for tiny |ω|dt, where sin(x)/|ω| loses precision.
-inline Quaternion propagate(const Quaternion& q, const Vec3& w, double dt) {
-  const double rate = w.norm();
+/// The coefficients of the exact solution of q̇ = ½ Ω(ω) q over dt for a constant body rate ω:
+/// q(dt) = c q + s Ω(ω) q. Ω(ω)² = −|ω|² I, so exp(½ Ω dt) = cos(|ω|dt/2) I + sin(|ω|dt/2)/|ω| Ω(ω);
+/// the series form is used for tiny |ω|dt, where sin(x)/|ω| loses precision.
+struct RotationCoefficients {
+  double c, s;
+};
+inline RotationCoefficients rotation_coefficients(double rate, double dt) {
   const double half = 0.5 * rate * dt;
-  double c, s_over_rate;
   if (half < 1e-4) {
     const double h2 = half * half;
-    c = 1.0 - 0.5 * h2 + h2 * h2 / 24.0;
-    s_over_rate = 0.5 * dt * (1.0 - h2 / 6.0 + h2 * h2 / 120.0);
-  } else {
-    c = std::cos(half);
-    s_over_rate = std::sin(half) / rate;
+    return {1.0 - 0.5 * h2 + h2 * h2 / 24.0, 0.5 * dt * (1.0 - h2 / 6.0 + h2 * h2 / 120.0)};
   }
-  return Quaternion(c * q.v + s_over_rate * (omega_matrix(w) * q.v));
+  return {std::cos(half), std::sin(half) / rate};
+}
+
+/// Exact solution of q̇ = ½ Ω(ω) q over dt for a constant body rate ω (rotation_coefficients).
+inline Quaternion propagate(const Quaternion& q, const Vec3& w, double dt) {
+  const RotationCoefficients k = rotation_coefficients(w.norm(), dt);
+  return Quaternion(k.c * q.v + k.s * (omega_matrix(w) * q.v));
 }
 
 }  // namespace spheres
