@@ -12,10 +12,11 @@ include(CMakePackageConfigHelpers)
 set(SPHERES_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/spheres)
 # SPHERES_INSTALL_PLUGINDIR is set in the top-level CMakeLists.txt: the plugin loader needs it too.
 
-# Libraries (whichever exist; INTERFACE placeholders too). spheres_build_flags is exported because
-# the static libraries name it in their link interface ($<LINK_ONLY:...>: only its link part,
-# which is empty, reaches a consumer). Exported as spheres::core, spheres::gnc, ...
-set(_spheres_export_targets spheres_build_flags)
+# Libraries (whichever exist; INTERFACE placeholders too). spheres_build_flags and
+# spheres_speed_flags are exported because the static libraries name them in their link interface
+# ($<LINK_ONLY:...>: only their link part, which is empty, reaches a consumer). Exported as
+# spheres::core, spheres::gnc, ...
+set(_spheres_export_targets spheres_build_flags spheres_speed_flags)
 foreach(_lib spheres_core spheres_gnc spheres_estimation spheres_plant spheres_executive)
   if(TARGET ${_lib})
     list(APPEND _spheres_export_targets ${_lib})

@@ -19,7 +19,7 @@ target_include_directories(spheres_core PUBLIC
 # nlohmann_json: the raw session logs' JSON header (spheres/record/rawlog.hpp). Threads: the
 # configuration files parsed ahead (documents.cpp).
 find_package(Threads REQUIRED)
-target_link_libraries(spheres_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json Threads::Threads PRIVATE spheres_build_flags)
+target_link_libraries(spheres_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json Threads::Threads PRIVATE spheres_build_flags spheres_speed_flags)
 target_compile_definitions(spheres_core PRIVATE SPHERES_SOURCE_CONFIG_DIR="${SPHERES_SOURCE_CONFIG_DIR}")
 
 # The allocation probe (spheres/util/alloc_probe.hpp): an object library, so that its malloc

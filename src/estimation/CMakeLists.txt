@@ -12,6 +12,6 @@ add_library(spheres_estimation
   mekf.cpp
   estimator.cpp)
 add_library(spheres::estimation ALIAS spheres_estimation)
-target_link_libraries(spheres_estimation PUBLIC spheres_core Eigen3::Eigen PRIVATE spheres_build_flags)
+target_link_libraries(spheres_estimation PUBLIC spheres_core Eigen3::Eigen PRIVATE spheres_build_flags spheres_speed_flags)
 target_compile_definitions(spheres_estimation PRIVATE SPHERES_SOURCE_CONFIG_DIR="${SPHERES_SOURCE_CONFIG_DIR}")
 

@@ -5,4 +5,4 @@ add_library(spheres_executive ${SPHERES_EXECUTIVE_SOURCES})
 add_library(spheres::executive ALIAS spheres_executive)
 find_package(Threads REQUIRED)
 target_link_libraries(spheres_executive PUBLIC spheres_gnc spheres_estimation Threads::Threads
-                      PRIVATE spheres_build_flags)
+                      PRIVATE spheres_build_flags spheres_speed_flags)

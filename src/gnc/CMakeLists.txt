@@ -31,7 +31,7 @@ file(RELATIVE_PATH _spheres_plugins_from_bin "${CMAKE_INSTALL_PREFIX}/${CMAKE_IN
      "${CMAKE_INSTALL_PREFIX}/${SPHERES_INSTALL_PLUGINDIR}")
 set_source_files_properties(plugin_policy.cpp PROPERTIES COMPILE_DEFINITIONS
   "SPHERES_PLUGIN_DIR_FROM_BIN=\"${_spheres_plugins_from_bin}\";SPHERES_BUILD_TREE_DIR=\"${CMAKE_BINARY_DIR}\";SPHERES_BUILD_PLUGIN_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/plugins\"")
-target_link_libraries(spheres_gnc PUBLIC spheres_core PRIVATE PkgConfig::MUPARSER ${CMAKE_DL_LIBS} spheres_build_flags)
+target_link_libraries(spheres_gnc PUBLIC spheres_core PRIVATE PkgConfig::MUPARSER ${CMAKE_DL_LIBS} spheres_build_flags spheres_speed_flags)
 # Plugins link this archive; GCC's STB_GNU_UNIQUE statics (from Eigen's inline code) would make
 # every such plugin impossible to unload (see plugins/CMakeLists.txt).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -18,4 +18,4 @@ add_library(spheres_plant
   radio.cpp
   plant.cpp)
 add_library(spheres::plant ALIAS spheres_plant)
-target_link_libraries(spheres_plant PUBLIC spheres_core PRIVATE PkgConfig::ODE spheres_build_flags)
+target_link_libraries(spheres_plant PUBLIC spheres_core PRIVATE PkgConfig::ODE spheres_build_flags spheres_speed_flags)
