@@ -125,8 +125,8 @@ int main(int argc, char** argv) {
     const config::Node root = config::Node::load_file(script);
     exec::FlightSoftware flight(root);
     sci::check_ground_script(flight.plan(), sim::read_run_limits(root).duration_limit);  // as sphere_sim run checks it
-    // Declared in this order so that they end in the other: the station, the link, the view's feed,
-    // then the participant they all use.
+    // Declared in this order so that they end in the reverse one: the station, the link, the view's
+    // feed, then the participant they all use.
     std::unique_ptr<hil::Participant> participant;
     std::unique_ptr<View> shown;
     if (view) shown = std::make_unique<View>(table, view_port, view_dir);

@@ -496,7 +496,9 @@ bool ekf_position_update(Vec6& x, Mat6& P, const MeasurementList& meas, const Ve
   Mat3 N = Mat3::Zero();
   Vec3 b = Vec3::Zero();  // H₃ᵀ y
   int theta_tx = -1;
-  Mat3 theta_t = Mat3::Identity();  // (set before first use; initialised for -O3's flow analysis) Θᵀ(q) of the current transmitter's reception pose (measurements come by beacon)
+  // Θᵀ(q) of the current transmitter's reception pose (measurements come by beacon). Set before its
+  // first use; initialised only because -O3's flow analysis cannot see that.
+  Mat3 theta_t = Mat3::Identity();
   for (int m = 0; m < M; ++m) {
     const RangeMeasurement& z = meas.m[static_cast<std::size_t>(m)];
     const Snapshot& pose = poses.pose[z.tx];
