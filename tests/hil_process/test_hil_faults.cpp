@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include "../hil/hil_fixtures.hpp"
 #include "process.hpp"
@@ -125,23 +126,51 @@ void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) 
   }
   const std::string table = kData + "/hil_rejoin.yaml";
   const std::string d = std::to_string(domain);
-  s.start(table, domain, true, 2, "shm", set);
-  // The test watches sphere 2's status (sys.fAlive) and sphere 1's, as sphere_ctl would.
+  // The test watches sphere 2's status (sys.fAlive) and sphere 1's, as sphere_ctl would. Its
+  // participant exists before the session's nodes start, so that its handshakes (under DDS
+  // Security) run while theirs do, not once the executives fly in real time: seen under -j2, a
+  // secured watcher made after the start matched no status writer in 20 s, through 8 new
+  // participants.
   hil::ParticipantOptions po;
   po.domain_id = domain;
   po.name = "test_watch";
   if (secure) po.security = {set, "monitor"};
-  hil::Participant watch(po);
-  hil::Reader<hil::Stream::status> status2(watch, 2), status1(watch, 1);
+  struct Watch {
+    hil::Participant participant;
+    hil::Reader<hil::Stream::status> status2, status1;
+    Clock::time_point made = Clock::now();
+    explicit Watch(const hil::ParticipantOptions& o) : participant(o), status2(participant, 2), status1(participant, 1) {}
+  };
+  auto watch = std::make_unique<Watch>(po);
+  int watchers = 1;
+  s.start(table, domain, true, 2, "shm", set);
   std::uint8_t alive2 = 0;
   int phase1 = -1;
   auto poll = [&] {
     hil::wire::Status st;
-    while (status2.take_one(st)) alive2 = st.alive_mask();
-    while (status1.take_one(st)) phase1 = st.phase();
+    while (watch->status2.take_one(st)) alive2 = st.alive_mask();
+    while (watch->status1.take_one(st)) phase1 = st.phase();
   };
-  // Sphere 2 hears sphere 1's heartbeat once both fly.
-  REQUIRE(seconds_until([&] { poll(); return (alive2 & 0x2) != 0; }, std::chrono::seconds(20)) >= 0);
+  // Sphere 2 hears sphere 1's heartbeat once both fly. Under DDS Security the watcher's own
+  // handshake can stall as the nodes' do (hilnode::kSecureJoinAttempt): a watcher that matched
+  // neither status writer within 5 s gives way to a new participant.
+  const double alive_s = seconds_until(
+      [&] {
+        poll();
+        if (secure && watch->status2.matched() == 0 && watch->status1.matched() == 0 &&
+            Clock::now() - watch->made > std::chrono::seconds(5)) {
+          watch.reset();
+          watch = std::make_unique<Watch>(po);
+          ++watchers;
+        }
+        return (alive2 & 0x2) != 0;
+      },
+      std::chrono::seconds(20));
+  INFO("watcher participants " << watchers << "; the last matched status writers: sphere 2 " << watch->status2.matched()
+                               << ", sphere 1 " << watch->status1.matched());
+  INFO(read_file(s.dir + "/plant.err") << read_file(s.dir + "/e1.err") << read_file(s.dir + "/e2.err")
+                                       << read_file(s.dir + "/ctl.err"));
+  REQUIRE(alive_s >= 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // in the test (begins at 1.5 s)
   kill(s.exec1.pid, SIGKILL);
   // Both clocks run from the kill: sphere 2's sys.fAlive, and the plant's valve watchdog.

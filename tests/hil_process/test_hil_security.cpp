@@ -215,6 +215,52 @@ TEST_CASE("secure sessions: a sphere_ctl that cannot join starts over with new p
   CHECK(read_file(base + "/hil/summary.json").find("\"exit_code\": 0") != std::string::npos);
 }
 
+TEST_CASE("secure sessions, real time: a sphere_ctl that started over plays its script to the session it joins",
+          "[hil][process][security]") {
+  // The same start-over in real time (two spheres, tests/data/hil_rejoin.yaml: 8 s): the plant
+  // gives the epoch only to a ground that joined and said it is ready, so the participants the
+  // ground gave up on must not matter. Its tests begin at 1.5 s by the ground's begin_test: their
+  // files are the proof that the ground's commands reached the spheres.
+  const std::string base = scratch("ctl_start_over_realtime");
+  const std::string table = std::string(SPHERES_TEST_DATA_DIR) + "/hil_rejoin.yaml";
+  const std::string set = base + "/set";
+  REQUIRE(run({SPHERE_SECURITY_SCRIPT, set, "--quiet"}, base + "/set.out", base + "/set.err", kRunTimeout) == 0);
+  hilnode::clean_stale_shm("/dev/shm", 0.0);
+  const std::vector<std::string> wires = {"--domain", "158", "--realtime", "--secure", "--security-dir", set};
+  auto with = [&](std::vector<std::string> a) {
+    a.insert(a.end(), wires.begin(), wires.end());
+    return a;
+  };
+  struct Procs {  // whatever a failed check leaves running: by PID only
+    Proc ctl, plant, exec1, exec2;
+    ~Procs() {
+      for (Proc* p : {&ctl, &exec1, &exec2, &plant}) kill_and_reap(*p);
+    }
+  } s;
+  s.ctl = spawn(with({kCtl, "--script", table, "--wait-peers", "60"}), base + "/ctl.out", base + "/ctl.err");
+  const std::string said = "sphere_ctl: not joined after 3 s under DDS Security: starting over with a new participant";
+  const auto t0 = Clock::now();
+  while (read_file(base + "/ctl.err").find(said) == std::string::npos && Clock::now() - t0 < std::chrono::seconds(30))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  INFO(read_file(base + "/ctl.err"));
+  REQUIRE(read_file(base + "/ctl.err").find(said) != std::string::npos);
+  s.plant = spawn(with({kPlant, table, "--out", base + "/hil"}), base + "/plant.out", base + "/plant.err");
+  s.exec1 = spawn(with({kExec, table, "--sphere", "1"}), base + "/e1.out", base + "/e1.err");
+  s.exec2 = spawn(with({kExec, table, "--sphere", "2"}), base + "/e2.out", base + "/e2.err");
+  CHECK(wait_for(s.plant, std::chrono::seconds(60)));
+  CHECK(wait_for(s.exec1, std::chrono::seconds(20)));
+  CHECK(wait_for(s.exec2, std::chrono::seconds(20)));
+  CHECK(wait_for(s.ctl, std::chrono::seconds(20)));
+  INFO(read_file(base + "/plant.err") << read_file(base + "/e1.err") << read_file(base + "/e2.err"));
+  CHECK(s.plant.status == 1);  // the tests outlast the 8 s duration limit, as the table means them to
+  CHECK(s.ctl.status == 0);
+  CHECK(read_file(base + "/plant.err").find("8.0 s flown") != std::string::npos);
+  for (const char* f : {"/sphere1_test1_1.csv", "/sphere2_test1_1.csv"}) {
+    INFO(f);
+    CHECK(read_file(base + "/hil" + f).size() > 1000);  // begun by the ground's begin_test at 1.5 s
+  }
+}
+
 TEST_CASE("secure sessions without a usable set: the HIL programs say so in one line and exit 2", "[hil][process][security]") {
   const std::string base = scratch("no_set");
   const std::string table = kConfig + "/tests/example1_waypoints.yaml";
