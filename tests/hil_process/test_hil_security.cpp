@@ -90,6 +90,16 @@ Intrusion intrude(int domain, const std::function<Proc()>& start, Proc& hil, boo
   return seen;
 }
 
+// Whether the secured sphere_ctl writing `err` gave up its first two participants (1.5 s and 3 s
+// unjoined, hilnode::kSecureJoinAttempt) within 30 s.
+bool gave_up_twice(const std::string& err) {
+  const std::string said = "sphere_ctl: not joined after 3 s under DDS Security: starting over with a new participant";
+  const auto t0 = Clock::now();
+  while (read_file(err).find(said) == std::string::npos && Clock::now() - t0 < std::chrono::seconds(30))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  return read_file(err).find(said) != std::string::npos;
+}
+
 }  // namespace
 
 TEST_CASE("secure sessions: a participant without a certificate reads no telemetry and no valve command of it is applied",
@@ -193,12 +203,8 @@ TEST_CASE("secure sessions: a sphere_ctl that cannot join starts over with new p
     }
   } s;
   s.ctl = spawn(with({kCtl, "--script", table, "--wait-peers", "60"}), base + "/ctl.out", base + "/ctl.err");
-  const std::string said = "sphere_ctl: not joined after 3 s under DDS Security: starting over with a new participant";
-  const auto t0 = Clock::now();
-  while (read_file(base + "/ctl.err").find(said) == std::string::npos && Clock::now() - t0 < std::chrono::seconds(30))
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   INFO(read_file(base + "/ctl.err"));
-  REQUIRE(read_file(base + "/ctl.err").find(said) != std::string::npos);  // two attempts gone
+  REQUIRE(gave_up_twice(base + "/ctl.err"));  // two attempts gone
   REQUIRE(pid_alive(s.ctl.pid));
   s.plant = spawn(with({kPlant, table, "--out", base + "/hil"}), base + "/plant.out", base + "/plant.err");
   s.exec = spawn(with({kExec, table, "--sphere", "1"}), base + "/exec.out", base + "/exec.err");
@@ -238,12 +244,8 @@ TEST_CASE("secure sessions, real time: a sphere_ctl that started over plays its 
     }
   } s;
   s.ctl = spawn(with({kCtl, "--script", table, "--wait-peers", "60"}), base + "/ctl.out", base + "/ctl.err");
-  const std::string said = "sphere_ctl: not joined after 3 s under DDS Security: starting over with a new participant";
-  const auto t0 = Clock::now();
-  while (read_file(base + "/ctl.err").find(said) == std::string::npos && Clock::now() - t0 < std::chrono::seconds(30))
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   INFO(read_file(base + "/ctl.err"));
-  REQUIRE(read_file(base + "/ctl.err").find(said) != std::string::npos);
+  REQUIRE(gave_up_twice(base + "/ctl.err"));
   s.plant = spawn(with({kPlant, table, "--out", base + "/hil"}), base + "/plant.out", base + "/plant.err");
   s.exec1 = spawn(with({kExec, table, "--sphere", "1"}), base + "/e1.out", base + "/e1.err");
   s.exec2 = spawn(with({kExec, table, "--sphere", "2"}), base + "/e2.out", base + "/e2.err");
