@@ -12,9 +12,11 @@
 // so); 128 + signal when SIGINT/SIGTERM stopped it (files flushed and closed, run.interrupted).
 #include <unistd.h>
 
-#include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <memory>
+#include <mutex>
 #include <thread>
 
 #include <fmt/core.h>
@@ -33,25 +35,35 @@ extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
 
 // Polls the signal flag for the simulation; joined by its destructor on every path out of the
 // run, so that an exception never meets a joinable thread (which used to abort with exit 134).
+// A handler may only set the flag, so the flag is polled (every 20 ms); the end of the run wakes
+// the thread at once. (It used to sleep its 20 ms out: every run's exit waited 10 ms on average
+// for it, a quarter of example 3's whole flight.)
 class SignalWatcher {
  public:
   explicit SignalWatcher(sim::Simulation& s)
       : thread_([this, &s] {
-          while (!finished_.load()) {
+          std::unique_lock<std::mutex> lock(mutex_);
+          while (!finished_) {
             if (g_stop_signal) s.request_stop(static_cast<int>(g_stop_signal));
-            usleep(20000);
+            wake_.wait_for(lock, std::chrono::milliseconds(20));
           }
         }) {}
   ~SignalWatcher() {
-    finished_.store(true);
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      finished_ = true;
+    }
+    wake_.notify_one();
     thread_.join();
   }
   SignalWatcher(const SignalWatcher&) = delete;
   SignalWatcher& operator=(const SignalWatcher&) = delete;
 
  private:
-  std::atomic<bool> finished_{false};
-  std::thread thread_;  // last: starts once the flag exists
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool finished_ = false;
+  std::thread thread_;  // last: starts once the flag, the mutex and the condition exist
 };
 
 void print_summary(const sim::SimSummary& s) {
