@@ -4,6 +4,9 @@
 // example 1 on the misplaced layout with the flight software given (a) the nominal layout, (b) the
 // calibrated one, (c) the true one — and print the PADS position RMS of each flight. With --echoes
 // also the layout error of surveys with no echoes, 5 % echoes, and 5 % without the robust loss.
+// The calibrations run as sphere_calibrate processes (found beside this program): sphere_sim does not
+// link the calibration library, whose Ceres and its solvers' libraries (SuiteSparse, LAPACK, glog)
+// would cost every sphere_sim process 3 ms of loading before main.
 #include <unistd.h>
 
 #include <array>
@@ -11,15 +14,20 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "child_process.hpp"
 #include "command.hpp"
 #include "simulation.hpp"
-#include "spheres/calibration/job.hpp"
 #include "spheres/config/paths.hpp"
+#include "spheres/model/testbed.hpp"
+#include "spheres/math/rigid_alignment.hpp"
 
 namespace spheres::app {
 namespace {
@@ -63,7 +71,7 @@ LayoutError layout_error(const std::vector<Vec3>& est, const Testbed& truth) {
     sq += (est[j] - truth.beacons[j].position).squaredNorm();
     tru.push_back(truth.beacons[j].position);
   }
-  return {std::sqrt(sq / static_cast<double>(est.size())), calibration::rigid_aligned_rms(est, tru)};
+  return {std::sqrt(sq / static_cast<double>(est.size())), rigid_aligned_rms(est, tru)};
 }
 LayoutError layout_error(const std::string& calibrated, const Testbed& truth) {
   std::vector<Vec3> est;
@@ -71,23 +79,44 @@ LayoutError layout_error(const std::string& calibrated, const Testbed& truth) {
   return layout_error(est, truth);
 }
 
+// What the bench reads of a calibration: sphere_calibrate's report.json.
+struct Calibrated {
+  double total_seconds = 0.0;   // the solve and the covariance [s]
+  double speed_of_sound = 0.0;  // [m/s]
+};
+
+// sphere_calibrate LOG --testbed iss --out OUT --report OUT.report [--max-seconds S] [--loss L]:
+// its exit status 0 (calibrated) or a std::runtime_error naming the command and the status.
+Calibrated calibrate(const std::string& log_dir, const std::string& out, double max_seconds, const std::string& loss) {
+  std::vector<std::string> argv = {sibling_program("sphere_calibrate", "SPHERES_CALIBRATE_BIN"), log_dir, "--testbed", "iss", "--out",
+                                   out, "--report", out + ".report", "--loss", loss, "--quiet"};
+  if (max_seconds > 0.0) argv.insert(argv.end(), {"--max-seconds", fmt::format("{}", max_seconds)});
+  ChildProcess p(argv, out + ".stdout");
+  const int status = p.wait(1800.0);
+  if (status != 0) {
+    std::string command;
+    for (const std::string& a : argv) command += (command.empty() ? "" : " ") + a;
+    throw std::runtime_error(fmt::format("not calibrated: `{}` exited {} (0: calibrated, 1: the solver failed, 2: bad input, 3: "
+                                         "not observable; -1: stopped after 30 minutes or killed by a signal)",
+                                         command, status));
+  }
+  std::ifstream f(out + ".report/report.json");
+  const nlohmann::json r = nlohmann::json::parse(f);
+  return {r.at("speed").at("total_seconds").get<double>(), r.at("speed_of_sound").at("calibrated_m_s").get<double>()};
+}
+
 // Flies `table` with `seed`, recording into dir/log_NAME; calibrates all of it with `loss`; the
 // layout's RMS error against the truth [m].
 double survey_error(const std::string& table, std::uint64_t seed, const std::string& dir, const std::string& name,
-                    calibration::Loss loss, const Testbed& truth) {
+                    const std::string& loss, const Testbed& truth) {
   sim::SimOptions o;
   o.table = table;
   o.seed = seed;
   o.record_dir = dir + "/log_" + name;
   sim::Simulation(o).run();
-  calibration::Job job;
-  job.log_dir = o.record_dir;
-  job.testbed = "iss";
-  job.options.loss = loss;
-  const calibration::JobResult r = calibration::run_job(job);
-  std::vector<Vec3> est;
-  for (const calibration::BeaconResult& b : r.result.beacons) est.push_back(b.calibrated);
-  return layout_error(est, truth).frame;
+  const std::string out = dir + "/calibrated_" + name + ".yaml";
+  calibrate(o.record_dir, out, 0.0, loss);
+  return layout_error(out, truth).frame;
 }
 
 double pads_rms(const std::string& table) {
@@ -130,23 +159,21 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
         nlohmann::json row = {{"seed", seed}};
         double c_error = 0.0, solve = 0.0;
         for (double minutes : {5.0, 10.0}) {
-          calibration::Job job;
-          job.log_dir = o.record_dir;
-          job.testbed = "iss";
-          job.out = run + "/calibrated_" + std::to_string(static_cast<int>(minutes)) + ".yaml";
-          job.survey.max_seconds = minutes < 10.0 ? minutes * 60.0 : 0.0;
-          const calibration::JobResult r = calibration::run_job(job);
-          if (r.exit_code != calibration::kExitCalibrated) {
-            fmt::print(stderr, "seed {}: not calibrated: {}\n", seed, r.result.message);
+          const std::string calibrated = run + "/calibrated_" + std::to_string(static_cast<int>(minutes)) + ".yaml";
+          Calibrated r;
+          try {
+            r = calibrate(o.record_dir, calibrated, minutes < 10.0 ? minutes * 60.0 : 0.0, "huber");
+          } catch (const std::runtime_error& e) {
+            fmt::print(stderr, "seed {}: {}\n", seed, e.what());
             return 1;
           }
           const std::string key = minutes < 10.0 ? "5min" : "10min";
-          const LayoutError e = layout_error(job.out, truth);
+          const LayoutError e = layout_error(calibrated, truth);
           row["layout_error_m_" + key] = e.frame;
           row["layout_error_aligned_m_" + key] = e.aligned;
-          row["seconds_" + key] = r.result.total_seconds;
-          c_error = r.result.speed_of_sound / truth.speed_of_sound() - 1.0;
-          solve = r.result.total_seconds;
+          row["seconds_" + key] = r.total_seconds;
+          c_error = r.speed_of_sound / truth.speed_of_sound() - 1.0;
+          solve = r.total_seconds;
         }
         row["speed_of_sound_relative_error"] = c_error;
         const double a = pads_rms(variant(run, "a_nominal", config::resolve("testbeds", "iss"), truth_path, seed));
@@ -164,10 +191,10 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
                      1e3 * row["layout_error_aligned_m_10min"].get<double>());
         if (*echoes) {
           const auto s = static_cast<std::uint64_t>(seed);
-          const double clean = survey_error(echo_survey(run, 0.0), s, run, "clean", calibration::Loss::Huber, truth);
+          const double clean = survey_error(echo_survey(run, 0.0), s, run, "clean", "huber", truth);
           const std::string five = echo_survey(run, 0.05);
-          const double robust = survey_error(five, s, run, "echo5", calibration::Loss::Huber, truth);
-          const double plain = survey_error(five, s, run, "echo5_plain", calibration::Loss::None, truth);
+          const double robust = survey_error(five, s, run, "echo5", "huber", truth);
+          const double plain = survey_error(five, s, run, "echo5_plain", "none", truth);
           echo_sq[0] += clean * clean;
           echo_sq[1] += robust * robust;
           echo_sq[2] += plain * plain;

@@ -12,6 +12,7 @@
 #include "simulation.hpp"
 #include "spheres/calibration/job.hpp"
 #include "spheres/config/paths.hpp"
+#include "spheres/math/rigid_alignment.hpp"
 
 using namespace spheres;
 using namespace spheres::calibration;

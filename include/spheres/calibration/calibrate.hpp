@@ -114,8 +114,4 @@ struct CalibrationResult {
 /// no sense (no scale anchor, a known distance naming an unknown beacon).
 CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& options);
 
-/// Rigid alignment (rotation + translation, no scale; Horn/Kabsch by SVD) of `estimate` onto
-/// `truth`: the RMS of the residual distances [m].
-double rigid_aligned_rms(const std::vector<Vec3>& estimate, const std::vector<Vec3>& truth);
-
 }  // namespace spheres::calibration

@@ -8,7 +8,6 @@
 #include <memory>
 #include <stdexcept>
 
-#include <Eigen/SVD>
 
 #include "imu_track.hpp"
 #include "initial_trajectory.hpp"
@@ -83,25 +82,6 @@ class Progress final : public ceres::IterationCallback {
 }  // namespace
 
 const char* loss_name(Loss l) { return l == Loss::None ? "none" : l == Loss::Huber ? "huber" : "cauchy"; }
-
-double rigid_aligned_rms(const std::vector<Vec3>& est, const std::vector<Vec3>& truth) {
-  const std::size_t n = std::min(est.size(), truth.size());
-  if (n == 0) return 0.0;
-  Vec3 ce = Vec3::Zero(), ct = Vec3::Zero();
-  for (std::size_t i = 0; i < n; ++i) {
-    ce += est[i] / static_cast<double>(n);
-    ct += truth[i] / static_cast<double>(n);
-  }
-  Mat3 h = Mat3::Zero();
-  for (std::size_t i = 0; i < n; ++i) h += (est[i] - ce) * (truth[i] - ct).transpose();
-  const Eigen::JacobiSVD<Mat3> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat3 d = Mat3::Identity();
-  d(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  const Mat3 r = svd.matrixV() * d * svd.matrixU().transpose();  // truth ≈ r (est − ce) + ct
-  double sum = 0.0;
-  for (std::size_t i = 0; i < n; ++i) sum += (r * (est[i] - ce) + ct - truth[i]).squaredNorm();
-  return std::sqrt(sum / static_cast<double>(n));
-}
 
 CalibrationResult calibrate(const Survey& survey, const CalibrationOptions& opt) {
   const auto t_start = Clock::now();
