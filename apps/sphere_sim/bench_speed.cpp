@@ -1,7 +1,9 @@
 // `sphere_sim bench speed [--repeat N] [--json]`: the lockstep's speed on the jobs users time it
 // by — example 3 (three spheres), a three-sphere and a one-sphere 500 s hold, example 2 (two
 // spheres) — and the plant alone with three spheres, each against its target; for each flight the
-// whole process's time (loading the table, flying, writing the files) against the flight's own;
+// whole process's time (loading the table, flying, writing the files) against the flight's own,
+// both in this process and as a `sphere_sim run` of its own (spawn to exit: starting and loading
+// the program's libraries too);
 // and, from one more run with the lockstep's per-task clocks on (exec::CpuProfile), where the
 // flight's time goes: plant, propulsion, PADS, control, mixing, telemetry, background, harness.
 // A regression shows as a part that grew. Telemetry is written as `sphere_sim run` writes it,
@@ -17,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench_plant.hpp"
+#include "child_process.hpp"
 #include "command.hpp"
 #include "hold_table.hpp"
 #include "simulation.hpp"
@@ -72,6 +75,31 @@ Timed fly(const std::string& table, const std::string& out, exec::CpuProfile* pr
   r.flight_s = r.summary.wall_seconds;
   r.finish_s = std::max(0.0, since(t1) - r.flight_s);
   if (!r.summary.error.empty()) throw std::runtime_error(table + ": the run stopped: " + r.summary.error);
+  return r;
+}
+
+// The whole `sphere_sim run TABLE` as a user starts it: this program spawned with `run`, from the
+// spawn to its exit (starting, loading its libraries and the table, flying, writing, exiting),
+// against the flight's own wall time from its summary.json. A hold's tests never end, so it exits
+// 1 (the summary says why); any other status, or no summary, is an error.
+struct Spawned {
+  double process_s = 0.0, flight_s = 0.0;
+};
+Spawned spawn_run(const std::string& table, const std::string& out) {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot find this program's path (/proc/self/exe)");
+  const std::vector<std::string> argv = {self.string(), "run", table, "--out", out, "--quiet"};
+  const auto t0 = Clock::now();
+  ChildProcess p(argv, "");
+  const int status = p.wait(600.0);
+  Spawned r;
+  r.process_s = since(t0);
+  std::ifstream f(out + "/summary.json");
+  if ((status != 0 && status != 1) || !f)
+    throw std::runtime_error(fmt::format("`{} run {} --out {} --quiet` exited {}{}", self.string(), table, out, status,
+                                         f ? "" : " and wrote no summary.json"));
+  r.flight_s = nlohmann::json::parse(f).at("run").at("wall_seconds").get<double>();
   return r;
 }
 
@@ -164,6 +192,15 @@ int bench_speed(const SpeedOptions& o) {
       row["flight_s"] = best.flight_s;
       row["finish_s"] = best.finish_s;
       row["process_over_flight"] = best.process_s() / best.flight_s;
+      // The same job as its own process, `repeat` times; the fastest whole process counts.
+      Spawned spawned;
+      for (int k = 0; k < o.repeat; ++k) {
+        const Spawned sp = spawn_run(job.table, out(k % 2));
+        if (k == 0 || sp.process_s < spawned.process_s) spawned = sp;
+      }
+      row["spawned_process"] = {{"process_s", spawned.process_s},
+                                {"flight_s", spawned.flight_s},
+                                {"process_over_flight", spawned.process_s / spawned.flight_s}};
       row["profiled_speedup"] = p.summary.speedup;
       row["parts"] = parts;
     }
@@ -176,15 +213,17 @@ int bench_speed(const SpeedOptions& o) {
     fmt::print("{}\n", nlohmann::json{{"jobs", rows}, {"all_targets_met", all_met}}.dump(2));
     return 0;
   }
-  fmt::print("{:<28} {:>9} {:>7} {:>6}  {:>8} {:>9} {:>8} {:>8}\n", "job", "speed-up", "target", "met", "load ms",
-             "flight ms", "files ms", "process");
+  fmt::print("{:<28} {:>9} {:>7} {:>6}  {:>8} {:>9} {:>8} {:>8}  {:>10} {:>9} {:>8}\n", "job", "speed-up", "target", "met",
+             "load ms", "flight ms", "files ms", "process", "own proc.", "flight ms", "process");
   for (const auto& r : rows) {
     const bool flight = r.contains("load_s");
     fmt::print("{:<28} {:>8.0f}x {:>6.0f}x {:>6}  ", r["job"].get<std::string>(), r["speedup"].get<double>(),
                r["target"].get<double>(), r["meets_target"].get<bool>() ? "yes" : "no");
     if (flight)
-      fmt::print("{:>8.1f} {:>9.1f} {:>8.1f} {:>7.2f}x\n", 1e3 * r["load_s"].get<double>(), 1e3 * r["flight_s"].get<double>(),
-                 1e3 * r["finish_s"].get<double>(), r["process_over_flight"].get<double>());
+      fmt::print("{:>8.1f} {:>9.1f} {:>8.1f} {:>7.2f}x  {:>7.1f} ms {:>9.1f} {:>7.2f}x\n", 1e3 * r["load_s"].get<double>(),
+                 1e3 * r["flight_s"].get<double>(), 1e3 * r["finish_s"].get<double>(), r["process_over_flight"].get<double>(),
+                 1e3 * r["spawned_process"]["process_s"].get<double>(), 1e3 * r["spawned_process"]["flight_s"].get<double>(),
+                 r["spawned_process"]["process_over_flight"].get<double>());
     else
       fmt::print("\n");
   }
