@@ -1,11 +1,14 @@
 #include "child_process.hpp"
 
 #include <fcntl.h>
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -52,9 +55,25 @@ bool exited(pid_t pid) {
 
 int ChildProcess::wait(double timeout_s) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end) {
-    if (poll()) return status_;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  auto left_ms = [&end] {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now()).count();
+    return static_cast<int>(std::clamp<long long>(left, 0, 1000));
+  };
+  // A pidfd turns readable the moment the process exits (it stays a zombie until poll() reaps
+  // it), so the wait ends then, not at the next turn of a sleep loop: bench speed times whole
+  // processes with it (a 20 ms loop made every figure a multiple of 20 ms).
+  const int fd = static_cast<int>(syscall(SYS_pidfd_open, pid_, 0));
+  if (fd >= 0) {
+    for (;;) {
+      if (poll()) break;
+      const int ms = left_ms();
+      if (ms <= 0) break;
+      pollfd p{fd, POLLIN, 0};
+      ::poll(&p, 1, ms);  // EINTR or a timeout: look again
+    }
+    close(fd);
+  } else {  // no pidfd (a kernel before 5.3): look every millisecond
+    while (!poll() && left_ms() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   if (poll()) return status_;
   stop();
