@@ -65,6 +65,8 @@ struct LayoutError {
   double frame = 0.0, aligned = 0.0;
 };
 LayoutError layout_error(const std::vector<Vec3>& est, const Testbed& truth) {
+  if (est.empty() || est.size() != truth.beacons.size())
+    throw std::runtime_error(fmt::format("the calibration gave {} beacons; the true layout has {}", est.size(), truth.beacons.size()));
   double sq = 0.0;
   std::vector<Vec3> tru;
   for (std::size_t j = 0; j < est.size(); ++j) {
@@ -73,16 +75,14 @@ LayoutError layout_error(const std::vector<Vec3>& est, const Testbed& truth) {
   }
   return {std::sqrt(sq / static_cast<double>(est.size())), rigid_aligned_rms(est, tru)};
 }
-LayoutError layout_error(const std::string& calibrated, const Testbed& truth) {
-  std::vector<Vec3> est;
-  for (const Beacon& b : load_testbed(calibrated).beacons) est.push_back(b.position);
-  return layout_error(est, truth);
-}
-
-// What the bench reads of a calibration: sphere_calibrate's report.json.
+// What the bench reads of a calibration: sphere_calibrate's report.json. The beacons come from the
+// report, not from the written test bed: a survey calibrated without a robust loss may place a
+// beacon outside the volume, which the test-bed loader rightly refuses, and its error is what the
+// bench reports.
 struct Calibrated {
   double total_seconds = 0.0;   // the solve and the covariance [s]
   double speed_of_sound = 0.0;  // [m/s]
+  std::vector<Vec3> beacons;    // calibrated positions, in the report's (the test bed's) order [m]
 };
 
 // sphere_calibrate LOG --testbed iss --out OUT --report OUT.report [--max-seconds S] [--loss L]:
@@ -102,7 +102,12 @@ Calibrated calibrate(const std::string& log_dir, const std::string& out, double 
   }
   std::ifstream f(out + ".report/report.json");
   const nlohmann::json r = nlohmann::json::parse(f);
-  return {r.at("speed").at("total_seconds").get<double>(), r.at("speed_of_sound").at("calibrated_m_s").get<double>()};
+  Calibrated c{r.at("speed").at("total_seconds").get<double>(), r.at("speed_of_sound").at("calibrated_m_s").get<double>(), {}};
+  for (const nlohmann::json& b : r.at("beacons")) {
+    const auto xyz = b.at("calibrated_m").get<std::vector<double>>();
+    c.beacons.emplace_back(xyz.at(0), xyz.at(1), xyz.at(2));
+  }
+  return c;
 }
 
 // Flies `table` with `seed`, recording into dir/log_NAME; calibrates all of it with `loss`; the
@@ -114,9 +119,7 @@ double survey_error(const std::string& table, std::uint64_t seed, const std::str
   o.seed = seed;
   o.record_dir = dir + "/log_" + name;
   sim::Simulation(o).run();
-  const std::string out = dir + "/calibrated_" + name + ".yaml";
-  calibrate(o.record_dir, out, 0.0, loss);
-  return layout_error(out, truth).frame;
+  return layout_error(calibrate(o.record_dir, dir + "/calibrated_" + name + ".yaml", 0.0, loss).beacons, truth).frame;
 }
 
 double pads_rms(const std::string& table) {
@@ -140,6 +143,13 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
   cmd->callback([&action, seeds, json, echoes] {
     action = [seeds, json, echoes]() -> int {
       const fs::path dir = fs::temp_directory_path() / ("spheres_bench_calibration_" + std::to_string(::getpid()));
+      struct Cleanup {  // on every way out, an error's too
+        fs::path dir;
+        ~Cleanup() {
+          std::error_code ec;
+          fs::remove_all(dir, ec);
+        }
+      } cleanup{dir};
       fs::create_directories(dir);
       const std::string truth_path = config::resolve("testbeds", "iss_misplaced");
       const Testbed truth = load_testbed(truth_path);
@@ -168,7 +178,7 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
             return 1;
           }
           const std::string key = minutes < 10.0 ? "5min" : "10min";
-          const LayoutError e = layout_error(calibrated, truth);
+          const LayoutError e = layout_error(r.beacons, truth);
           row["layout_error_m_" + key] = e.frame;
           row["layout_error_aligned_m_" + key] = e.aligned;
           row["seconds_" + key] = r.total_seconds;
@@ -208,7 +218,6 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
         }
         out.push_back(row);
       }
-      fs::remove_all(dir);
       nlohmann::json doc = {{"runs", out}};
       if (*echoes) {
         const double n = *seeds;
