@@ -57,8 +57,11 @@ struct Session {
   }
   // transport "udp": the wires on 127.0.0.1 instead of shared memory (see the lockstep kill test).
   // security_set: --secure with that set (DDS Security); "" none.
+  // ctl_now false: sphere_ctl waits for start_ctl(). The plant gives the epoch only once the ground
+  // says it is ready, so until then the joined executives wait, idle, for the flight to start.
+  std::vector<std::string> ctl_argv;
   void start(const std::string& table, int domain, bool realtime, int spheres, const std::string& transport = "shm",
-             const std::string& security_set = "") {
+             const std::string& security_set = "", bool ctl_now = true) {
     hilnode::clean_stale_shm("/dev/shm", 0.0);  // as sphere_hil (or sphere_plant --clean-shm) does first
     const std::string d = std::to_string(domain);
     std::vector<std::string> rt;
@@ -73,9 +76,11 @@ struct Session {
     plant = spawn(with({kPlant, table, "--out", dir + "/out", "--domain", d}), dir + "/plant.out", dir + "/plant.err");
     exec1 = spawn(with({kExec, table, "--sphere", "1", "--domain", d}), dir + "/e1.out", dir + "/e1.err");
     if (spheres > 1) exec2 = spawn(with({kExec, table, "--sphere", "2", "--domain", d}), dir + "/e2.out", dir + "/e2.err");
-    ctl = spawn(with({kCtl, "--script", table, "--domain", d}), dir + "/ctl.out", dir + "/ctl.err");
+    ctl_argv = with({kCtl, "--script", table, "--domain", d});
     all = {&plant, &exec1, &exec2, &ctl};
+    if (ctl_now) start_ctl();
   }
+  void start_ctl() { ctl = spawn(ctl_argv, dir + "/ctl.out", dir + "/ctl.err"); }
 };
 
 }  // namespace
@@ -143,7 +148,42 @@ void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) 
   };
   auto watch = std::make_unique<Watch>(po);
   int watchers = 1;
-  s.start(table, domain, true, 2, "shm", set);
+  // A watcher that matched neither status writer within 5 s gives way to a new participant: under
+  // DDS Security its handshake can stall as the nodes' do (hilnode::kSecureJoinAttempt).
+  auto renew_if_stalled = [&] {
+    if (secure && watch->status2.matched() == 0 && watch->status1.matched() == 0 &&
+        Clock::now() - watch->made > std::chrono::seconds(5)) {
+      watch.reset();
+      watch = std::make_unique<Watch>(po);
+      ++watchers;
+    }
+  };
+  // Secured, the flight starts only once the watcher has matched both executives' status writers:
+  // sphere_ctl, whose "ready" the plant waits for before it gives the epoch, starts then. A
+  // watcher whose handshakes overlapped the real-time flight matched no status writer in 20 s,
+  // through 4 and 8 new participants (CI, -j2), while the session flew; before the flight the
+  // executives wait idle and the handshakes go through.
+  s.start(table, domain, true, 2, "shm", set, !secure);
+  if (secure) {
+    // Matched for 2 s on end: longer than an executive's join attempt, after which one that has
+    // not joined the plant starts over with a new participant (and new status writers).
+    Clock::time_point both_since{};
+    const double matched_s = seconds_until(
+        [&] {
+          renew_if_stalled();
+          if (watch->status2.matched() == 0 || watch->status1.matched() == 0) {
+            both_since = {};
+            return false;
+          }
+          if (both_since == Clock::time_point{}) both_since = Clock::now();
+          return Clock::now() - both_since >= std::chrono::seconds(2);
+        },
+        std::chrono::seconds(15));
+    INFO("watcher participants " << watchers << "; matched after " << matched_s << " s");
+    INFO(read_file(s.dir + "/plant.err") << read_file(s.dir + "/e1.err") << read_file(s.dir + "/e2.err"));
+    REQUIRE(matched_s >= 0);
+    s.start_ctl();
+  }
   std::uint8_t alive2 = 0;
   int phase1 = -1;
   auto poll = [&] {
@@ -151,18 +191,11 @@ void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) 
     while (watch->status2.take_one(st)) alive2 = st.alive_mask();
     while (watch->status1.take_one(st)) phase1 = st.phase();
   };
-  // Sphere 2 hears sphere 1's heartbeat once both fly. Under DDS Security the watcher's own
-  // handshake can stall as the nodes' do (hilnode::kSecureJoinAttempt): a watcher that matched
-  // neither status writer within 5 s gives way to a new participant.
+  // Sphere 2 hears sphere 1's heartbeat once both fly.
   const double alive_s = seconds_until(
       [&] {
         poll();
-        if (secure && watch->status2.matched() == 0 && watch->status1.matched() == 0 &&
-            Clock::now() - watch->made > std::chrono::seconds(5)) {
-          watch.reset();
-          watch = std::make_unique<Watch>(po);
-          ++watchers;
-        }
+        renew_if_stalled();
         return (alive2 & 0x2) != 0;
       },
       std::chrono::seconds(20));
@@ -215,6 +248,7 @@ void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) 
   CHECK(wait_for(s.exec1, std::chrono::seconds(15)));
   CHECK(wait_for(s.exec2, std::chrono::seconds(15)));
   CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
+  watch.reset();  // its shared-memory ports too: then nothing of the session's is in use
   hilnode::clean_stale_shm("/dev/shm", 0.0);  // what the killed executive left
 }
 
