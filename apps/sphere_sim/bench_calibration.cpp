@@ -7,8 +7,6 @@
 // The calibrations run as sphere_calibrate processes (found beside this program): sphere_sim does not
 // link the calibration library, whose Ceres and its solvers' libraries (SuiteSparse, LAPACK, glog)
 // would cost every sphere_sim process 3 ms of loading before main.
-#include <unistd.h>
-
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -24,6 +22,7 @@
 
 #include "child_process.hpp"
 #include "command.hpp"
+#include "scratch_folder.hpp"
 #include "simulation.hpp"
 #include "spheres/config/paths.hpp"
 #include "spheres/model/testbed.hpp"
@@ -142,15 +141,8 @@ void add_bench_calibration_command(CLI::App& bench, Action& action) {
   cmd->add_flag("--json", *json, "print the figures as JSON");
   cmd->callback([&action, seeds, json, echoes] {
     action = [seeds, json, echoes]() -> int {
-      const fs::path dir = fs::temp_directory_path() / ("spheres_bench_calibration_" + std::to_string(::getpid()));
-      struct Cleanup {  // on every way out, an error's too
-        fs::path dir;
-        ~Cleanup() {
-          std::error_code ec;
-          fs::remove_all(dir, ec);
-        }
-      } cleanup{dir};
-      fs::create_directories(dir);
+      const ScratchFolder scratch("spheres_bench_calibration_");
+      const fs::path dir = scratch.path();
       const std::string truth_path = config::resolve("testbeds", "iss_misplaced");
       const Testbed truth = load_testbed(truth_path);
       nlohmann::json out = nlohmann::json::array();

@@ -8,7 +8,6 @@
 // flight's time goes: plant, propulsion, PADS, control, mixing, telemetry, background, harness.
 // A regression shows as a part that grew. Telemetry is written as `sphere_sim run` writes it,
 // into a private temporary folder removed afterwards.
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -22,6 +21,7 @@
 #include "child_process.hpp"
 #include "command.hpp"
 #include "hold_table.hpp"
+#include "scratch_folder.hpp"
 #include "simulation.hpp"
 #include "spheres/config/paths.hpp"
 
@@ -86,10 +86,8 @@ struct Spawned {
   double process_s = 0.0, flight_s = 0.0;
 };
 Spawned spawn_run(const std::string& table, const std::string& out) {
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) throw std::runtime_error("cannot find this program's path (/proc/self/exe)");
-  const std::vector<std::string> argv = {self.string(), "run", table, "--out", out, "--quiet"};
+  const std::string self = self_exe();
+  const std::vector<std::string> argv = {self, "run", table, "--out", out, "--quiet"};
   const auto t0 = Clock::now();
   ChildProcess p(argv, "");
   const int status = p.wait(600.0);
@@ -97,7 +95,7 @@ Spawned spawn_run(const std::string& table, const std::string& out) {
   r.process_s = since(t0);
   std::ifstream f(out + "/summary.json");
   if ((status != 0 && status != 1) || !f)
-    throw std::runtime_error(fmt::format("`{} run {} --out {} --quiet` exited {}{}", self.string(), table, out, status,
+    throw std::runtime_error(fmt::format("`{} run {} --out {} --quiet` exited {}{}", self, table, out, status,
                                          f ? "" : " and wrote no summary.json"));
   r.flight_s = nlohmann::json::parse(f).at("run").at("wall_seconds").get<double>();
   return r;
@@ -109,16 +107,8 @@ struct SpeedOptions {
 };
 
 int bench_speed(const SpeedOptions& o) {
-  std::string tmpl = (fs::temp_directory_path() / "spheres-speed-XXXXXX").string();
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("cannot make a temporary folder in " + fs::temp_directory_path().string());
-  const std::string dir = tmpl;
-  struct Cleanup {
-    std::string dir;
-    ~Cleanup() {
-      std::error_code ec;
-      fs::remove_all(dir, ec);
-    }
-  } cleanup{dir};
+  const ScratchFolder scratch("spheres-speed-");
+  const std::string& dir = scratch.path();
   auto write_hold = [&](int n) {
     const std::string path = fmt::format("{}/hold{}.yaml", dir, n);
     std::ofstream f(path);

@@ -131,13 +131,6 @@ std::string table_with(const std::string& table, const Fault& f, const std::stri
   return path;
 }
 
-std::string self_exe() {
-  std::error_code ec;
-  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) throw std::runtime_error("cannot find this program's path (/proc/self/exe)");
-  return p.string();
-}
-
 // --- one run's row ------------------------------------------------------------------------------
 const char* const kColumns = "fault_index,fault,seed,outcome,exit_code,tests_completed,tests_expected,fault_detected,detected_thruster,"
                              "detection_time_s,propellant_used_kg,estimation_error_max_m,reacquisitions,left_volume,sim_seconds,"

@@ -118,6 +118,13 @@ bool on_path(const std::string& program) {
   return false;
 }
 
+std::string self_exe() {
+  std::error_code ec;
+  const std::filesystem::path p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot find this program's path (/proc/self/exe)");
+  return p.string();
+}
+
 std::string sibling_program(const std::string& name, const char* env_dir) {
   namespace fs = std::filesystem;
   std::vector<fs::path> candidates;

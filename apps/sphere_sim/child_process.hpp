@@ -36,6 +36,10 @@ class ChildProcess {
   int status_ = -1;
 };
 
+/// This program's own path (/proc/self/exe), for running itself again (campaign, bench speed).
+/// Throws std::runtime_error when it cannot be read.
+std::string self_exe();
+
 /// True when `program` is an executable on PATH.
 bool on_path(const std::string& program);
 

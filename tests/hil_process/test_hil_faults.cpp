@@ -133,9 +133,7 @@ void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) 
   const std::string d = std::to_string(domain);
   // The test watches sphere 2's status (sys.fAlive) and sphere 1's, as sphere_ctl would. Its
   // participant exists before the session's nodes start, so that its handshakes (under DDS
-  // Security) run while theirs do, not once the executives fly in real time: seen under -j2, a
-  // secured watcher made after the start matched no status writer in 20 s, through 8 new
-  // participants.
+  // Security) run while theirs do (see the secured start below).
   hil::ParticipantOptions po;
   po.domain_id = domain;
   po.name = "test_watch";
