@@ -148,10 +148,23 @@ struct Simulation::Impl final : hal::SteppedHardware, exec::GroundLink {
   // Quiet spans (LockstepScheduler::skip_quiet): the plant's (Plant::quiet_ms), bounded by what
   // this harness does in a millisecond — a ground command due, the truth log's and the figures'
   // periods, a test just ended, the end of the run (done(): the second after the last test).
-  hal::Millis quiet_ms() const override {
-    if (!lockstep) return 0;
+  hal::Millis quiet_ms() const override { return lockstep ? harness_bound(plant->quiet_ms()) : 0; }
+  // Busy spans (skip_quiet): the plant's (Plant::busy_ms) within the same bounds. In them the
+  // harness still judges the walls each millisecond, where the plant's bound cannot rule a touch out.
+  hal::Millis busy_ms() const override { return lockstep ? harness_bound(plant->busy_ms()) : 0; }
+  void step_busy(hal::Millis n) override {
+    std::int64_t t0 = opt.profile ? exec::CpuProfile::now_ns() : 0;  // each step timed as step_1ms's
+    plant->step_busy(n, [&] {
+      if (opt.profile) opt.profile->add(exec::ProfilePart::Plant, exec::CpuProfile::now_ns() - t0);
+      const hal::Millis now = plant->tick();
+      for (std::size_t i = 0; i < vehicles.size(); ++i)
+        if (!plant->truth_clear_of_walls(vehicles[i]->sphere_id())) watch(i, now);
+      if (opt.profile) t0 = exec::CpuProfile::now_ns();
+    });
+  }
+  // The milliseconds of a span the plant offers (n) that this harness has nothing to do in.
+  hal::Millis harness_bound(hal::Millis n) const {
     const hal::Millis now = plant->tick();
-    hal::Millis n = plant->quiet_ms();
     auto before_multiple = [now](hal::Millis period) { return (now / period + 1) * period - now - 1; };
     n = std::min(n, before_multiple(100));
     if (!truth_logs.empty()) n = std::min(n, before_multiple(kTruthPeriodMs));
@@ -490,6 +503,8 @@ SimSummary Simulation::run() {
     ls.set_after_tick(nullptr);
     out.quiet_ms = ls.quiet_ms_run();
     out.quiet_spans = ls.quiet_spans_run();
+    out.busy_ms = ls.busy_ms_run();
+    out.busy_spans = ls.busy_spans_run();
   }
   const auto wall1 = std::chrono::steady_clock::now();
   if (m.opt.progress) std::fprintf(stderr, "\n");
@@ -672,7 +687,7 @@ nlohmann::json to_json(const SimSummary& s) {
               {"timing_clock", realtime ? "monotonic" : "thread_cpu"}, {"target_tolerance_m", s.target_tolerance},
               {"exit_code", s.exit_code}, {"failures", s.failures},
               {"interrupted", s.interrupted_by_signal != 0}};
-  if (s.scheduler == "lockstep") j["run"]["quiet_spans"] = {{"ms", s.quiet_ms}, {"spans", s.quiet_spans}};
+  if (s.scheduler == "lockstep") j["run"]["quiet_spans"] = {{"ms", s.quiet_ms}, {"spans", s.quiet_spans}, {"busy_ms", s.busy_ms}, {"busy_spans", s.busy_spans}};
   if (s.interrupted_by_signal != 0) j["run"]["interrupt_reason"] = signal_name(s.interrupted_by_signal);
   if (!s.error.empty()) j["run"]["error"] = s.error;
   if (!s.realtime_notice.empty()) j["run"]["notice"] = s.realtime_notice;

@@ -150,6 +150,8 @@ struct SimSummary {
   /// deliver; LockstepScheduler::skip_quiet) and how many spans.
   std::int64_t quiet_ms = 0;
   std::uint64_t quiet_spans = 0;
+  std::int64_t busy_ms = 0;  ///< milliseconds flown in busy spans (LockstepScheduler::busy_ms_run)
+  std::uint64_t busy_spans = 0;
   std::uint64_t seed = 0;
   std::string scheduler;     ///< "lockstep" | "realtime"
   std::string table;         ///< the table flown, absolute (sphere_view finds the scene by it)

@@ -86,25 +86,44 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
 // same calls to the same effect: the tasks would return at once and the stop test would not
 // change its answer (the hardware's quiet_ms bounds it: sim's done() waits for a tick). So they
 // go in one call, and each vehicle counts them as idle propulsion ticks.
+//
+// A busy span is the same with valves open: some vehicle's propulsion only counts its open valves'
+// on-times down (propulsion_steady_ms: no valve opens, closes or is sent before the span ends) and
+// the hardware's steps are its own work — the thrust, the driver's timers — with nothing to
+// deliver (SteppedHardware::busy_ms). The hardware steps each of its milliseconds (step_busy);
+// each vehicle counts them as idle or steady ticks. Most of a pulse's milliseconds are these.
 hal::Millis LockstepScheduler::skip_quiet(hal::Millis now, hal::Millis left) {
   if (left <= 1) return 0;  // the last millisecond of the run is a step of its own
   const auto bg_period = static_cast<hal::Millis>(kPriorityTable[static_cast<std::size_t>(TaskId::Background)].period_ms);
   hal::Millis n = std::min(left - 1, (now / bg_period + 1) * bg_period - now - 1);
+  bool all_idle = true;
   for (std::size_t i = 0; i < vehicles_.size() && n > 0; ++i) {
     const VehicleTasks& v = *vehicles_[i];
-    if (!v.propulsion_idle() || v.pads_has_work()) return 0;
+    if (v.pads_has_work()) return 0;
     n = std::min(n, next_control_[i] - now - 1);
+    if (v.propulsion_idle()) continue;
+    all_idle = false;
+    n = std::min(n, v.propulsion_steady_ms(now));
   }
   if (n <= 0) return 0;
-  n = std::min(n, hw_.quiet_ms());
+  const hal::Millis quiet = all_idle ? hw_.quiet_ms() : 0;
+  const bool busy = quiet <= 0;
+  n = std::min(n, busy ? hw_.busy_ms() : quiet);
   if (n <= 0) return 0;
-  hw_.step_quiet(n);
+  if (busy) hw_.step_busy(n);
+  else hw_.step_quiet(n);
   for (VehicleTasks* v : vehicles_) {
-    v->count_idle_ticks(n, now + n);
+    if (v->propulsion_idle()) v->count_idle_ticks(n, now + n);
+    else v->count_steady_ticks(n, now + n);
     v->timing(TaskId::Propulsion).record_unmeasured(static_cast<std::uint64_t>(n));
   }
-  ++quiet_spans_run_;
-  quiet_ms_run_ += n;
+  if (busy) {
+    ++busy_spans_run_;
+    busy_ms_run_ += n;
+  } else {
+    ++quiet_spans_run_;
+    quiet_ms_run_ += n;
+  }
   if (after_tick_) after_tick_(now + n);
   return n;
 }

@@ -1,6 +1,8 @@
 #include "spheres/executive/propulsion.hpp"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 namespace spheres::exec {
 
@@ -29,6 +31,32 @@ void Propulsion::count_idle_ticks(hal::Millis n, hal::Millis last_ms) {
   stats_.ticks += static_cast<std::uint64_t>(n);
   if (elapsed > 1) ++stats_.late_ticks;
   stats_.max_gap_ms = std::max(stats_.max_gap_ms, n > 1 ? std::max<hal::Millis>(elapsed, 1) : elapsed);
+}
+
+hal::Millis Propulsion::steady_ticks(hal::Millis now) const {
+  if (!started_ || last_tick_ != now || !enabled_ || command_pending_ || mask_ == 0) return 0;
+  int least = 1000000;
+  for (int j = 0; j < hal::kThrusters; ++j)
+    if ((mask_ >> j) & 1U) least = std::min(least, remaining_[static_cast<std::size_t>(j)]);
+  return std::max(least - 1, 0);
+}
+
+void Propulsion::count_steady_ticks(hal::Millis n, hal::Millis last_ms) {
+  if (n <= 0) return;
+  if (n > steady_ticks(last_ms - n)) throw std::logic_error("Propulsion::count_steady_ticks: not steady for " + std::to_string(n) + " ticks");
+  // What tick() does at 1 ms after the previous one with every open valve's on-time left above 1 ms:
+  // charge 1 ms to each open valve (and the tank) and count it down; nothing else changes.
+  const auto ms = static_cast<int>(n);
+  for (int j = 0; j < hal::kThrusters; ++j) {
+    if (!((mask_ >> j) & 1U)) continue;
+    const auto jj = static_cast<std::size_t>(j);
+    used_[jj] += ms;
+    tank_time_ms_ += ms;
+    remaining_[jj] -= ms;
+  }
+  last_tick_ = last_ms;
+  stats_.ticks += static_cast<std::uint64_t>(n);
+  stats_.max_gap_ms = std::max<hal::Millis>(stats_.max_gap_ms, 1);
 }
 
 std::uint16_t Propulsion::tick(hal::Millis now) {

@@ -67,6 +67,34 @@ void Vehicle::count_idle_ticks(hal::Millis n, hal::Millis last_ms) {
   prop_.count_idle_ticks(n, last_ms);
 }
 
+// Steady: the tick above would take no command, keep the enable as it is (a new estimate judged
+// as in propulsion_idle), and with every open valve's close time unchanged send nothing: each of
+// Propulsion::steady_ticks only charges the open valves a millisecond and counts them down.
+hal::Millis Vehicle::propulsion_steady_ms(hal::Millis now) const {
+  if (prop_command_.version() != prop_command_version_) return 0;
+  bool outside = prop_state_outside_;
+  if (published_state_.version() != prop_state_version_) {
+    std::uint32_t v = 0;
+    outside = outside_volume(published_state_.load(v));
+  }
+  const bool left = left_volume_.load();
+  if (outside && !left && sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire))
+    return 0;  // the rule would trip at the next tick
+  if (propulsion_enabled(left) != prop_.enabled() || prop_.stats().ticks < 1) return 0;
+  // The valves as sent are the valves as counted (the tick at now sent any change).
+  if (prop_last_mask_ != prop_.mask() || sent_valves_.open_mask != prop_.mask()) return 0;
+  return prop_.steady_ticks(now);
+}
+
+void Vehicle::count_steady_ticks(hal::Millis n, hal::Millis last_ms) {
+  if (published_state_.version() != prop_state_version_)  // what the first of the ticks would take
+    prop_state_outside_ = outside_volume(published_state_.load(prop_state_version_));
+  prop_.count_steady_ticks(n, last_ms);
+  const std::array<int, hal::kThrusters> used = prop_.take_used();
+  for (std::size_t j = 0; j < used.size(); ++j)
+    if (used[j] != 0) thruster_open_ms_[j].fetch_add(used[j], std::memory_order_relaxed);
+}
+
 // The valve states of this tick with each open valve's close timer (ValveCommand::open_for_ms):
 // the driver ends the pulse on time by itself if a later tick runs late.
 hal::ValveCommand Vehicle::valve_command(const Propulsion& prop, hal::Millis now) {

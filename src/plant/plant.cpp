@@ -322,22 +322,10 @@ bool Plant::radio_lost(const SphereSim& s, double t) {
   return false;
 }
 
-void Plant::step() {
+// Thrust over [t0, t0 + 1 ms] as each sphere's wrench, and the mass properties the propellant
+// used leaves.
+void Plant::apply_thrust() {
   const double t0 = time();
-  apply_valves();
-  for (auto& s : spheres_) {
-    hal::RadioPacket p;
-    while (s->radio_out.pop(p))
-      if (!radio_lost(*s, t0)) radio(p.channel).send(p, t0);  // a radio_loss fault: lost on the way out
-  }
-  for (auto& s : spheres_) {
-    if (s->flash_requested.load(std::memory_order_acquire) && s->flash_requested.exchange(false, std::memory_order_acq_rel)) {
-      if (flash_active_) ++counters_.flashes_ignored;
-      else start_flash(s->id);
-    }
-  }
-
-  // Thrust over [t0, t0 + 1 ms], then the world step.
   std::array<double, kThrusterCount> f{};
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
@@ -369,6 +357,24 @@ void Plant::step() {
       s.mass_update_propellant = used;
     }
   }
+}
+
+void Plant::step() {
+  const double t0 = time();
+  apply_valves();
+  for (auto& s : spheres_) {
+    hal::RadioPacket p;
+    while (s->radio_out.pop(p))
+      if (!radio_lost(*s, t0)) radio(p.channel).send(p, t0);  // a radio_loss fault: lost on the way out
+  }
+  for (auto& s : spheres_) {
+    if (s->flash_requested.load(std::memory_order_acquire) && s->flash_requested.exchange(false, std::memory_order_acq_rel)) {
+      if (flash_active_) ++counters_.flashes_ignored;
+      else start_flash(s->id);
+    }
+  }
+
+  apply_thrust();
   step_world();
 
   // Sensors at the new time: the IMU's integrals (step_world), and its sample when one is due.
@@ -452,22 +458,34 @@ void Plant::step_world() {
 }
 
 hal::Millis Plant::quiet_ms() const {
-  const hal::Millis now = tick();
   const double t = time();
-  hal::Millis n = std::numeric_limits<hal::Millis>::max();
-  // Steps from now whose start is before `until` [s] (the first starts at t).
-  auto steps_before = [&](double until) -> hal::Millis {
-    if (!(until < std::numeric_limits<double>::infinity())) return std::numeric_limits<hal::Millis>::max();
-    if (until <= t) return 0;
-    return static_cast<hal::Millis>(std::floor((until - t) / kStep - 1e-6)) + 1;  // rounding: one fewer
-  };
   for (const auto& sp : spheres_) {
     const SphereSim& s = *sp;
     // Anything the flight software handed over, or the driver still holds open, is a step's work.
-    if (!s.valve_queue.empty() || !s.radio_out.empty() || s.driver_mask != 0 ||
-        s.flash_requested.load(std::memory_order_acquire) || s.ir_pending || s.frame_pending)
+    if (!s.valve_queue.empty() || s.driver_mask != 0) return 0;
+  }
+  hal::Millis n = eventless_ms();
+  for (const auto& sp : spheres_) {
+    if (n <= 0) break;
+    // Steps from now whose start is before the end of a thrust tail or a fault to come (the
+    // first starts at t; rounding: one fewer).
+    const double until = sp->thrusters.quiet_until(t);
+    if (!(until < std::numeric_limits<double>::infinity())) continue;
+    n = until <= t ? 0 : std::min(n, static_cast<hal::Millis>(std::floor((until - t) / kStep - 1e-6)) + 1);
+  }
+  return n;
+}
+
+// The steps from now that send, sample and deliver nothing (what quiet and busy spans share):
+// no radio packet to send or in flight past its arrival, no flash requested or pinging, no IMU
+// sample due, no event waiting.
+hal::Millis Plant::eventless_ms() const {
+  const hal::Millis now = tick();
+  hal::Millis n = std::numeric_limits<hal::Millis>::max();
+  for (const auto& sp : spheres_) {
+    const SphereSim& s = *sp;
+    if (!s.radio_out.empty() || s.flash_requested.load(std::memory_order_acquire) || s.ir_pending || s.frame_pending)
       return 0;
-    n = std::min(n, steps_before(s.thrusters.quiet_until(t)));
     // The step whose end reaches the next IMU sample delivers it: ms ceil(next_imu_us / 1000).
     n = std::min(n, (s.next_imu_us + 999) / 1000 - now - 1);
   }
@@ -502,6 +520,21 @@ hal::Millis Plant::quiet_ms() const {
     n = std::min(n, m - now - 1);
   }
   return std::max<hal::Millis>(n, 0);
+}
+
+hal::Millis Plant::busy_ms() const { return eventless_ms(); }
+
+void Plant::check_busy(hal::Millis n) const {
+  if (n > busy_ms()) throw std::logic_error("Plant::step_busy: " + std::to_string(n) + " ms asked, " + std::to_string(busy_ms()) + " busy");
+}
+
+// step() less what has nothing to do in a busy span's steps: no radio packet to send, no flash to
+// start or ping, no IMU sample, nothing to deliver (busy_ms). Nothing outside the plant runs
+// between them, so none of that can appear before the span ends.
+void Plant::busy_step() {
+  apply_valves();
+  apply_thrust();
+  step_world();
 }
 
 void Plant::step_quiet(hal::Millis n) {

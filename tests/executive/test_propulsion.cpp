@@ -1,4 +1,6 @@
 // Propulsion task (4.1, B.2.4): on-time countdown, thrustersUsed, tankTime, and late ticks.
+#include <stdexcept>
+
 #include <catch2/catch.hpp>
 
 #include "spheres/executive/propulsion.hpp"
@@ -157,4 +159,50 @@ TEST_CASE("idle ticks counted in one go (quiet spans) leave the same counters as
   CHECK(gap.stats().late_ticks == 1);
   CHECK(gap.stats().max_gap_ms == 5);
   CHECK(gap.stats().ticks == 6);
+}
+
+TEST_CASE("steady ticks counted in one go (busy spans) leave the same state as ticked one by one",
+          "[executive][propulsion][busy_spans]") {
+  // A pulse set: thruster 2 for 30 ms, 5 for 12 ms, 9 for 45 ms, from tick 4.
+  auto start = [](Propulsion& p) {
+    p.command(times({{2, 30}, {5, 12}, {9, 45}}), 4);
+    for (spheres::hal::Millis t = 1; t <= 4; ++t) p.tick(t);
+  };
+  Propulsion ticked, counted;
+  start(ticked);
+  start(counted);
+  CHECK(Propulsion().steady_ticks(0) == 0);  // not started
+  CHECK(counted.steady_ticks(3) == 0);       // not the last tick's time
+  // Tick 4 opened the valves (30, 12 and 45 ms left; a tick charges the previous tick's open
+  // valves). The first to close, thruster 5, changes the mask at the tick that charges its last
+  // ms, 4 + 12 = 16: steady are ticks 5..15, eleven of them.
+  REQUIRE(counted.steady_ticks(4) == 11);
+  CHECK_THROWS_AS(counted.count_steady_ticks(12, 16), std::logic_error);
+  counted.count_steady_ticks(11, 15);
+  for (spheres::hal::Millis t = 5; t <= 15; ++t) CHECK(ticked.tick(t) == 0b100010010);
+  CHECK(counted.mask() == ticked.mask());
+  CHECK(counted.remaining() == ticked.remaining());
+  CHECK(counted.remaining()[4] == 1);
+  CHECK(counted.tank_time_ms() == ticked.tank_time_ms());
+  CHECK(ticked.tank_time_ms() == 3 * 11);  // ticks 5..15 charged each of the three
+  CHECK(counted.take_used() == ticked.take_used());
+  CHECK(counted.stats().ticks == ticked.stats().ticks);
+  CHECK(counted.stats().late_ticks == ticked.stats().late_ticks);
+  CHECK(counted.stats().max_gap_ms == ticked.stats().max_gap_ms);
+  // The bound is tight: the next tick closes thruster 5.
+  CHECK(counted.steady_ticks(15) == 0);
+  CHECK(counted.tick(16) == 0b100000010);
+  CHECK(ticked.tick(16) == counted.mask());
+  // Thruster 2 has 18 ms left after tick 16 (30 from tick 4): steady for 17 more ticks.
+  CHECK(counted.steady_ticks(16) == 17);
+  // Nothing is steady with a command waiting, disabled, or with every valve closed.
+  counted.command(times({{1, 5}}), 18);
+  CHECK(counted.steady_ticks(16) == 0);
+  Propulsion off;
+  start(off);
+  off.set_enabled(false);
+  CHECK(off.steady_ticks(4) == 0);
+  Propulsion closed;
+  closed.tick(1);
+  CHECK(closed.steady_ticks(1) == 0);
 }

@@ -72,7 +72,10 @@ void same_both_ways(const std::string& table, const std::vector<std::string>& se
   fs::remove_all(dir);
   INFO(table);
   CHECK(every.summary.quiet_ms == 0);
+  CHECK(every.summary.busy_ms == 0);
   CHECK(quiet.summary.quiet_ms > 0);  // the case is one that has quiet spans to fly
+  // Every table here thrusts: some of its pulses' milliseconds are busy spans (valves open).
+  CHECK(quiet.summary.busy_ms > 0);
   CHECK(quiet.summary.sim_seconds == every.summary.sim_seconds);
   REQUIRE(quiet.files.size() == every.files.size());
   REQUIRE(!every.files.empty());

@@ -119,7 +119,12 @@ namespace {
 // Real time, two spheres: kill -9 of sphere_exec 1; sphere 2's sys.fAlive and the plant's valve
 // watchdog must see it within 500 ms, and a restarted executive rejoins. With `security_set`,
 // every process and the test's watcher (identity "monitor") run under DDS Security.
-void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) {
+//
+// Returns false, before any check of the executives, when the test's own watcher could not see
+// the flight (secured and not last_try: none of its participants kept a status writer matched —
+// CI, about 1 run in 5, with the executives flying and their logs clean): the observer failed, not
+// what it observes. The caller then flies the whole session once more.
+bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, bool last_try = true) {
   Session s;
   s.dir = scratch(name);
   std::string set;
@@ -201,6 +206,13 @@ void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) 
                                << ", sphere 1 " << watch->status1.matched());
   INFO(read_file(s.dir + "/plant.err") << read_file(s.dir + "/e1.err") << read_file(s.dir + "/e2.err")
                                        << read_file(s.dir + "/ctl.err"));
+  if (alive_s < 0 && !last_try && watch->status2.matched() == 0) {
+    WARN("the watcher saw no status (" << watchers << " participants): flying the session again");
+    for (Proc* p : s.all) kill_and_reap(*p);
+    watch.reset();
+    hilnode::clean_stale_shm("/dev/shm", 0.0);
+    return false;
+  }
   REQUIRE(alive_s >= 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // in the test (begins at 1.5 s)
   kill(s.exec1.pid, SIGKILL);
@@ -248,6 +260,7 @@ void realtime_kill_and_rejoin(const std::string& name, int domain, bool secure) 
   CHECK(wait_for(s.ctl, std::chrono::seconds(15)));
   watch.reset();  // its shared-memory ports too: then nothing of the session's is in use
   hilnode::clean_stale_shm("/dev/shm", 0.0);  // what the killed executive left
+  return true;
 }
 
 }  // namespace
@@ -259,7 +272,8 @@ TEST_CASE("real time: a killed sphere_exec is seen dead within 500 ms, its valve
 
 TEST_CASE("secure sessions, real time: a killed sphere_exec is seen dead within 500 ms and rejoins under DDS Security",
           "[hil][process][faults][security]") {
-  realtime_kill_and_rejoin("realtime_kill_secure", 147, true);
+  if (!realtime_kill_and_rejoin("realtime_kill_secure", 147, true, false))
+    realtime_kill_and_rejoin("realtime_kill_secure_again", 147, true);
 }
 
 TEST_CASE("real time: kill -9 of sphere_plant makes every executive close its valves, say so and exit 1",

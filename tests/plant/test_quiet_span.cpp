@@ -57,10 +57,11 @@ struct Flight {
   std::vector<std::vector<double>> events;
   std::vector<double> truth;
   std::uint64_t steps = 0, imu = 0, frames = 0;
-  std::int64_t quiet_ms = 0;
+  std::int64_t quiet_ms = 0, busy_ms = 0;
 };
 
-Flight fly(bool spans, std::int64_t ticks) {
+// spans: quiet spans (step_quiet); busy: also busy spans (step_busy) where no quiet one is open.
+Flight fly(bool spans, std::int64_t ticks, bool busy = false) {
   auto sc = test::scenario("plant_three_spheres.yaml");
   sc.spheres[0].faults.push_back({4, plant::FaultType::StuckOpen, 1.0, 2.5345});  // a fault inside a span
   plant::Plant p(sc);
@@ -70,9 +71,17 @@ Flight fly(bool spans, std::int64_t ticks) {
   for (std::int64_t k = 0; k < ticks;) {
     if (input_at(k)) give_inputs(p, k);
     hal::Millis n = spans ? p.quiet_ms() : 0;
+    const bool busy_span = busy && n == 0;
+    if (busy_span) n = p.busy_ms();
     for (hal::Millis j = 1; j <= n; ++j)  // a span stops short of the next input
       if (input_at(k + j) || k + j >= ticks) n = j - 1;
-    if (n > 0) {
+    if (n > 0 && busy_span) {
+      hal::Millis after = 0;  // after_step runs after each step, at its tick
+      p.step_busy(n, [&] { REQUIRE(p.tick() == k + ++after); });
+      CHECK(after == n);
+      f.busy_ms += n;
+      k += n;
+    } else if (n > 0) {
       p.step_quiet(n);
       f.quiet_ms += n;
       k += n;
@@ -114,6 +123,49 @@ TEST_CASE("quiet spans fly to the same events, truth and counters as step()", "[
   }
   REQUIRE(b.truth.size() == a.truth.size());
   CHECK(std::memcmp(b.truth.data(), a.truth.data(), a.truth.size() * sizeof(double)) == 0);
+}
+
+TEST_CASE("busy spans (valves open) fly to the same events, truth and counters as step()", "[plant][quiet_span][busy_span]") {
+  const Flight a = fly(false, 3000), b = fly(true, 3000, true);
+  INFO("milliseconds in quiet spans: " << b.quiet_ms << ", in busy spans: " << b.busy_ms);
+  CHECK(b.busy_ms > 100);  // the pulses' milliseconds (sphere 2: 23 ms of every 100, sphere 3: 4 of 300)
+  CHECK(b.quiet_ms > 1000);
+  CHECK(b.steps == a.steps);
+  CHECK(b.imu == a.imu);
+  CHECK(b.frames == a.frames);
+  REQUIRE(b.events.size() == a.events.size());
+  for (std::size_t i = 0; i < a.events.size(); ++i) {
+    REQUIRE(b.events[i].size() == a.events[i].size());
+    CHECK(std::memcmp(b.events[i].data(), a.events[i].data(), a.events[i].size() * sizeof(double)) == 0);
+  }
+  REQUIRE(b.truth.size() == a.truth.size());
+  CHECK(std::memcmp(b.truth.data(), a.truth.data(), a.truth.size() * sizeof(double)) == 0);
+}
+
+TEST_CASE("a busy span ends before an IMU sample, a radio packet to send and a flash", "[plant][busy_span]") {
+  auto sc = test::scenario("plant_three_spheres.yaml");
+  plant::Plant p(sc);
+  p.hardware(2).set_valves({p.tick(), 0b1});  // a valve open: no quiet span, a busy one
+  p.step();
+  CHECK(p.quiet_ms() == 0);
+  const hal::Millis b = p.busy_ms();
+  CHECK(b > 0);
+  // The IMU samples at 100 Hz: the busy span stops before the step that delivers the next one.
+  CHECK(b <= 9);
+  CHECK_THROWS_AS(p.step_busy(b + 1), std::logic_error);
+  p.step_busy(b);
+  CHECK(p.busy_ms() == 0);  // the sample's step
+  p.step();
+  CHECK(p.busy_ms() > 0);
+  hal::RadioPacket m;
+  m.channel = hal::Channel::STS;
+  m.to_mask = hal::sphere_mask(1);
+  m.length = 8;
+  p.hardware(3).radio_send(m);
+  CHECK(p.busy_ms() == 0);  // a packet to send: step() sends it
+  p.step();
+  p.hardware(1).request_ir_flash();
+  CHECK(p.busy_ms() == 0);  // a flash to start
 }
 
 TEST_CASE("a quiet span ends before an IMU sample, a valve, a thrust tail, a radio arrival and a fault", "[plant][quiet_span]") {

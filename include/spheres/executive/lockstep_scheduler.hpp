@@ -33,6 +33,11 @@ class LockstepScheduler {
   void set_quiet_spans(bool on) { quiet_spans_ = on; }
   std::uint64_t quiet_spans_run() const { return quiet_spans_run_; }  ///< spans flown
   hal::Millis quiet_ms_run() const { return quiet_ms_run_; }           ///< milliseconds in them
+  /// Busy spans (with quiet spans on): milliseconds in which the vehicles' propulsion only counts
+  /// open valves down and the hardware only thrusts are flown in one SteppedHardware::step_busy
+  /// call; also the same bytes.
+  std::uint64_t busy_spans_run() const { return busy_spans_run_; }
+  hal::Millis busy_ms_run() const { return busy_ms_run_; }
   /// The millisecond vehicle `index` (constructor order) runs its next control job.
   hal::Millis next_control_ms(std::size_t index) const { return next_control_[index]; }
 
@@ -46,6 +51,8 @@ class LockstepScheduler {
   bool quiet_spans_ = true;
   std::uint64_t quiet_spans_run_ = 0;
   hal::Millis quiet_ms_run_ = 0;
+  std::uint64_t busy_spans_run_ = 0;
+  hal::Millis busy_ms_run_ = 0;
 };
 
 }  // namespace spheres::exec

@@ -44,6 +44,14 @@ class Propulsion {
   bool idle() const { return started_ && mask_ == 0 && !command_pending_; }
   /// Counts n idle ticks, 1 ms apart and the last at last_ms, as those n tick() calls would.
   void count_idle_ticks(hal::Millis n, hal::Millis last_ms);
+  /// Busy spans: how many ticks after the one at now_ms (which must have been the last) would
+  /// only count the open valves' on-times down — enabled, no command waiting, some valve open and
+  /// none reaching the end of its on-time (that tick changes the mask): the least on-time left,
+  /// less one. 0 when the next tick has more to do, and when every valve is closed (idle()).
+  hal::Millis steady_ticks(hal::Millis now_ms) const;
+  /// Counts n steady ticks, 1 ms apart and the last at last_ms, as those n tick() calls would
+  /// (n <= steady_ticks(last_ms - n)): each open valve is charged n ms (take_used) and has n ms less.
+  void count_steady_ticks(hal::Millis n, hal::Millis last_ms);
   /// Thrusters disabled (abort, out of volume, power off, control off): all closed now and every
   /// command ignored until enabled again.
   void set_enabled(bool enabled);

@@ -60,6 +60,12 @@ class VehicleTasks {
   /// Counts n idle propulsion ticks, the last at `last_ms`, as n propulsion_task calls would
   /// (only when propulsion_idle()).
   virtual void count_idle_ticks(hal::Millis /*n*/, hal::Millis /*last_ms*/) {}
+  /// Busy spans: how many propulsion ticks after the one of `now_ms` would only count the open
+  /// valves' on-times down (no command or estimate to act on, no valve opening, closing or sent):
+  /// the lockstep may count them while the hardware steps the thrust (skip_quiet). Default: none.
+  virtual hal::Millis propulsion_steady_ms(hal::Millis /*now_ms*/) const { return 0; }
+  /// Counts n such ticks, the last at `last_ms`, as n propulsion_task calls would.
+  virtual void count_steady_ticks(hal::Millis /*n*/, hal::Millis /*last_ms*/) {}
   /// True when an IMU sample or a ToF frame is waiting for the PADS task.
   virtual bool pads_has_work() const = 0;
   virtual void pads_task(hal::Millis now_ms) = 0;

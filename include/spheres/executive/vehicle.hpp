@@ -139,6 +139,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void propulsion_task(hal::Millis now_ms) override;
   bool propulsion_idle() const override;
   void count_idle_ticks(hal::Millis n, hal::Millis last_ms) override;
+  hal::Millis propulsion_steady_ms(hal::Millis now_ms) const override;
+  void count_steady_ticks(hal::Millis n, hal::Millis last_ms) override;
   bool pads_has_work() const override;
   void pads_task(hal::Millis now_ms) override;
   int control_period_ms() const override { return 1000 / std::max(1, control_frequency_.load()); }

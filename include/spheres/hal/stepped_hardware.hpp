@@ -29,6 +29,15 @@ class SteppedHardware : public Clock {
   virtual void step_quiet(Millis n) {
     for (Millis k = 0; k < n; ++k) step_1ms();
   }
+  /// Busy spans: as quiet_ms, but valves may be open — milliseconds whose steps are the hardware's
+  /// own work (thrust, the valve driver's close timers) and deliver no event, take no input and
+  /// are not watched by the harness. The lockstep flies them in one call when every vehicle's
+  /// propulsion only counts down (VehicleTasks::propulsion_steady_ms). 0: none (the default).
+  virtual Millis busy_ms() const { return 0; }
+  /// Advances n <= busy_ms() milliseconds, as n calls of step_1ms would.
+  virtual void step_busy(Millis n) {
+    for (Millis k = 0; k < n; ++k) step_1ms();
+  }
 };
 
 }  // namespace spheres::hal

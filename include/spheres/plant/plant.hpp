@@ -76,6 +76,25 @@ class Plant {
   /// stretches and IMU integrals), skipping the parts that have nothing to do. Throws
   /// std::logic_error when n > quiet_ms().
   void step_quiet(hal::Millis n);
+  /// Busy spans (hal::SteppedHardware::busy_ms): as quiet_ms, but valves may be open or commanded
+  /// and thrust may be rising or falling — milliseconds whose steps only apply valve commands
+  /// already queued, run the driver's close timers, integrate the thrust and step the world, with
+  /// no radio packet to send or deliver, no flash, no IMU sample due.
+  hal::Millis busy_ms() const;
+  /// Advances n <= busy_ms() milliseconds exactly as n step() calls would (the same valve, thrust
+  /// and world work each millisecond), skipping the parts that have nothing to do, and calls
+  /// after_step() after each. Throws std::logic_error when n > busy_ms().
+  template <class AfterStep>
+  void step_busy(hal::Millis n, AfterStep&& after_step) {
+    check_busy(n);
+    for (hal::Millis k = 0; k < n; ++k) {
+      busy_step();
+      after_step();
+    }
+  }
+  void step_busy(hal::Millis n) {
+    step_busy(n, [] {});
+  }
   /// Milliseconds ahead after each of which truth_clear_of_walls() holds for every sphere (no
   /// contact test runs in them: World::untested_steps). 0 on the lab table.
   hal::Millis walls_clear_ms() const;
@@ -115,6 +134,10 @@ class Plant {
   SphereSim& sphere(int id);
   const SphereSim& sphere(int id) const;
   void apply_valves();
+  void apply_thrust();
+  hal::Millis eventless_ms() const;
+  void check_busy(hal::Millis n) const;
+  void busy_step();
   void step_world();
   void log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mask);
   void end_pulse(SphereSim& s, std::size_t thruster, hal::Millis commanded_close, bool by_timer);
