@@ -42,12 +42,12 @@ void Vehicle::propulsion_task(hal::Millis now) {
   }
 }
 
-// Idle: the tick above would take nothing (no new command, no new estimate for the volume rule,
-// no change of enable), charge nothing and send nothing, and return before its bookkeeping. The
-// lockstep asks after the millisecond's tasks; nothing changes these until a task runs again.
-// A new estimate (PADS publishes one each IMU sample) is judged here as the tick would judge it,
-// and taken by count_idle_ticks: it keeps the tick after each PADS job out of the span's way.
-bool Vehicle::propulsion_idle() const {
+// Routine: the next tick takes no command and keeps the thrusters' enable as it is. A new
+// estimate (PADS publishes one each IMU sample) is judged here as the tick would judge it for the
+// volume rule, and taken by take_volume_estimate: it keeps the tick after each PADS job out of the
+// spans' way. The lockstep asks after the millisecond's tasks; nothing changes these until a task
+// runs again.
+bool Vehicle::next_tick_routine() const {
   if (prop_command_.version() != prop_command_version_) return false;
   bool outside = prop_state_outside_;
   if (published_state_.version() != prop_state_version_) {
@@ -57,38 +57,34 @@ bool Vehicle::propulsion_idle() const {
   const bool left = left_volume_.load();
   if (outside && !left && sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire))
     return false;  // the rule would trip at the next tick
-  return propulsion_enabled(left) == prop_.enabled() && prop_.idle() && prop_last_mask_ == 0 &&
-         sent_valves_.open_mask == 0 && prop_.stats().ticks >= 1;
+  return propulsion_enabled(left) == prop_.enabled() && prop_.stats().ticks >= 1;
+}
+
+void Vehicle::take_volume_estimate() {
+  if (published_state_.version() != prop_state_version_)  // what the first of the ticks would take
+    prop_state_outside_ = outside_volume(published_state_.load(prop_state_version_));
+}
+
+// Idle: a routine tick that charges nothing and sends nothing, and returns before its bookkeeping.
+bool Vehicle::propulsion_idle() const {
+  return next_tick_routine() && prop_.idle() && prop_last_mask_ == 0 && sent_valves_.open_mask == 0;
 }
 
 void Vehicle::count_idle_ticks(hal::Millis n, hal::Millis last_ms) {
-  if (published_state_.version() != prop_state_version_)  // what the first of the ticks would take
-    prop_state_outside_ = outside_volume(published_state_.load(prop_state_version_));
+  take_volume_estimate();
   prop_.count_idle_ticks(n, last_ms);
 }
 
-// Steady: the tick above would take no command, keep the enable as it is (a new estimate judged
-// as in propulsion_idle), and with every open valve's close time unchanged send nothing: each of
+// Steady: routine ticks that, with every open valve's close time unchanged, send nothing: each of
 // Propulsion::steady_ticks only charges the open valves a millisecond and counts them down.
 hal::Millis Vehicle::propulsion_steady_ms(hal::Millis now) const {
-  if (prop_command_.version() != prop_command_version_) return 0;
-  bool outside = prop_state_outside_;
-  if (published_state_.version() != prop_state_version_) {
-    std::uint32_t v = 0;
-    outside = outside_volume(published_state_.load(v));
-  }
-  const bool left = left_volume_.load();
-  if (outside && !left && sys_.powered.load(std::memory_order_relaxed) && acquired_.load(std::memory_order_acquire))
-    return 0;  // the rule would trip at the next tick
-  if (propulsion_enabled(left) != prop_.enabled() || prop_.stats().ticks < 1) return 0;
   // The valves as sent are the valves as counted (the tick at now sent any change).
-  if (prop_last_mask_ != prop_.mask() || sent_valves_.open_mask != prop_.mask()) return 0;
+  if (!next_tick_routine() || prop_last_mask_ != prop_.mask() || sent_valves_.open_mask != prop_.mask()) return 0;
   return prop_.steady_ticks(now);
 }
 
 void Vehicle::count_steady_ticks(hal::Millis n, hal::Millis last_ms) {
-  if (published_state_.version() != prop_state_version_)  // what the first of the ticks would take
-    prop_state_outside_ = outside_volume(published_state_.load(prop_state_version_));
+  take_volume_estimate();
   prop_.count_steady_ticks(n, last_ms);
   const std::array<int, hal::kThrusters> used = prop_.take_used();
   for (std::size_t j = 0; j < used.size(); ++j)

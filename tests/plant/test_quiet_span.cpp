@@ -105,17 +105,11 @@ Flight fly(bool spans, std::int64_t ticks, bool busy = false) {
   return f;
 }
 
-}  // namespace
-
-TEST_CASE("quiet spans fly to the same events, truth and counters as step()", "[plant][quiet_span]") {
-  const Flight a = fly(false, 3000), b = fly(true, 3000);
-  INFO("milliseconds in spans: " << b.quiet_ms);
-  CHECK(b.quiet_ms > 1000);  // most of the flight
-  CHECK(a.quiet_ms == 0);
+// b flew what a flew: the same counters, every event and the final truth, bit for bit.
+void check_same_flight(const Flight& a, const Flight& b) {
   CHECK(b.steps == a.steps);
   CHECK(b.imu == a.imu);
   CHECK(b.frames == a.frames);
-  CHECK(a.imu == 3 * 300);
   REQUIRE(b.events.size() == a.events.size());
   for (std::size_t i = 0; i < a.events.size(); ++i) {
     REQUIRE(b.events[i].size() == a.events[i].size());
@@ -125,21 +119,23 @@ TEST_CASE("quiet spans fly to the same events, truth and counters as step()", "[
   CHECK(std::memcmp(b.truth.data(), a.truth.data(), a.truth.size() * sizeof(double)) == 0);
 }
 
+}  // namespace
+
+TEST_CASE("quiet spans fly to the same events, truth and counters as step()", "[plant][quiet_span]") {
+  const Flight a = fly(false, 3000), b = fly(true, 3000);
+  INFO("milliseconds in spans: " << b.quiet_ms);
+  CHECK(b.quiet_ms > 1000);  // most of the flight
+  CHECK(a.quiet_ms == 0);
+  CHECK(a.imu == 3 * 300);
+  check_same_flight(a, b);
+}
+
 TEST_CASE("busy spans (valves open) fly to the same events, truth and counters as step()", "[plant][quiet_span][busy_span]") {
   const Flight a = fly(false, 3000), b = fly(true, 3000, true);
   INFO("milliseconds in quiet spans: " << b.quiet_ms << ", in busy spans: " << b.busy_ms);
   CHECK(b.busy_ms > 100);  // the pulses' milliseconds (sphere 2: 23 ms of every 100, sphere 3: 4 of 300)
   CHECK(b.quiet_ms > 1000);
-  CHECK(b.steps == a.steps);
-  CHECK(b.imu == a.imu);
-  CHECK(b.frames == a.frames);
-  REQUIRE(b.events.size() == a.events.size());
-  for (std::size_t i = 0; i < a.events.size(); ++i) {
-    REQUIRE(b.events[i].size() == a.events[i].size());
-    CHECK(std::memcmp(b.events[i].data(), a.events[i].data(), a.events[i].size() * sizeof(double)) == 0);
-  }
-  REQUIRE(b.truth.size() == a.truth.size());
-  CHECK(std::memcmp(b.truth.data(), a.truth.data(), a.truth.size() * sizeof(double)) == 0);
+  check_same_flight(a, b);
 }
 
 TEST_CASE("a busy span ends before an IMU sample, a radio packet to send and a flash", "[plant][busy_span]") {

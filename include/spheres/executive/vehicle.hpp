@@ -248,6 +248,8 @@ class Vehicle final : public VehicleTasks, public hal::HardwareListener {
   void send_sci(const sci::SciMessage& m);
   void radio_in();
   /// The volume rule's test (4.2.4 rule 2) on an estimate: true when the shell would touch a wall.
+  bool next_tick_routine() const;  // propulsion: no command to take, the enable kept
+  void take_volume_estimate();     // propulsion: the newest estimate judged for the volume rule
   bool outside_volume(const State& est) const;
   /// The propulsion task's enable condition with `left_volume` for the latch.
   bool propulsion_enabled(bool left_volume) const;
