@@ -6,6 +6,10 @@
 // sphere: a counter that wrapped or stalled shows) and the telemetry files against the run's
 // estimate (the cap `run` warns about). A long flight must not grow: the flight software and
 // the plant allocate nothing after start, the harness's per-maneuver records are reserved.
+// After every simulated hour the crew gives each sphere a full CO2 tank (Plant::replace_tank; the
+// reference's housekeeping between tests, 4.1): this hold uses up to 0.05 kg an hour, and one
+// 0.172 kg tank left sphere 2 dry after 3.4 h, after which the spheres drifted into the walls.
+// The resident set is read after the swap.
 #include <unistd.h>
 
 #include <cmath>
@@ -23,6 +27,7 @@
 
 #include "command.hpp"
 #include "hold_table.hpp"
+#include "spheres/plant/plant.hpp"
 #include "simulation.hpp"
 
 namespace spheres::app {
@@ -76,6 +81,7 @@ int bench_soak(const SoakOptions& o) {
     const int whole_hours = static_cast<int>(std::floor(o.hours));
     for (int h = 1; h <= whole_hours && h * 3600.0 < seconds; ++h) {
       simulation.advance(3600 * 1000);
+      for (int id = 1; id <= o.spheres; ++id) simulation.plant().replace_tank(id);
       rss.push_back(resident_bytes());
       if (!o.json) fmt::print(stderr, "soak: {} h simulated, resident {:.1f} MB\n", h, static_cast<double>(rss.back()) / 1e6);
     }

@@ -347,16 +347,25 @@ void Plant::apply_thrust() {
     // inertia step of 2.5e-7 kg m² with the flight tank) and once more when the tank runs dry.
     const double used = s.thrusters.propellant_used();
     if (used - s.mass_update_propellant > 1e-4 ||
-        (used > s.mass_update_propellant && s.thrusters.propellant_remaining() <= 0.0)) {
-      MassProperties mp = s.thrusters.mass_properties();
-      if (scenario_.testbed.gravity == GravityMode::Lab) {  // the air carriage, lumped at the CoM as in World
-        mp.mass += scenario_.testbed.table.carriage_mass;
-        mp.inertia(2, 2) += scenario_.testbed.table.carriage_inertia_z;
-      }
-      world_.set_mass_properties(s.index, mp.mass, mp.inertia, mp.center_of_mass);
-      s.mass_update_propellant = used;
-    }
+        (used > s.mass_update_propellant && s.thrusters.propellant_remaining() <= 0.0))
+      update_mass(s);
   }
+}
+
+void Plant::update_mass(SphereSim& s) {
+  MassProperties mp = s.thrusters.mass_properties();
+  if (scenario_.testbed.gravity == GravityMode::Lab) {  // the air carriage, lumped at the CoM as in World
+    mp.mass += scenario_.testbed.table.carriage_mass;
+    mp.inertia(2, 2) += scenario_.testbed.table.carriage_inertia_z;
+  }
+  world_.set_mass_properties(s.index, mp.mass, mp.inertia, mp.center_of_mass);
+  s.mass_update_propellant = s.thrusters.propellant_used();
+}
+
+void Plant::replace_tank(int id) {
+  SphereSim& s = sphere(id);
+  s.thrusters.replace_tank(time());
+  update_mass(s);
 }
 
 void Plant::step() {

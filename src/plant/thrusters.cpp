@@ -156,6 +156,12 @@ bool ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCoun
   return true;
 }
 
+void ThrusterBank::replace_tank(double t) {
+  propellant_used_ = 0.0;
+  empty_at_ = -1.0;
+  apply_faults(t);  // the command and the faults acting by t, now that there is propellant
+}
+
 double ThrusterBank::total_valve_open_seconds() const {
   double s = 0.0;
   for (double x : open_seconds_) s += x;

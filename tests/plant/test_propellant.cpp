@@ -237,3 +237,37 @@ TEST_CASE("the plant's step allocates nothing while thrusters pulse and the IMU 
   REQUIRE(guard.allocations() == 0);
   REQUIRE(p.thrusters(1).propellant_used() > 3e-4);
 }
+
+TEST_CASE("a replaced tank is full: no propellant used, the full tank's mass properties, and a dry sphere thrusts again",
+          "[plant][propellant]") {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  const auto& v = sc.spheres[0].vehicle;
+  plant::Plant p(sc);
+  hal::Hardware& hw = p.hardware(1);
+  hw.set_valves({0, 0x0FFF});  // every thruster, opposed pairs cancelling, until the tank is dry
+  while (p.thrusters(1).empty_at() < 0.0) p.step();
+  p.run_until(p.time() + 0.1);
+  REQUIRE(p.thrusters(1).propellant_remaining() <= 0.0);
+  const double dry_mass = p.thrusters(1).mass();
+  REQUIRE(dry_mass == Approx(v.mass - v.propellant.initial_mass).epsilon(1e-12));
+  const Vec3 at = p.truth(1).position;
+  p.replace_tank(1);
+  const auto& tb = p.thrusters(1);
+  CHECK(tb.propellant_used() == 0.0);
+  CHECK(tb.empty_at() < 0.0);
+  // The full tank's figures are the vehicle file's (hand figures: by_hand at the initial mass).
+  const Expected e = by_hand(v, v.propellant.initial_mass);
+  CHECK(tb.mass() == Approx(e.mass).epsilon(1e-12));
+  CHECK(tb.mass() == Approx(v.mass).epsilon(1e-12));
+  CHECK((tb.center_of_mass() - e.com).norm() < 1e-12);
+  // The world has the new centre of mass at once, and the sphere did not move (the truth is the
+  // geometric centre's).
+  CHECK((p.truth(1).center_of_mass - e.com).norm() < 1e-12);
+  CHECK((p.truth(1).position - at).norm() < 1e-12);
+  // The valves still commanded open push again: one opposed pair is cut, so the others give a
+  // net force and the propellant flows.
+  hw.set_valves({p.tick(), static_cast<std::uint16_t>(0x0FFF & ~(1U << 0))});  // thruster 1 off: 7 pushes alone
+  p.run_until(p.time() + 0.2);
+  CHECK(p.thrusters(1).propellant_used() > 0.0);
+  CHECK(p.truth(1).velocity.norm() > 1e-4);
+}

@@ -114,6 +114,9 @@ class Plant {
   /// (World::clear_of_walls).
   bool truth_clear_of_walls(int sphere_id) const;
   const ThrusterBank& thrusters(int sphere_id) const;
+  /// Gives the sphere a full propellant tank now (ThrusterBank::replace_tank) and the world its
+  /// full-tank mass properties: the crew's housekeeping between tests (4.1), for long runs.
+  void replace_tank(int sphere_id);
   const ImuModel& imu(int sphere_id) const;
   /// The most recent valve switches of a sphere, oldest first (a ring of kSwitchLog entries).
   std::vector<ValveSwitch> valve_log(int sphere_id) const;
@@ -135,6 +138,7 @@ class Plant {
   const SphereSim& sphere(int id) const;
   void apply_valves();
   void apply_thrust();
+  void update_mass(SphereSim& s);
   hal::Millis eventless_ms() const;
   void check_busy(hal::Millis n) const;
   void busy_step();
