@@ -7,8 +7,8 @@
 // estimate (the cap `run` warns about). A long flight must not grow: the flight software and
 // the plant allocate nothing after start, the harness's per-maneuver records are reserved.
 // After every simulated hour the crew gives each sphere a full CO2 tank (Plant::replace_tank; the
-// reference's housekeeping between tests, 4.1): this hold uses up to 0.05 kg an hour, and one
-// 0.172 kg tank left sphere 2 dry after 3.4 h, after which the spheres drifted into the walls.
+// reference's housekeeping between tests, 4.3): this hold uses 0.02-0.15 kg an hour, and one
+// 0.172 kg tank left sphere 2 dry after 3.3 h, after which the spheres drifted into the walls.
 // The resident set is read after the swap.
 #include <unistd.h>
 

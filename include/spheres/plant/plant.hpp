@@ -115,7 +115,7 @@ class Plant {
   bool truth_clear_of_walls(int sphere_id) const;
   const ThrusterBank& thrusters(int sphere_id) const;
   /// Gives the sphere a full propellant tank now (ThrusterBank::replace_tank) and the world its
-  /// full-tank mass properties: the crew's housekeeping between tests (4.1), for long runs.
+  /// full-tank mass properties: the crew's housekeeping between tests (4.3), for long runs.
   void replace_tank(int sphere_id);
   const ImuModel& imu(int sphere_id) const;
   /// The most recent valve switches of a sphere, oldest first (a ring of kSwitchLog entries).

@@ -48,8 +48,9 @@ class ThrusterBank {
   /// When the tank ran dry [s]; negative while there is propellant. From then on no valve opens
   /// (an empty tank pushes nothing) and valve-open time no longer grows.
   double empty_at() const { return empty_at_; }
-  /// A full tank at time t (the crew's tank replacement between tests, Hilstad 2002, 4.1): no
-  /// propellant used, not empty, and the valves as commanded push again.
+  /// A full tank at time t: no propellant used, not empty, and the valves as commanded push again.
+  /// The crew's tank replacement between tests (M. O. Hilstad, MIT S.M. thesis, 2002, 4.3; the
+  /// flight software's tankTime "is reset to zero upon tank replacement", B.2.3).
   void replace_tank(double t);
   double thrust(int id) const { return phi_[static_cast<std::size_t>(id - 1)]; }          ///< φ_j [N]
   /// Mass properties now. The propellant leaves from the tank (vehicle.propellant.tank, a cylinder
