@@ -26,6 +26,7 @@
 #include "../sim/simulation.hpp"
 #include "child_process.hpp"
 #include "command.hpp"
+#include "scratch_folder.hpp"
 #include "spheres/config/paths.hpp"
 #include "spheres/executive/tasks.hpp"
 #include "spheres/plant/plant.hpp"
@@ -186,19 +187,6 @@ nlohmann::json histogram_json(const exec::TimingStats& t) {
   return {{"lower_us", lower}, {"count", count}};
 }
 
-struct TempDir {
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "spheres-jitter-XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("cannot create a temporary directory in " + fs::temp_directory_path().string());
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string path;
-};
-
 struct LoadResult {
   nlohmann::json figures;  // exactly the keys the README documents
   nlohmann::json plot;     // histograms and the lateness trace, for --plots
@@ -220,9 +208,9 @@ bool fifo_permitted() {  // may this process have SCHED_FIFO? (the scheduler fin
 // clock_nanosleep loop at normal priority, lateness per wake-up, missed periods skipped.
 class MachineLoad {
  public:
-  MachineLoad(const std::string& load, double seconds, const TempDir& tmp, bool fifo)
-      : fifo_(fifo), cyclic_out_(tmp.path + "/cyclictest-" + load + ".txt") {
-    const std::string io_dir = tmp.path + "/io";
+  MachineLoad(const std::string& load, double seconds, const ScratchFolder& tmp, bool fifo)
+      : fifo_(fifo), cyclic_out_(tmp.path() + "/cyclictest-" + load + ".txt") {
+    const std::string io_dir = tmp.path() + "/io";
     fs::create_directories(io_dir);
     if (load != "none") {
       stress_ = std::make_unique<ChildProcess>(stress_args(load, seconds, io_dir), "");
@@ -279,10 +267,10 @@ void put_machine(nlohmann::json& j, nlohmann::json& hist, const std::string& loa
   hist["cyclictest"] = cyh;
 }
 
-LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const TempDir& tmp) {
-  const std::string table = tmp.path + "/jitter.yaml";
+LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const ScratchFolder& tmp) {
+  const std::string table = tmp.path() + "/jitter.yaml";
   std::ofstream(table) << flight_table(o.spheres, o.seconds + 10.0);  // the run's own limit ends it first
-  const std::string out_dir = tmp.path + "/out-" + load;
+  const std::string out_dir = tmp.path() + "/out-" + load;
   const bool fifo_allowed = fifo_permitted();
   MachineLoad machine(load, o.seconds, tmp, fifo_allowed);
 
@@ -349,20 +337,20 @@ LoadResult fly_under_load(const JitterOptions& o, const std::string& load, const
 // run --realtime, shared memory on this host). Each executive is its own process, so the tasks'
 // figures are the worst sphere's (percentiles of different processes do not merge), overruns
 // and the after-start counts are summed; there is no per-tick trace.
-LoadResult fly_hil_under_load(const JitterOptions& o, const std::string& load, const TempDir& tmp) {
-  const std::string table = tmp.path + "/jitter_hil.yaml";
+LoadResult fly_hil_under_load(const JitterOptions& o, const std::string& load, const ScratchFolder& tmp) {
+  const std::string table = tmp.path() + "/jitter_hil.yaml";
   std::ofstream(table) << flight_table(o.spheres, o.seconds);  // sphere_hil ends the flight at the table's limit
-  const std::string out_dir = tmp.path + "/hil-" + load;
+  const std::string out_dir = tmp.path() + "/hil-" + load;
   const bool fifo_allowed = fifo_permitted();
   MachineLoad machine(load, o.seconds, tmp, fifo_allowed);
   ChildProcess hil({sphere_hil_program(), "run", table, "--realtime", "--quiet", "--out", out_dir, "--domain", std::to_string(o.domain)},
-                   tmp.path + "/sphere_hil-" + load + ".txt");
+                   tmp.path() + "/sphere_hil-" + load + ".txt");
   const int rc = hil.wait(o.seconds + 60.0);
   const CyclicResult cy = machine.finish();
   nlohmann::json summary;
   {
     std::ifstream in(out_dir + "/summary.json");
-    if (!in) throw std::runtime_error("sphere_hil run ended with status " + std::to_string(rc) + " and no summary.json (its output: " + tmp.path + "/sphere_hil-" + load + ".txt)");
+    if (!in) throw std::runtime_error("sphere_hil run ended with status " + std::to_string(rc) + " and no summary.json (its output: " + tmp.path() + "/sphere_hil-" + load + ".txt)");
     in >> summary;
   }
   LoadResult r;
@@ -452,8 +440,8 @@ void write_plots(const std::string& dir, const std::string& load, const nlohmann
 
 // Each task's CPU time per job in virtual time, against its budget.
 int bench_lockstep(const JitterOptions& o) {
-  TempDir tmp;
-  const std::string table = tmp.path + "/jitter.yaml";
+  ScratchFolder tmp("spheres-jitter-");
+  const std::string table = tmp.path() + "/jitter.yaml";
   std::ofstream(table) << flight_table(o.spheres, o.seconds + 10.0);  // the run's own limit ends it first
   sim::SimOptions so;
   so.table = table;
@@ -496,7 +484,7 @@ int bench_jitter(const JitterOptions& o) {
   for (const char* program : {"stress-ng", "cyclictest"})
     if (!on_path(program))
       throw std::runtime_error(std::string(program) + " not found: install stress-ng and rt-tests (cmake/spheres.sh deps)");
-  TempDir tmp;
+  ScratchFolder tmp("spheres-jitter-");
   nlohmann::json all = nlohmann::json::array();
   bool noticed = false;
   for (const std::string& load : o.loads) {

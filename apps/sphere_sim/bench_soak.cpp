@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,7 @@
 
 #include "command.hpp"
 #include "hold_table.hpp"
+#include "scratch_folder.hpp"
 #include "spheres/plant/plant.hpp"
 #include "simulation.hpp"
 
@@ -53,14 +55,9 @@ std::uint64_t resident_bytes() {
 int bench_soak(const SoakOptions& o) {
   namespace fs = std::filesystem;
   const double seconds = o.hours * 3600.0;
-  std::string dir = o.out;
-  bool temporary = false;
-  if (dir.empty()) {
-    std::string tmpl = (fs::temp_directory_path() / "spheres-soak-XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("cannot make a temporary folder in " + fs::temp_directory_path().string());
-    dir = tmpl;
-    temporary = true;
-  }
+  std::optional<ScratchFolder> scratch;  // no --out: a private folder, removed on every way out
+  if (o.out.empty()) scratch.emplace("spheres-soak-");
+  const std::string dir = scratch ? scratch->path() : o.out;
   fs::create_directories(dir);
   const std::string table = dir + "/soak.yaml";
   {
@@ -147,10 +144,6 @@ int bench_soak(const SoakOptions& o) {
                  p["maneuvers_run"].get<int>(), p["propellant_used_kg"].get<double>(),
                  p["tank_empty_at_s"].get<double>() >= 0 ? fmt::format(", tank empty at {:.0f} s", p["tank_empty_at_s"].get<double>()) : "",
                  p["left_volume"].get<bool>() ? ", touched a wall" : "");
-  }
-  if (temporary) {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
   }
   return rss_ok && counters_ok && telemetry_ok ? 0 : 1;
 }

@@ -20,7 +20,7 @@ constexpr ProfilePart kProfilePartOf[kTaskCount] = {ProfilePart::Propulsion, Pro
 }  // namespace
 
 LockstepScheduler::LockstepScheduler(hal::SteppedHardware& hardware, std::vector<VehicleTasks*> vehicles)
-    : hw_(hardware), vehicles_(std::move(vehicles)), next_control_(vehicles_.size(), 0) {}
+    : hw_(hardware), vehicles_(std::move(vehicles)), next_control_(vehicles_.size(), 0), idle_(vehicles_.size(), 0) {}
 
 hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool()>& stop) {
   const int bg_period = kPriorityTable[static_cast<std::size_t>(TaskId::Background)].period_ms;
@@ -101,7 +101,8 @@ hal::Millis LockstepScheduler::skip_quiet(hal::Millis now, hal::Millis left) {
     const VehicleTasks& v = *vehicles_[i];
     if (v.pads_has_work()) return 0;
     n = std::min(n, next_control_[i] - now - 1);
-    if (v.propulsion_idle()) continue;
+    idle_[i] = v.propulsion_idle();
+    if (idle_[i]) continue;
     all_idle = false;
     n = std::min(n, v.propulsion_steady_ms(now));
   }
@@ -112,10 +113,11 @@ hal::Millis LockstepScheduler::skip_quiet(hal::Millis now, hal::Millis left) {
   if (n <= 0) return 0;
   if (busy) hw_.step_busy(n);
   else hw_.step_quiet(n);
-  for (VehicleTasks* v : vehicles_) {
-    if (v->propulsion_idle()) v->count_idle_ticks(n, now + n);
-    else v->count_steady_ticks(n, now + n);
-    v->timing(TaskId::Propulsion).record_unmeasured(static_cast<std::uint64_t>(n));
+  for (std::size_t i = 0; i < vehicles_.size(); ++i) {
+    VehicleTasks& v = *vehicles_[i];
+    if (idle_[i]) v.count_idle_ticks(n, now + n);
+    else v.count_steady_ticks(n, now + n);
+    v.timing(TaskId::Propulsion).record_unmeasured(static_cast<std::uint64_t>(n));
   }
   if (busy) {
     ++busy_spans_run_;

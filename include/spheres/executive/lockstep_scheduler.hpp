@@ -46,6 +46,7 @@ class LockstepScheduler {
   hal::SteppedHardware& hw_;
   std::vector<VehicleTasks*> vehicles_;
   std::vector<hal::Millis> next_control_;
+  std::vector<char> idle_;  // skip_quiet: each vehicle's propulsion_idle() at the span's start
   std::function<void(hal::Millis)> after_tick_;
   CpuProfile* profile_ = nullptr;
   bool quiet_spans_ = true;
