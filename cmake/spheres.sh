@@ -198,10 +198,14 @@ case "${1:-}" in
     # called from a receive thread while the plant was still creating its endpoints: Fast DDS's
     # own data race, src/plant/hil/README.md "DDS Security"). The in-process security tests
     # (test_hil) run here; the OpenSSL objects Fast DDS leaks on a failed authentication are
-    # suppressed (tests/sanitizers/lsan.supp).
+    # suppressed (tests/sanitizers/lsan.supp). The real-time fault campaign ("campaign --hil: an
+    # executive killed…") also runs in the normal suite only: it asserts that nobody's 300 ms
+    # heartbeat lease lapses in its nominal run, and four sanitized 1 kHz processes on 2 cores
+    # missed that once in four CI runs (2026-12-25) while the same test passed in every normal
+    # stage; the campaign's process handling is the same code the HIL process tests run here.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       LSAN_OPTIONS="suppressions=$ROOT/tests/sanitizers/lsan.supp" \
-      run_tests build-asan -E "realtime flies example 1|secure sessions" -LE 'stress|soak'
+      run_tests build-asan -E "realtime flies example 1|secure sessions|campaign --hil: an executive killed" -LE 'stress|soak'
     ;;
   fuzz)
     install_deps

@@ -7,9 +7,17 @@
 // estimate (the cap `run` warns about). A long flight must not grow: the flight software and
 // the plant allocate nothing after start, the harness's per-maneuver records are reserved.
 // After every simulated hour the crew gives each sphere a full CO2 tank (Plant::replace_tank; the
-// reference's housekeeping between tests, 4.3): this hold uses 0.02-0.15 kg an hour, and one
-// 0.172 kg tank left sphere 2 dry after 3.3 h, after which the spheres drifted into the walls.
-// The resident set is read after the swap.
+// reference's housekeeping between tests, 4.3): with the thesis filter one 0.172 kg tank left
+// sphere 2 dry after 3.3 h, after which the spheres drifted into the walls (not after the last
+// hour: the summary's propellant is that hour's).
+// The resident set is read after the swap, at the end of every whole hour of flight; the gate
+// compares the first with the last of these (the run's summary, written after the flight, is
+// reported beside them but is not a long flight's growth).
+// The spheres fly the MEKF (pads: {filter: mekf}): the thesis filter has no gyro-bias state (its
+// rate is the gyro's, 3.4), and the plant's bias walks (5e-5 rad/s/sqrt(s), 1 sigma 0.009 rad/s
+// after 9 h). With it, this hold's propellant use grew from 0.02-0.05 to 0.13-0.15 kg an hour as
+// the controllers fought phantom rates of up to 0.02 rad/s, and sphere 2's estimate diverged
+// (1.05 m) after 12 h; the MEKF estimates the bias and holds 2 cm over the 24 h (measured, seed 7).
 #include <unistd.h>
 
 #include <cmath>
@@ -43,7 +51,8 @@ struct SoakOptions {
   bool json = false;
 };
 
-constexpr double kMaxRssGrowth = 0.01;  // the gate: ≤ 1 % from the first hour's end to the last
+constexpr double kMaxRssGrowth = 0.01;       // the gate: ≤ 1 % from the first hour's end to the last
+constexpr const char* kSoakFilter = "mekf";  // see the header: a day needs the gyro bias estimated
 
 std::uint64_t resident_bytes() {
   std::ifstream statm("/proc/self/statm");
@@ -62,7 +71,7 @@ int bench_soak(const SoakOptions& o) {
   const std::string table = dir + "/soak.yaml";
   {
     std::ofstream f(table);
-    f << hold_table(o.spheres, seconds);
+    f << hold_table(o.spheres, seconds, kSoakFilter);
     if (!f.flush()) throw std::runtime_error("cannot write " + table);
   }
   sim::SimOptions so;
@@ -70,25 +79,28 @@ int bench_soak(const SoakOptions& o) {
   so.out_dir = dir + "/run";
   so.telemetry_rate_hz = o.telemetry_rate;
   sim::SimSummary s;
-  std::vector<std::uint64_t> rss;  // after each simulated hour
+  std::vector<std::uint64_t> rss;  // after each simulated hour of flight
+  std::uint64_t rss_end = 0;        // after the run and its summary
   double estimate = 0.0;
   {
     sim::Simulation simulation(so);
     estimate = simulation.telemetry_estimate_bytes();
     const int whole_hours = static_cast<int>(std::floor(o.hours));
-    for (int h = 1; h <= whole_hours && h * 3600.0 < seconds; ++h) {
+    for (int h = 1; h <= whole_hours && h * 3600.0 <= seconds; ++h) {
       simulation.advance(3600 * 1000);
-      for (int id = 1; id <= o.spheres; ++id) simulation.plant().replace_tank(id);
+      if (h * 3600.0 < seconds)  // not after the last: the summary's propellant is that hour's
+        for (int id = 1; id <= o.spheres; ++id) simulation.plant().replace_tank(id);
       rss.push_back(resident_bytes());
       if (!o.json) fmt::print(stderr, "soak: {} h simulated, resident {:.1f} MB\n", h, static_cast<double>(rss.back()) / 1e6);
     }
     s = simulation.run();
-    rss.push_back(resident_bytes());
+    rss_end = resident_bytes();
   }
+  if (rss.empty()) rss.push_back(rss_end);  // under an hour: the one reading there is
 
   // Counters against the clock: one propulsion job per millisecond per sphere.
   const double expected_ticks = s.sim_seconds * 1000.0;
-  bool counters_ok = true;
+  bool counters_ok = true, flight_ok = true;
   nlohmann::json per_sphere = nlohmann::json::array();
   for (const sim::SphereSummary& sp : s.spheres) {
     std::uint64_t propulsion = 0, control = 0;
@@ -100,11 +112,16 @@ int bench_soak(const SoakOptions& o) {
     const bool ok = std::fabs(static_cast<double>(propulsion) - expected_ticks) <= 2.0 &&
                     std::fabs(static_cast<double>(control) - s.sim_seconds * 10.0) <= 0.01 * s.sim_seconds * 10.0 + 2.0;
     counters_ok = counters_ok && ok;
+    // The flight itself: every maneuver change came (one per 900 s), the estimate stayed with the
+    // truth and the sphere off the walls.
+    const bool flew = sp.maneuvers_run >= static_cast<int>(s.sim_seconds / 900.0) && !sp.estimator_diverged && !sp.left_volume;
+    flight_ok = flight_ok && flew;
     per_sphere.push_back({{"id", sp.id}, {"propulsion_jobs", propulsion}, {"control_jobs", control},
                           {"maneuvers_run", sp.maneuvers_run}, {"tracking_dropped", sp.tracking_dropped},
                           {"propellant_used_kg", sp.propellant_used_kg}, {"tank_empty_at_s", sp.tank_empty_at_s},
                           {"left_volume", sp.left_volume}, {"estimation_error_max_m", sp.estimation_error_max_m},
-                          {"reacquisitions", sp.reacquisitions}, {"counters_consistent", ok}});
+                          {"reacquisitions", sp.reacquisitions}, {"estimator_diverged", sp.estimator_diverged},
+                          {"counters_consistent", ok}, {"flew", flew}});
   }
   std::uint64_t telemetry_bytes = 0;
   for (const std::string& f : s.telemetry_files) telemetry_bytes += fs::file_size(fs::path(so.out_dir) / f);
@@ -121,6 +138,9 @@ int bench_soak(const SoakOptions& o) {
                       {"rss_bytes_per_hour", rss},
                       {"rss_growth_pct", 100.0 * growth},
                       {"rss_ok", rss_ok},
+                      {"rss_end_bytes", rss_end},
+                      {"pads_filter", kSoakFilter},
+                      {"flight_ok", flight_ok},
                       {"counters_consistent", counters_ok},
                       {"telemetry_bytes", telemetry_bytes},
                       {"telemetry_estimate_bytes", estimate},
@@ -132,20 +152,22 @@ int bench_soak(const SoakOptions& o) {
   } else {
     fmt::print("soak: {} sphere(s), {:.0f} s simulated in {:.1f} s wall ({:.0f}x real time)\n", o.spheres, s.sim_seconds,
                s.wall_seconds, s.speedup);
-    fmt::print("  resident set: {:.2f} MB after the first hour, {:.2f} MB at the end: {:+.3f} % ({})\n",
+    fmt::print("  resident set: {:.2f} MB after the first hour, {:.2f} MB after the last: {:+.3f} % ({}); "
+               "{:.2f} MB after the run's summary\n",
                static_cast<double>(first) / 1e6, static_cast<double>(last) / 1e6, 100.0 * growth,
-               rss_ok ? "ok, <= 1 %" : "GROWS, > 1 %");
+               rss_ok ? "ok, <= 1 %" : "GROWS, > 1 %", static_cast<double>(rss_end) / 1e6);
     fmt::print("  counters: {}\n", counters_ok ? "one propulsion job per ms and 10 control jobs per s on every sphere"
                                                : "INCONSISTENT with the clock (see --json)");
     fmt::print("  telemetry: {:.1f} MB written, estimate {:.1f} MB ({})\n", static_cast<double>(telemetry_bytes) / 1e6,
                estimate / 1e6, telemetry_ok ? "within" : "PAST IT");
     for (const auto& p : per_sphere)
-      fmt::print("  sphere {}: {} maneuvers, propellant used {:.4f} kg{}{}\n", p["id"].get<int>(),
+      fmt::print("  sphere {}: {} maneuvers, propellant used {:.4f} kg{}{}{}\n", p["id"].get<int>(),
                  p["maneuvers_run"].get<int>(), p["propellant_used_kg"].get<double>(),
                  p["tank_empty_at_s"].get<double>() >= 0 ? fmt::format(", tank empty at {:.0f} s", p["tank_empty_at_s"].get<double>()) : "",
-                 p["left_volume"].get<bool>() ? ", touched a wall" : "");
+                 p["left_volume"].get<bool>() ? ", touched a wall" : "",
+                 p["estimator_diverged"].get<bool>() ? ", estimate diverged" : "");
   }
-  return rss_ok && counters_ok && telemetry_ok ? 0 : 1;
+  return rss_ok && counters_ok && telemetry_ok && flight_ok ? 0 : 1;
 }
 
 }  // namespace

@@ -8,8 +8,9 @@
 namespace spheres::app {
 
 // Sphere k holds at one of two points 10 cm apart, switching every 900 s, until the duration
-// limit ends the run (the test never ends by itself).
-inline std::string hold_table(int spheres, double seconds) {
+// limit ends the run (the test never ends by itself). `pads_filter` (e.g. "mekf") sets the
+// table's `pads: {filter: …}`; none leaves the default, the thesis filter.
+inline std::string hold_table(int spheres, double seconds, const char* pads_filter = nullptr) {
   static const char* const kPlaces[3] = {"[0.7, 1.0, 1.0]", "[1.3, 1.0, 1.0]", "[1.0, 1.4, 1.0]"};
   static const char* const kOther[3] = {"[0.7, 1.1, 1.0]", "[1.3, 0.9, 1.0]", "[1.1, 1.4, 1.0]"};
   std::string t = fmt::format(
@@ -18,6 +19,7 @@ inline std::string hold_table(int spheres, double seconds) {
       "ground:\n  - {{at: 0.0, cmd: power_on}}\n  - {{at: 2.0, cmd: enable}}\n  - {{at: 5.0, cmd: begin_test, test: 1}}\n"
       "spheres:\n",
       seconds);
+  if (pads_filter) t.insert(t.find("ground:"), fmt::format("pads: {{filter: {}}}\n", pads_filter));
   for (int i = 0; i < spheres; ++i) {
     std::string hold;
     for (const char* at : {kPlaces[i], kOther[i]})

@@ -1,7 +1,8 @@
 // The soak: three spheres for many simulated hours in lockstep (`sphere_sim bench soak`), run by
 // `cmake/spheres.sh soak [HOURS]` (default 24; .ci/run flies a short one). Labelled `soak`: not in
 // the quick suite. The resident set stays flat (≤ 1 % growth from the first hour's end to the
-// last), every counter keeps step with the clock, the telemetry stays within the run's estimate.
+// last), every counter keeps step with the clock, the telemetry stays within the run's estimate,
+// and the spheres still fly: every maneuver, the estimate with the truth, off the walls.
 #include <cstdlib>
 #include <string>
 
@@ -43,7 +44,15 @@ TEST_CASE("soak: three spheres for hours in lockstep keep memory flat, counters 
     CHECK(s["propulsion_jobs"].get<double>() == Approx(hours * 3600.0 * 1000.0).margin(2.0));
     CHECK(s["maneuvers_run"].get<int>() >= static_cast<int>(hours * 4) - 1);  // a maneuver change every 900 s
     CHECK(s["tracking_dropped"].get<int>() == 0);
+    // The flight held: the estimate stayed within 0.1 m of the truth (the harness's divergence
+    // judge) and the sphere off the walls. With the thesis filter's biased gyro rates a 24 h hold
+    // failed both after 12 h (bench_soak.cpp); the soak flies the MEKF.
+    CHECK_FALSE(s["estimator_diverged"].get<bool>());
+    CHECK_FALSE(s["left_volume"].get<bool>());
+    CHECK(s["estimation_error_max_m"].get<double>() < 0.1);
   }
+  CHECK(j["pads_filter"].get<std::string>() == "mekf");
+  CHECK(j["flight_ok"].get<bool>());
   CHECK(j["counters_consistent"].get<bool>());
   CHECK(j["telemetry_bytes"].get<double>() > 0.0);
   CHECK(j["telemetry_bytes"].get<double>() <= j["telemetry_estimate_bytes"].get<double>());
