@@ -12,6 +12,26 @@ struct Rates {
   Vec3 omega_dot;
 };
 
+// The rotation's rates under a torque in body axes (the thrusters' wrench, powered_flight_step).
+Rates body_derivative(const double (&q)[4], const Vec3& w, const Mat3& J, const Mat3& J_inv, const Vec3& torque_body) {
+  Rates r;
+  r.qw = 0.5 * (-q[1] * w.x() - q[2] * w.y() - q[3] * w.z());
+  r.qx = 0.5 * (q[0] * w.x() + q[2] * w.z() - q[3] * w.y());
+  r.qy = 0.5 * (q[0] * w.y() + q[3] * w.x() - q[1] * w.z());
+  r.qz = 0.5 * (q[0] * w.z() + q[1] * w.y() - q[2] * w.x());
+  r.omega_dot = J_inv * (torque_body - w.cross(J * w));
+  return r;
+}
+
+// R(q) a for q = (w, x, y, z) body → global, normalised here (an RK4 stage is not quite unit):
+// with (s, v) = q / |q|, R a = a + 2 s (v × a) + 2 v × (v × a) = a + s t + v × t, t = 2 v × a.
+Vec3 to_global(const double (&q)[4], const Vec3& a) {
+  const double n = 1.0 / std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  const Vec3 v(q[1] * n, q[2] * n, q[3] * n);
+  const Vec3 t = 2.0 * v.cross(a);
+  return a + (q[0] * n) * t + v.cross(t);
+}
+
 Rates derivative(const double (&q)[4], const Vec3& w, const Mat3& J, const Mat3& J_inv, const Vec3& torque_global,
                  bool torqued) {
   Rates r;
@@ -67,6 +87,57 @@ void free_flight_step(FreeBody& b, double mass, const Mat3& J, const Mat3& J_inv
   b.q = q1.normalized();
 }
 
+void powered_flight_step(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body, const Vec3& torque_body,
+                         double dt) {
+  const double q0[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
+  const Vec3 w0 = b.omega_body, v0 = b.velocity;
+  // Stage k: the rotation's rates, the centre of mass's acceleration R(q) a and its velocity.
+  double q[4];
+  auto stage = [&](const Rates& k, const Vec3& a, double h, Vec3& w, Vec3& v) {
+    q[0] = q0[0] + h * k.qw;
+    q[1] = q0[1] + h * k.qx;
+    q[2] = q0[2] + h * k.qy;
+    q[3] = q0[3] + h * k.qz;
+    w = w0 + h * k.omega_dot;
+    v = v0 + h * a;
+  };
+  Vec3 w2, w3, w4, v2, v3, v4;
+  const Rates k1 = body_derivative(q0, w0, J, J_inv, torque_body);
+  const Vec3 a1 = to_global(q0, accel_body);
+  stage(k1, a1, 0.5 * dt, w2, v2);
+  const Rates k2 = body_derivative(q, w2, J, J_inv, torque_body);
+  const Vec3 a2 = to_global(q, accel_body);
+  stage(k2, a2, 0.5 * dt, w3, v3);
+  const Rates k3 = body_derivative(q, w3, J, J_inv, torque_body);
+  const Vec3 a3 = to_global(q, accel_body);
+  stage(k3, a3, dt, w4, v4);
+  const Rates k4 = body_derivative(q, w4, J, J_inv, torque_body);
+  const Vec3 a4 = to_global(q, accel_body);
+  const double c = dt / 6.0;
+  b.position += c * (v0 + 2.0 * v2 + 2.0 * v3 + v4);
+  b.velocity = v0 + c * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+  const Eigen::Quaterniond q1(q0[0] + c * (k1.qw + 2.0 * k2.qw + 2.0 * k3.qw + k4.qw),
+                              q0[1] + c * (k1.qx + 2.0 * k2.qx + 2.0 * k3.qx + k4.qx),
+                              q0[2] + c * (k1.qy + 2.0 * k2.qy + 2.0 * k3.qy + k4.qy),
+                              q0[3] + c * (k1.qz + 2.0 * k2.qz + 2.0 * k3.qz + k4.qz));
+  b.omega_body = w0 + c * (k1.omega_dot + 2.0 * k2.omega_dot + 2.0 * k3.omega_dot + k4.omega_dot);
+  b.q = q1.normalized();
+}
+
+FreeRates powered_rates(const FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body,
+                        const Vec3& torque_body) {
+  const double q[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
+  const Rates r = body_derivative(q, b.omega_body, J, J_inv, torque_body);
+  FreeRates out;
+  out.q_dot[0] = r.qw;
+  out.q_dot[1] = r.qx;
+  out.q_dot[2] = r.qy;
+  out.q_dot[3] = r.qz;
+  out.omega_dot = r.omega_dot;
+  out.accel_global = to_global(q, accel_body);
+  return out;
+}
+
 FreeRates torque_free_rates(const FreeBody& b, const Mat3& J, const Mat3& J_inv) {
   const double q[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
   const Rates r = derivative(q, b.omega_body, J, J_inv, Vec3::Zero(), false);
@@ -96,8 +167,26 @@ struct Hermite {
 void QuietSpan::fly(double mass, const Mat3& J, const Mat3& J_inv, double seconds) {
   length = seconds;
   end = start;
+  if (powered) {
+    powered_flight_step(end, J, J_inv, accel_body, torque_body, seconds);
+    end_rates = powered_rates(end, J, J_inv, accel_body, torque_body);
+    return;
+  }
   free_flight_step(end, mass, J, J_inv, Vec3::Zero(), Vec3::Zero(), seconds);
   end_rates = torque_free_rates(end, J, J_inv);
+}
+
+Vec3 QuietSpan::position_at(double tau) const {
+  if (!powered) return start.position + (tau * length) * start.velocity;
+  const Hermite h(tau);
+  return h.h00 * start.position + (h.h10 * length) * start.velocity + h.h01 * end.position + (h.h11 * length) * end.velocity;
+}
+
+Vec3 QuietSpan::velocity_at(double tau) const {
+  if (!powered) return start.velocity;
+  const Hermite h(tau);
+  return h.h00 * start.velocity + (h.h10 * length) * start_rates.accel_global + h.h01 * end.velocity +
+         (h.h11 * length) * end_rates.accel_global;
 }
 
 Vec3 QuietSpan::rate_at(double tau) const {
@@ -109,8 +198,8 @@ Vec3 QuietSpan::rate_at(double tau) const {
 FreeBody QuietSpan::at(double tau) const {
   const Hermite h(tau);
   FreeBody b;
-  b.position = start.position + (tau * length) * start.velocity;
-  b.velocity = start.velocity;
+  b.position = position_at(tau);
+  b.velocity = velocity_at(tau);
   const double a0[4] = {start.q.w(), start.q.x(), start.q.y(), start.q.z()};
   const double a1[4] = {end.q.w(), end.q.x(), end.q.y(), end.q.z()};
   double q[4];

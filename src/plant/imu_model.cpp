@@ -69,7 +69,12 @@ void ImuModel::accumulate(const QuietStretch& q) {
   for (std::size_t i = 0; i < 3; ++i) {
     const InertialSensor& a = vehicle_.imu.accelerometers[i];
     const Vec3 r = a.position - q.center_of_mass;
-    force_sum_[i] += per_step * a.axis.dot(q.rate_change.cross(r) + centripetal * r);
+    // Θ(a − g) + ω̇ × r + ω × (ω × r) integrated: the thrust's body-fixed specific force (powered
+    // stretches), Δω × r, and (∫ωωᵀ − tr(∫ωωᵀ) I) r.
+    if (q.specific_force_integral.squaredNorm() > 0.0)
+      force_sum_[i] += per_step * a.axis.dot(q.specific_force_integral + q.rate_change.cross(r) + centripetal * r);
+    else
+      force_sum_[i] += per_step * a.axis.dot(q.rate_change.cross(r) + centripetal * r);
     rate_sum_[i] += per_step * vehicle_.imu.gyros[i].axis.dot(q.rate_integral);
   }
   steps_ += q.steps;

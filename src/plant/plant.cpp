@@ -52,6 +52,9 @@ struct Plant::SphereSim {
   // The moment of thruster j's unit thrust about the body origin, p_j × d_j: with the directions
   // d_j, the columns of the bank's effectiveness matrix (wrench = B · thrusts).
   std::array<Vec3, kThrusterCount> unit_moment{};
+  // The wrench of the last thrusts (apply_thrust): reused while the bank repeats them.
+  Vec3 wrench_force = Vec3::Zero(), wrench_moment = Vec3::Zero();
+  bool wrench_any = false;
 
   hal::Micros imu_period_us = 10000;
   hal::Micros next_imu_us = 0;
@@ -330,17 +333,20 @@ void Plant::apply_thrust() {
   for (auto& sp : spheres_) {
     SphereSim& s = *sp;
     if (s.thrusters.forces(t0, t0 + kStep, f)) {
-      // The bank's thrusts as one wrench, through the effectiveness matrix's columns: the world
-      // turns it into the global frame once, not once per thruster.
-      Vec3 force = Vec3::Zero(), moment = Vec3::Zero();
-      bool any = false;
-      for (std::size_t j = 0; j < kThrusterCount; ++j) {
-        if (f[j] == 0.0) continue;
-        force += f[j] * s.setup.vehicle.thrusters[j].direction;
-        moment += f[j] * s.unit_moment[j];
-        any = true;
+      // The bank's thrusts as one wrench, through the effectiveness matrix's columns (the same
+      // thrusts as the last step's: the same wrench, bit for bit).
+      if (!s.thrusters.forces_repeated()) {
+        s.wrench_force.setZero();
+        s.wrench_moment.setZero();
+        s.wrench_any = false;
+        for (std::size_t j = 0; j < kThrusterCount; ++j) {
+          if (f[j] == 0.0) continue;
+          s.wrench_force += f[j] * s.setup.vehicle.thrusters[j].direction;
+          s.wrench_moment += f[j] * s.unit_moment[j];
+          s.wrench_any = true;
+        }
       }
-      if (any) world_.add_body_wrench(s.index, force, moment);
+      if (s.wrench_any) world_.add_body_wrench(s.index, s.wrench_force, s.wrench_moment);
     }
     // Propellant leaves from the tank (2.1.1): mass, centre of mass and inertia follow the tank
     // model of ThrusterBank::mass_properties. Refreshed every 0.1 g (a CoM step of 0.44 µm and an
@@ -437,6 +443,21 @@ void Plant::step() {
   deliver_events();
 }
 
+// The tick before which this step's thrust stays as it is (World::plan_powered): the bank's
+// steady part of a pulse, cut by the next queued command and the driver's next close timer (both
+// act in apply_valves at their tick); this tick when nothing is steady. A command sent later ends
+// the world's stretch where it changes the wrench.
+hal::Millis Plant::steady_until_tick(const SphereSim& s) const {
+  const double t0 = time();
+  const double until = s.thrusters.steady_until(t0);
+  if (!(until > t0)) return tick();
+  hal::Millis m = std::isinf(until) ? INT64_MAX : static_cast<hal::Millis>(std::floor(until / kStep));  // a fault: at or before its step
+  if (const hal::ValveCommand* next = s.valve_queue.peek()) m = std::min(m, next->at_ms);
+  for (std::size_t j = 0; j < hal::kThrusters; ++j)
+    if ((s.driver_mask >> j) & 1U) m = std::min(m, s.close_due[j]);
+  return m;
+}
+
 // The world's step, its quiet stretches planned, and each IMU's integrals over it.
 void Plant::step_world() {
   // Quiet stretches (world.hpp) must end by the IMU's next sample, and may start only while no gyro
@@ -451,6 +472,7 @@ void Plant::step_world() {
       if (std::fabs(v.imu.gyros[i].axis.dot(w)) + std::fabs(s.imu.gyro_bias()[i]) > v.imu.gyro_range - kQuietGyroMargin)
         allowed = false;
     world_.plan_quiet(s.index, allowed, (s.next_imu_us + 999) / 1000);
+    world_.plan_powered(s.index, steady_until_tick(s));
   }
   world_.step(kStep);
   tick_.fetch_add(1, std::memory_order_release);

@@ -12,6 +12,9 @@ constexpr double kNever = -std::numeric_limits<double>::infinity();
 
 // ∫_{t0}^{t1} clamp((t − a)/r, 0, 1) dt, for r ≥ 0.
 double ramp_integral(double a, double r, double t0, double t1) {
+  // Fully up over the step: exactly its length, so that a steady pulse pushes the same, bit for
+  // bit, every step (the world's powered stretches compare the wrench).
+  if (t0 >= a + std::max(r, 0.0)) return t1 - t0;
   auto F = [a, r](double t) {  // antiderivative, F(a) = 0
     if (t <= a) return 0.0;
     if (r <= 0.0) return t - a;
@@ -39,16 +42,23 @@ ThrusterBank::ThrusterBank(const VehicleModel& v, const HardwareModel& hardware,
 void ThrusterBank::apply_faults(double t) {
   faults_applied_at_ = std::max(faults_applied_at_, t);
   std::uint16_t mask = commanded_;
+  bool weakened = false;
   for (const ThrusterFault& f : faults_) {
     if (t < f.at) continue;
     const auto bit = static_cast<std::uint16_t>(1U << (f.thruster - 1));
     switch (f.type) {
       case FaultType::StuckOpen: mask = static_cast<std::uint16_t>(mask | bit); break;
       case FaultType::StuckClosed: mask = static_cast<std::uint16_t>(mask & ~bit); break;
-      case FaultType::Weak: weak_factor_[static_cast<std::size_t>(f.thruster - 1)] = f.factor; break;
+      case FaultType::Weak: {
+        double& w = weak_factor_[static_cast<std::size_t>(f.thruster - 1)];
+        weakened = weakened || w != f.factor;
+        w = f.factor;
+        break;
+      }
     }
   }
   if (propellant_remaining() <= 0.0) mask = 0;  // an empty tank pushes nothing
+  if (mask != valves_ || weakened) steady_ = false;  // other thrusts from here: level integrals again
   for (int j = 0; j < kThrusterCount; ++j) {
     const bool was = (valves_ >> j) & 1U, now = (mask >> j) & 1U;
     const auto jj = static_cast<std::size_t>(j);
@@ -112,6 +122,28 @@ double ThrusterBank::quiet_until(double t) const {
   return until;
 }
 
+bool ThrusterBank::fully_up(double t) const {
+  if (steady_) return true;  // set by a forces() at or before t, nothing applied since
+  for (int j = 0; j < kThrusterCount; ++j) {
+    const auto jj = static_cast<std::size_t>(j);
+    if ((valves_ >> j) & 1U) {
+      if (t < rise_start(jj) + std::max(vehicle_.rise_time, 0.0)) return false;  // still rising
+    } else if (valve_fall_time_ > 0.0 && level_at_close_[jj] > 0.0 && t < closed_at_[jj] + valve_fall_time_) {
+      return false;  // a closed valve's thrust still falling
+    }
+  }
+  return true;
+}
+
+double ThrusterBank::steady_until(double t) const {
+  if (valves_ == 0 || propellant_remaining() <= 0.0 || !fully_up(t)) return t;
+  // As quiet_until: a fault not yet applied changes the valves at its time.
+  double until = std::numeric_limits<double>::infinity();
+  for (const ThrusterFault& f : faults_)
+    if (f.at > faults_applied_at_) until = std::fmin(until, f.at);
+  return until;
+}
+
 bool ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCount>& out) {
   if (propellant_remaining() <= 0.0) {  // an empty tank: nothing flows, not even a closing valve's tail
     if (valves_ != 0) apply_faults(t0);
@@ -125,23 +157,37 @@ bool ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCoun
   }
   const double dt = t1 - t0;
   double total = 0.0;
-  for (int j = 0; j < kThrusterCount; ++j) {
-    const auto jj = static_cast<std::size_t>(j);
-    const bool open = (valves_ >> j) & 1U;
-    if (!open && t0 >= closed_at_[jj] + valve_fall_time_) {  // idle: nothing to integrate
-      out[jj] = 0.0;
-      continue;
+  repeated_ = steady_;
+  if (steady_) {  // the same thrusts as the last step's (steady_ above)
+    out = steady_out_;
+    total = steady_total_;
+    for (int j = 0; j < kThrusterCount; ++j)
+      if ((valves_ >> j) & 1U) open_seconds_[static_cast<std::size_t>(j)] += dt;
+  } else {
+    for (int j = 0; j < kThrusterCount; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      const bool open = (valves_ >> j) & 1U;
+      if (!open && t0 >= closed_at_[jj] + valve_fall_time_) {  // idle: nothing to integrate
+        out[jj] = 0.0;
+        continue;
+      }
+      if (open) open_seconds_[jj] += dt;
+      const double f = phi_[jj] * weak_factor_[jj] * (level_integral(j, t0, t1) / dt);  // a full level: exactly φ·weak
+      out[jj] = f;
+      total += f;
     }
-    if (open) open_seconds_[jj] += dt;
-    const double f = phi_[jj] * weak_factor_[jj] * level_integral(j, t0, t1) / dt;
-    out[jj] = f;
-    total += f;
+    if (valves_ != 0 && fully_up(t0)) {  // from here on every step gives these, until apply_faults
+      steady_ = true;
+      steady_out_ = out;
+      steady_total_ = total;
+    }
   }
   // The propellant this step needs; in the step the tank runs dry, the forces get the fraction of
   // it that is left (∫F dt = Isp g0 Δm, 2.1.1), so no impulse comes from propellant not there.
   const double need = total * dt * mass_flow_per_newton_, left = propellant_remaining();
   const bool runs_dry = need >= left && total > 0.0;
   const double scale = runs_dry ? left / need : 1.0;
+  if (runs_dry) repeated_ = false;  // scaled: not the last step's
   for (std::size_t jj = 0; jj < out.size(); ++jj) {
     out[jj] *= scale;
     impulse_[jj] += out[jj] * dt;

@@ -49,14 +49,23 @@ struct World::Impl {
     // its geometry) nor its getters.
     bool in_ode = true;
     FreeBody free;
-    Vec3 force = Vec3::Zero(), torque = Vec3::Zero();  // this step's, global, about the CoM (free only)
+    // This step's wrench on a free body: the thrusters' in the body frame (torque about the CoM),
+    // and in the global frame what ODE's accumulators held when the body was taken from ODE.
+    Vec3 body_force = Vec3::Zero(), body_torque = Vec3::Zero();
+    Vec3 force = Vec3::Zero(), torque = Vec3::Zero();
+    // The plant's word (World::plan_powered): the body wrench stays as it is up to this step
+    // (exclusive); -1: not known, no powered stretch starts.
+    std::int64_t steady_until = -1;
+    mutable Vec3 com_cache = Vec3::Zero();  // com_now inside a powered stretch, at step com_cache_step
+    mutable std::int64_t com_cache_step = -1;
     Mat3 rotation = Mat3::Identity();     // body → global of the state last read
     Vec3 prev_com_velocity = Vec3::Zero();
     Vec3 prev_rate = Vec3::Zero();
     BodyState state;
     static constexpr std::int64_t kMaxQuiet = World::kMaxQuietSteps;
-    // The quiet stretch in progress (World::step): world steps [quiet_from, quiet_to] of quiet_dt;
-    // meanwhile `free` holds the state read from the span at the current step.
+    // The stretch in progress (World::step), quiet or powered (span.powered): world steps
+    // [quiet_from, quiet_to] of quiet_dt; meanwhile `free` holds the state read from the span at
+    // the current step.
     bool quiet = false;
     QuietSpan span;
     std::int64_t quiet_from = 0, quiet_to = 0;
@@ -100,6 +109,7 @@ struct World::Impl {
     d.end_attitude = normalized(Quaternion(q.x(), q.y(), q.z(), q.w()));  // as read_state
     d.end_rate = span.end.omega_body;
     d.center_of_mass = s.com;
+    if (span.powered) d.specific_force_integral += span.length * span.accel_body;
     s.has_quiet = true;
   }
 
@@ -111,6 +121,10 @@ struct World::Impl {
     QuietSpan part;
     part.start = s.span.start;
     part.start_rates = s.span.start_rates;
+    part.powered = s.span.powered;
+    part.force_body = s.span.force_body;
+    part.torque_body = s.span.torque_body;
+    part.accel_body = s.span.accel_body;
     part.fly(s.mass, s.inertia, s.inertia_inv, static_cast<double>(steps - s.quiet_from) * s.quiet_dt);
     add_quiet(s, part, steps - s.quiet_from);
     refresh(s);  // the state read from the span at this step gives this step's accelerations
@@ -121,20 +135,36 @@ struct World::Impl {
     s.prev_rate = s.state.rate;
   }
 
-  // The free body's step when nothing acts on it: inside a stretch, or the first of a new one.
-  // False when it must be integrated alone.
+  // The free body's step inside a stretch, or the first of a new one: a quiet stretch when nothing
+  // acts on it, a powered one under a body wrench the plant says stays as it is for two steps or
+  // more (plan_powered). False when it must be integrated alone.
   bool step_quietly(Sphere& s, double dt) {
-    if (s.quiet && dt != s.quiet_dt) end_quiet_early(s);
+    const bool powered = s.body_force.squaredNorm() > 0.0 || s.body_torque.squaredNorm() > 0.0;
+    if (s.quiet && (dt != s.quiet_dt || powered != s.span.powered ||
+                    (powered && (s.body_force != s.span.force_body || s.body_torque != s.span.torque_body))))
+      end_quiet_early(s);
     if (!s.quiet) {
       if (!s.quiet_allowed || lab || s.force.squaredNorm() > 0.0 || s.torque.squaredNorm() > 0.0) return false;
       std::int64_t n = Sphere::kMaxQuiet;
       if (s.quiet_end_by > steps) n = std::min(n, s.quiet_end_by - steps);
+      if (powered) n = std::min(n, s.steady_until - steps);
       if (n < 2) return false;
+      const bool after_powered = s.span.powered;
       s.span.start = s.free;
-      if (!s.end_rates_current) s.span.start_rates = torque_free_rates(s.free, s.inertia, s.inertia_inv);
-      else s.span.start_rates = s.span.end_rates;
+      s.span.powered = powered;
+      if (powered) {
+        s.span.force_body = s.body_force;
+        s.span.torque_body = s.body_torque;
+        s.span.accel_body = s.body_force / s.mass;
+        s.span.start_rates = powered_rates(s.free, s.inertia, s.inertia_inv, s.span.accel_body, s.body_torque);
+      } else if (!s.end_rates_current || after_powered) {
+        s.span.start_rates = torque_free_rates(s.free, s.inertia, s.inertia_inv);
+      } else {
+        s.span.start_rates = s.span.end_rates;
+      }
       s.span.fly(s.mass, s.inertia, s.inertia_inv, static_cast<double>(n) * dt);
       s.quiet = true;
+      s.com_cache_step = -1;  // a new span
       s.quiet_from = steps;
       s.quiet_to = steps + n;
       s.quiet_dt = dt;
@@ -145,9 +175,11 @@ struct World::Impl {
       s.free = s.span.end;
       s.end_rates_current = true;
       add_quiet(s, s.span, s.quiet_to - s.quiet_from);
-      // The step's mean angular acceleration (set after read_state) starts from the span's state a
-      // step before the end.
-      s.prev_rate = s.span.rate_at(static_cast<double>(next - 1 - s.quiet_from) / static_cast<double>(s.quiet_to - s.quiet_from));
+      // The step's mean accelerations (set after read_state) start from the span's state a step
+      // before the end.
+      const double before_end = static_cast<double>(next - 1 - s.quiet_from) / static_cast<double>(s.quiet_to - s.quiet_from);
+      s.prev_rate = s.span.rate_at(before_end);
+      if (s.span.powered) s.prev_com_velocity = s.span.velocity_at(before_end);
     }
     return true;
   }
@@ -162,7 +194,10 @@ struct World::Impl {
     s.stale = false;
     s.free = s.span.at(quiet_tau(s, steps));
     read_state(s);
-    s.state.com_acceleration.setZero();  // no force inside a stretch
+    if (s.span.powered)  // as a step's: the mean over the step that led here
+      s.state.com_acceleration = (s.free.velocity - s.span.velocity_at(quiet_tau(s, steps - 1))) / s.quiet_dt;
+    else
+      s.state.com_acceleration.setZero();  // no force inside a quiet stretch
     s.state.angular_acceleration = (s.state.rate - s.span.rate_at(quiet_tau(s, steps - 1))) / s.quiet_dt;
   }
 
@@ -173,9 +208,17 @@ struct World::Impl {
 
   double window_dt = 0.0;  // the step the windows count in (a different dt forgets them all)
 
-  // The centre of mass now, of a free body (inside a stretch: from its span, exactly).
+  // The centre of mass now, of a free body (inside a stretch: from its span, exactly as a state
+  // read from it would have it).
   Vec3 com_now(const Sphere& s) const {
     if (!s.stale) return s.free.position + offset;
+    if (s.span.powered) {  // asked for by every contact test of the step: interpolated once
+      if (s.com_cache_step != steps) {
+        s.com_cache = s.span.position_at(quiet_tau(s, steps)) + offset;
+        s.com_cache_step = steps;
+      }
+      return s.com_cache;
+    }
     return s.span.start.position + (static_cast<double>(steps - s.quiet_from) * s.quiet_dt) * s.span.start.velocity + offset;
   }
   std::size_t pair_stride = 0;  // the number of spheres the world is built for
@@ -275,10 +318,11 @@ struct World::Impl {
     dBodySetQuaternion(s.body, qn);
     const Vec3 w_global = b.q * b.omega_body;
     dBodySetAngularVel(s.body, w_global.x(), w_global.y(), w_global.z());
-    dBodySetForce(s.body, s.force.x(), s.force.y(), s.force.z());
-    dBodySetTorque(s.body, s.torque.x(), s.torque.y(), s.torque.z());
-    s.force.setZero();
-    s.torque.setZero();
+    // This step's wrench so far, turned into the global frame at the step's start, as ODE does.
+    const Vec3 f = s.force + s.rotation * s.body_force, t = s.torque + s.rotation * s.body_torque;
+    dBodySetForce(s.body, f.x(), f.y(), f.z());
+    dBodySetTorque(s.body, t.x(), t.y(), t.z());
+    clear_wrench(s);
     dBodyEnable(s.body);
     s.in_ode = true;
   }
@@ -298,16 +342,30 @@ struct World::Impl {
     s.in_ode = false;
   }
 
+  void clear_wrench(Sphere& s) {
+    s.force.setZero();
+    s.torque.setZero();
+    s.body_force.setZero();
+    s.body_torque.setZero();
+  }
+
   // A body that touches nothing this step, in the zero-g volume: stepped outside ODE
-  // (free_flight.hpp).
+  // (free_flight.hpp). The thrusters' wrench turns with the body (powered_flight_step); what ODE's
+  // accumulators left (a body just taken back) acts as ODE would have applied it, fixed in the
+  // global frame over the step (free_flight_step).
   void fly_free(Sphere& s, double dt) {
     s.stepped_quietly = step_quietly(s, dt);
     if (!s.stepped_quietly) {
-      free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force, s.torque, dt);
+      if (s.force.squaredNorm() > 0.0 || s.torque.squaredNorm() > 0.0)
+        free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force + s.rotation * s.body_force,
+                         s.torque + s.rotation * s.body_torque, dt);
+      else if (s.body_force.squaredNorm() > 0.0 || s.body_torque.squaredNorm() > 0.0)
+        powered_flight_step(s.free, s.inertia, s.inertia_inv, s.body_force / s.mass, s.body_torque, dt);
+      else
+        free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force, s.torque, dt);
       s.end_rates_current = false;
     }
-    s.force.setZero();
-    s.torque.setZero();
+    clear_wrench(s);
   }
 
   void add_contacts(dGeomID a, dGeomID b) {
@@ -427,6 +485,10 @@ void World::plan_quiet(int i, bool allowed, std::int64_t end_by_step) {
   s.quiet_end_by = end_by_step;
 }
 
+void World::plan_powered(int i, std::int64_t steady_until_step) {
+  impl_->spheres[static_cast<std::size_t>(i)].steady_until = steady_until_step;
+}
+
 Vec3 World::centre_bound(int i, double& slack) const {
   return impl_->centre_for_contacts(impl_->spheres[static_cast<std::size_t>(i)], slack);
 }
@@ -453,7 +515,7 @@ std::int64_t World::coast_steps(double dt) const {
   const Impl& w = *impl_;
   std::int64_t n = untested_steps(dt);
   for (const Impl::Sphere& s : w.spheres) {
-    if (!s.quiet || s.quiet_dt != dt) return 0;
+    if (!s.quiet || s.quiet_dt != dt || s.span.powered) return 0;  // a powered one needs its wrench each step
     n = std::min(n, s.quiet_to - w.steps - 1);  // the step reaching quiet_to ends the stretch: step() it
   }
   return std::max<std::int64_t>(n, 0);
@@ -470,8 +532,7 @@ void World::coast(std::int64_t n, double dt) {
     s.near_contact = false;
     s.stepped_quietly = true;
     s.stale = true;
-    s.force.setZero();
-    s.torque.setZero();
+    w.clear_wrench(s);
   }
 }
 
@@ -496,11 +557,11 @@ void World::add_body_wrench(int i, const Vec3& f, const Vec3& moment) {
     dBodyAddRelForce(s.body, f.x(), f.y(), f.z());
     return dBodyAddRelTorque(s.body, torque.x(), torque.y(), torque.z());
   }
-  impl_->end_quiet_early(s);  // the force acts from this step on: its rotation is the integrated one
+  // Kept in the body frame: the step (fly_free) goes on with a powered stretch of the same wrench,
+  // or ends the stretch in progress and integrates it alone.
   impl_->forget_windows(s);
-  // As ODE does it: the body-frame force and torque turned into the global frame at the step's start.
-  s.force += s.rotation * f;
-  s.torque += s.rotation * torque;
+  s.body_force += f;
+  s.body_torque += torque;
 }
 
 void World::set_mass_properties(int i, double mass, const Mat3& I, const Vec3& center_of_mass) {

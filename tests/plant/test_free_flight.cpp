@@ -32,32 +32,31 @@ Y rhs(const Mat3& J, const Mat3& J_inv, const Y& y, const Vec3& torque_global) {
   return d;
 }
 
-// Dormand–Prince 5(4) with the classic step-size control; integrates to exactly t_end.
-Y dopri(const Mat3& J, const Y& y0, double t_end, double tol, const Vec3& torque = Vec3::Zero()) {
-  static constexpr double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
+// Dormand–Prince 5(4) with the classic step-size control; integrates y' = f(y) to exactly t_end.
+template <int N, class F>
+Eigen::Matrix<double, N, 1> dopri_of(const F& f, const Eigen::Matrix<double, N, 1>& y0, double t_end, double tol) {
+  using V = Eigen::Matrix<double, N, 1>;
   static constexpr double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9,
                           a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
                           a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a64 = 49.0 / 176,
                           a65 = -5103.0 / 18656, b1 = 35.0 / 384, b3 = 500.0 / 1113, b4 = 125.0 / 192, b5 = -2187.0 / 6784,
                           b6 = 11.0 / 84, e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200,
                           e6 = 22.0 / 525, e7 = -1.0 / 40;
-  (void)c2, (void)c3, (void)c4, (void)c5;
-  const Mat3 J_inv = J.inverse();
-  Y y = y0;
+  V y = y0;
   double t = 0.0, h = 1e-3;
-  Y k1 = rhs(J, J_inv, y, torque);
+  V k1 = f(y);
   while (t < t_end) {
     if (t + h > t_end) h = t_end - t;
-    const Y k2 = rhs(J, J_inv, y + h * (a21 * k1), torque);
-    const Y k3 = rhs(J, J_inv, y + h * (a31 * k1 + a32 * k2), torque);
-    const Y k4 = rhs(J, J_inv, y + h * (a41 * k1 + a42 * k2 + a43 * k3), torque);
-    const Y k5 = rhs(J, J_inv, y + h * (a51 * k1 + a52 * k2 + a53 * k3 + a54 * k4), torque);
-    const Y k6 = rhs(J, J_inv, y + h * (a61 * k1 + a62 * k2 + a63 * k3 + a64 * k4 + a65 * k5), torque);
-    const Y y5 = y + h * (b1 * k1 + b3 * k3 + b4 * k4 + b5 * k5 + b6 * k6);
-    const Y k7 = rhs(J, J_inv, y5, torque);
-    const Y err = h * (e1 * k1 + e3 * k3 + e4 * k4 + e5 * k5 + e6 * k6 + e7 * k7);
+    const V k2 = f(V(y + h * (a21 * k1)));
+    const V k3 = f(V(y + h * (a31 * k1 + a32 * k2)));
+    const V k4 = f(V(y + h * (a41 * k1 + a42 * k2 + a43 * k3)));
+    const V k5 = f(V(y + h * (a51 * k1 + a52 * k2 + a53 * k3 + a54 * k4)));
+    const V k6 = f(V(y + h * (a61 * k1 + a62 * k2 + a63 * k3 + a64 * k4 + a65 * k5)));
+    const V y5 = y + h * (b1 * k1 + b3 * k3 + b4 * k4 + b5 * k5 + b6 * k6);
+    const V k7 = f(y5);
+    const V err = h * (e1 * k1 + e3 * k3 + e4 * k4 + e5 * k5 + e6 * k6 + e7 * k7);
     double e = 0.0;
-    for (int i = 0; i < 7; ++i) e = std::max(e, std::fabs(err[i]) / (tol + tol * std::max(std::fabs(y[i]), std::fabs(y5[i]))));
+    for (int i = 0; i < N; ++i) e = std::max(e, std::fabs(err[i]) / (tol + tol * std::max(std::fabs(y[i]), std::fabs(y5[i]))));
     if (e <= 1.0) {
       t += h;
       y = y5;
@@ -66,6 +65,11 @@ Y dopri(const Mat3& J, const Y& y0, double t_end, double tol, const Vec3& torque
     h *= std::clamp(0.9 * std::pow(std::max(e, 1e-10), -0.2), 0.2, 5.0);
   }
   return y;
+}
+
+Y dopri(const Mat3& J, const Y& y0, double t_end, double tol, const Vec3& torque = Vec3::Zero()) {
+  const Mat3 J_inv = J.inverse();
+  return dopri_of<7>([&](const Y& y) { return rhs(J, J_inv, y, torque); }, y0, t_end, tol);
 }
 
 struct Accuracy {
@@ -201,4 +205,77 @@ TEST_CASE("free flight: under a torque fixed in the global frame the body follow
   CHECK((b.omega_body - w0).norm() > 0.1);  // the torque changed the motion a lot in 5 s
   CHECK(worst_rate < 1e-9);
   CHECK(worst_angle < 1e-9);
+}
+
+TEST_CASE("free flight: under the thrusters' wrench (fixed in the body frame) the body and its powered stretches follow "
+          "the reference", "[plant][world][free_flight][powered]") {
+  // A tumble with a full tensor and an off-centre force that is not along a principal axis: the
+  // force turns with the body (the thrusters are fixed to it), so the centre of mass's path bends.
+  // Reference: y = [ω, q (ours), v, p] with J ω̇ = T − ω × Jω, v̇ = Θᵀ a, ṗ = v, a = F/m and T
+  // constant in body axes, by Dormand–Prince at 1e-13. The world flies it twice: each step alone
+  // (powered_flight_step), and in powered stretches as the plant plans them (every 7 steps).
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  s.vehicle.center_of_mass = Vec3::Zero();
+  s.initial.rate = Vec3(0.2, -0.1, 0.15);
+  s.initial.attitude = normalized(Quaternion(0.3, -0.1, 0.2, 0.9));
+  const Vec3 F(0.098, 0.02, -0.05), point(0.0, 0.0965, 0.03);  // [N], body frame [m]
+  const Vec3 torque = point.cross(F);
+  const double m = s.vehicle.mass;
+  const Mat3 J = s.vehicle.inertia, J_inv = J.inverse();
+  using Y13 = Eigen::Matrix<double, 13, 1>;
+  auto f = [&](const Y13& y) {
+    const Vec3 w = y.head<3>();
+    const Vec4 q = y.segment<4>(3);
+    Y13 d;
+    d.head<3>() = J_inv * (torque - w.cross(J * w));
+    d.segment<4>(3) = 0.5 * omega_matrix(w) * q;
+    d.segment<3>(7) = theta(normalized(Quaternion(q))).transpose() * (F / m);
+    d.tail<3>() = y.segment<3>(7);
+    return d;
+  };
+  World alone(sc.testbed, sc.spheres), stretched(sc.testbed, sc.spheres);
+  // A body starts in ODE; the first step takes it out (the wrench of a step begun in ODE is ODE's,
+  // fixed in the global frame): one torque-free step first, and the reference starts there.
+  alone.step(0.001);
+  stretched.step(0.001);
+  const plant::BodyState& b0 = alone.state(0);
+  Y13 y;
+  y << b0.rate, b0.attitude.v, b0.velocity, b0.position;
+  std::int64_t k = 1;
+  double worst_rate = 0.0, worst_angle = 0.0, worst_v = 0.0, worst_p = 0.0;
+  int stretched_steps = 0;
+  for (int sec = 1; sec <= 3; ++sec) {
+    for (int i = 0; i < 1000; ++i, ++k) {
+      alone.plan_quiet(0, false, 0);
+      stretched.plan_powered(0, (k / 7 + 1) * 7);
+      for (World* w : {&alone, &stretched}) {
+        w->add_body_force(0, F, point);
+        w->step(0.001);
+      }
+      if (stretched.stepped_quietly(0)) ++stretched_steps;
+      REQUIRE_FALSE(alone.stepped_quietly(0));
+    }
+    y = dopri_of<13>(f, y, 1.0, 1e-13);
+    y.segment<4>(3).normalize();
+    const Quaternion q_ref(Vec4(y.segment<4>(3)));
+    for (World* w : {&alone, &stretched}) {
+      const plant::BodyState& b = w->state(0);
+
+      worst_rate = std::max(worst_rate, (b.rate - y.head<3>()).norm());
+      worst_angle = std::max(worst_angle, rotation_angle(attitude_error(b.attitude, q_ref)));
+      worst_v = std::max(worst_v, (b.velocity - y.segment<3>(7)).norm());
+      worst_p = std::max(worst_p, (b.position - y.tail<3>()).norm());
+    }
+  }
+  const double dv = (alone.state(0).velocity - s.initial.velocity).norm();
+  INFO("stretched steps " << stretched_steps << "; |Δω| " << worst_rate << " rad/s, attitude " << worst_angle
+                          << " rad, |Δv| " << worst_v << " m/s of " << dv << ", |Δr| " << worst_p << " m");
+  CHECK(stretched_steps > 2500);  // 6 of every 7 steps inside a stretch
+  CHECK(dv > 0.05);                // the pushes moved it (|F| t / m = 0.09 m/s if it did not turn)
+  CHECK(worst_rate < 1e-9);
+  CHECK(worst_angle < 1e-9);
+  CHECK(worst_v < 1e-9 * dv);
+  CHECK(worst_p < 1e-10);
 }

@@ -262,3 +262,57 @@ TEST_CASE("a quiet stretch gives the IMU the means that integrating its steps on
   CHECK(worst_accel < 1e-9);
   CHECK(worst_gyro < 1e-8);
 }
+
+TEST_CASE("a powered stretch gives the IMU the means that integrating its steps one by one gives", "[plant][imu][averaging][powered]") {
+  // As above, under thrust: a wrench fixed in the body frame for 35 of every 50 steps, with the
+  // plant's plan (plan_powered) on one world and every step alone on the other. Inside a stretch
+  // the accelerometers' specific force is the wrench's F/m (constant in the body frame) plus the
+  // lever-arm terms of the interpolated rotation.
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  s.vehicle.center_of_mass = Vec3(0.002, -0.001, 0.0015);
+  s.initial.rate = Vec3(0.5, -0.3, 0.4);
+  s.initial.attitude = normalized(Quaternion(0.1, -0.2, 0.3, 0.9));
+  plant::World powered_world(sc.testbed, sc.spheres), step_world(sc.testbed, sc.spheres);
+  plant::ImuModel powered_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2)),
+      step_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2));
+  powered_imu.start(powered_world.state(0));
+  step_imu.start(step_world.state(0));
+  double worst_accel = 0.0, worst_gyro = 0.0, largest_accel = 0.0;
+  int stretched = 0;
+  for (int k = 1; k <= 2000; ++k) {
+    const std::int64_t next_sample = (k + 9) / 10 * 10;
+    const int phase = k % 50;
+    const bool on = phase >= 5 && phase < 40;
+    powered_world.plan_quiet(0, true, next_sample);
+    powered_world.plan_powered(0, k - phase + 40);  // the step the pulse ends
+    step_world.plan_quiet(0, false, next_sample);
+    for (plant::World* w : {&powered_world, &step_world})
+      if (on) w->add_body_force(0, Vec3(0.098, 0.0, 0.0), Vec3(0.0, 0.0965, 0.0));
+    powered_world.step(0.001);
+    step_world.step(0.001);
+    plant::QuietStretch q;
+    if (powered_world.take_quiet(0, q)) powered_imu.accumulate(q);
+    if (powered_world.stepped_quietly(0)) stretched += on ? 1 : 0;
+    else powered_imu.accumulate(powered_world.state(0), powered_world.gravity());
+    step_imu.accumulate(step_world.state(0), step_world.gravity());
+    if (k % 10 != 0) continue;
+    REQUIRE(powered_imu.accumulated_steps() == 10);  // no stretch straddles a sample
+    const hal::ImuSample a = powered_imu.sample(k * 1000, 0.01), b = step_imu.sample(k * 1000, 0.01);
+    for (std::size_t i = 0; i < 3; ++i) {
+      worst_accel = std::max(worst_accel, std::fabs(a.accel[i] - b.accel[i]));
+      worst_gyro = std::max(worst_gyro, std::fabs(a.gyro[i] - b.gyro[i]));
+      largest_accel = std::max(largest_accel, std::fabs(b.accel[i]));
+    }
+  }
+  INFO("stretched pulse steps " << stretched << " of 1400, worst |Δa| " << worst_accel << " m/s² of " << largest_accel
+                                << ", |Δg| " << worst_gyro << " rad/s");
+  CHECK(stretched > 1000);
+  CHECK(largest_accel > 0.015);  // the thrust's F/m (0.098 N / 3.6 kg = 0.027 m/s² along body x) is in the means
+  // The step-by-step sums: each step's mean acceleration (its Δv / dt) turned with the midpoint
+  // attitude, second order in ω dt; the stretch has the body-frame F/m exactly. Measured:
+  // 1.5e-9 m/s² and 3e-9 rad/s.
+  CHECK(worst_accel < 1e-8);
+  CHECK(worst_gyro < 1e-8);
+}

@@ -47,6 +47,51 @@ TEST_CASE("quiet stretches follow the step-by-step integration, also when a forc
   CHECK(std::fabs(quiet.state(0).rate.x() - s.initial.rate.x()) > 0.01);  // the pulses changed the motion
 }
 
+TEST_CASE("powered stretches follow the step-by-step integration, also when a new wrench, a mass or an unplanned "
+          "end cuts one short", "[plant][world][quiet][powered]") {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  s.initial.rate = Vec3(0.2, -0.1, 0.15);
+  s.initial.attitude = normalized(Quaternion(0.3, -0.1, 0.2, 0.9));
+  World powered(sc.testbed, sc.spheres), stepwise(sc.testbed, sc.spheres);
+  double worst_pos = 0.0, worst_vel = 0.0, worst_rate = 0.0, worst_angle = 0.0;
+  int stretched = 0, in_pulse = 0;
+  for (int k = 0; k < 3000; ++k) {
+    // Every 100 steps: a pulse of 40 steps (wrench A), then 17 of wrench B, then nothing. The plan
+    // says each wrench lasts 9 steps more than it does (a command the plant did not know of), and
+    // the mass changes inside a pulse.
+    const int phase = k % 100;
+    const bool a = phase >= 10 && phase < 50, b = phase >= 50 && phase < 67;
+    stepwise.plan_quiet(0, false, 0);
+    powered.plan_powered(0, k + 9);
+    for (World* w : {&powered, &stepwise}) {
+      if (a) w->add_body_force(0, Vec3(0.098, 0.0, 0.02), Vec3(0.0, 0.0965, 0.0));
+      if (b) w->add_body_wrench(0, Vec3(0.0, -0.05, 0.0), Vec3(0.004, 0.0, -0.002));
+      if (k == 1234) w->set_mass_properties(0, 4.1, 1.02 * s.vehicle.inertia);
+      w->step(0.001);
+    }
+    if (a || b) ++in_pulse;
+    if ((a || b) && powered.stepped_quietly(0)) ++stretched;
+    REQUIRE_FALSE(stepwise.stepped_quietly(0));
+    const plant::BodyState &p = powered.state(0), &q = stepwise.state(0);
+    worst_pos = std::max(worst_pos, (p.position - q.position).norm());
+    worst_vel = std::max(worst_vel, (p.velocity - q.velocity).norm());
+    worst_rate = std::max(worst_rate, (p.rate - q.rate).norm());
+    worst_angle = std::max(worst_angle, rotation_angle(attitude_error(p.attitude, q.attitude)));
+  }
+  INFO("stretched pulse steps " << stretched << " of " << in_pulse << ", worst |Δr| " << worst_pos << " m, |Δv| "
+                                << worst_vel << " m/s, |Δω| " << worst_rate << " rad/s, angle " << worst_angle << " rad");
+  CHECK(stretched > in_pulse * 3 / 4);
+  // One fourth-order step over a stretch (up to 10 ms) against ten of 1 ms: RK4's own error, which
+  // the torque's rate change adds to. Measured: 4e-13 m, 4e-13 m/s, 3e-13 rad/s, 5e-12 rad.
+  CHECK(worst_pos < 1e-12);
+  CHECK(worst_vel < 1e-12);
+  CHECK(worst_rate < 1e-12);
+  CHECK(worst_angle < 1e-11);
+  CHECK((stepwise.state(0).velocity - s.initial.velocity).norm() > 0.01);  // the pulses changed the motion
+}
+
 TEST_CASE("a quiet stretch's integrals of ω and ωωᵀ are those of a fine quadrature", "[plant][world][quiet]") {
   auto sc = test::scenario("plant_one_sphere.yaml");
   auto& s = sc.spheres[0];

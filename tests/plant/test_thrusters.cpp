@@ -194,3 +194,53 @@ TEST_CASE("an empty tank pushes nothing, opens no valve and stops the firing cou
   REQUIRE(bank.impulse(1) + bank.impulse(3) == impulse_at_dry);
   REQUIRE(bank.impulse(1) == Approx(v.propellant.initial_mass * v.propellant.specific_impulse * kG0 * bank.thrust(1) / phi).epsilon(1e-9));
 }
+
+TEST_CASE("a pulse's steady part pushes the same thrusts bit for bit every step, and says when that ends",
+          "[plant][thrusters][powered]") {
+  // What the world's powered stretches rely on (ThrusterBank::steady_until, forces_repeated): once
+  // every open valve is fully up and no closed one's thrust is falling, each step's thrusts are
+  // exactly φ_j (the level integral over a step is the step itself), whatever the step's start.
+  const plant::PlantScenario sc = test::scenario("plant_one_sphere.yaml");
+  const plant::SphereSetup& s = sc.spheres[0];
+  std::array<double, kThrusterCount> scatter{};
+  scatter[0] = 0.03;
+  scatter[6] = -0.02;
+  plant::ThrusterFault stuck;
+  stuck.thruster = 5;
+  stuck.type = plant::FaultType::StuckOpen;
+  stuck.at = 0.2005;
+  plant::ThrusterBank bank(s.vehicle, s.hardware, scatter, {stuck});
+  const double up = s.vehicle.solenoid_delay + 0.5 * s.vehicle.rise_time;  // both valves fully up from here
+  bank.command(0b1000001, 0.0);  // thrusters 1 and 7
+  std::array<double, kThrusterCount> f{};
+  int repeated = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double t0 = k * 1e-3, t1 = t0 + 1e-3;
+    const double until = bank.steady_until(t0);
+    REQUIRE(bank.forces(t0, t1, f));
+    if (t0 < up) {
+      CHECK(until == t0);  // still rising: not steady
+      continue;
+    }
+    CHECK(until == 0.2005);  // steady up to the stuck-open fault, not yet applied
+    CHECK(f[0] == bank.thrust(1));  // exactly φ_1 = φ (1 + 0.03)
+    CHECK(f[6] == bank.thrust(7));
+    CHECK(f[1] == 0.0);
+    if (bank.forces_repeated()) ++repeated;
+  }
+  CHECK(repeated > 150);
+  CHECK(bank.thrust(1) == Approx(s.vehicle.thrust * 1.03).epsilon(1e-15));
+  // The fault opens thruster 5 at 0.2005 s: the step that applies it is no repeat, and its
+  // thruster 5 rises from there.
+  REQUIRE(bank.forces(0.2005, 0.2015, f));
+  CHECK_FALSE(bank.forces_repeated());
+  CHECK(f[4] < bank.thrust(5));
+  // A command closes thruster 7: its thrust falls over the valve fall time (not steady meanwhile),
+  // and none is repeated in the step of the change.
+  bank.command(0b0010001, 0.25);
+  CHECK(bank.steady_until(0.25) == 0.25);
+  REQUIRE(bank.forces(0.25, 0.251, f));
+  CHECK_FALSE(bank.forces_repeated());
+  CHECK(f[6] > 0.0);
+  CHECK(f[6] < bank.thrust(7));
+}

@@ -2,8 +2,9 @@
 // that touches nothing in the zero-g volume (world.cpp hands a body to ODE only for the steps it
 // may be in contact, and on the lab table, whose Plane2D joint and friction are ODE's).
 //
-// The force F and the torque T about the centre of mass are the step's, constant in the global
-// frame (as ODE applies its accumulators). The centre of mass moves exactly under a constant force:
+// free_flight_step: the force F and the torque T about the centre of mass are the step's, constant
+// in the global frame (as ODE applies its accumulators: what a body just taken from ODE still has).
+// powered_flight_step (below): the thrusters' wrench, constant in the body frame. The centre of mass moves exactly under a constant force:
 // v⁺ = v + F/m·dt, p⁺ = p + v·dt + ½F/m·dt². The rotation follows Euler's equations in the body
 // frame, J ω̇ = Rᵀ T − ω × J ω (Eqs. 3.44–3.47), and q̇ = ½ q ⊗ (0, ω) (Eq. 3.50, in the Hamilton
 // body → global form ODE stores), integrated with the classical fourth-order Runge–Kutta method
@@ -29,12 +30,25 @@ struct FreeBody {
 void free_flight_step(FreeBody& b, double mass, const Mat3& inertia, const Mat3& inertia_inv, const Vec3& force,
                       const Vec3& torque_global, double dt);
 
-/// The rates of a body's rotation with no torque: q̇ (w, x, y, z, as FreeBody::q) and ω̇ (body).
+/// Advances `b` by dt under a force and a torque fixed in the BODY frame (`accel_body` = F/m, the
+/// centre of mass's acceleration in body axes; `torque_body` about the centre of mass): the
+/// thrusters' wrench, which turns with the body. Euler's equations as above with J ω̇ = T − ω × J ω,
+/// and the centre of mass's v̇ = R(q) a, ṗ = v, all in one fourth-order Runge–Kutta step (the
+/// rotation of each stage normalised), q normalised after it. For a body that does not turn
+/// (or turns about the force's line) the translation is exact: p⁺ = p + v dt + ½ R a dt².
+void powered_flight_step(FreeBody& b, const Mat3& inertia, const Mat3& inertia_inv, const Vec3& accel_body,
+                         const Vec3& torque_body, double dt);
+/// The rates of a body's rotation: q̇ (w, x, y, z, as FreeBody::q) and ω̇ (body), and the centre of
+/// mass's acceleration in the global frame (zero with no force).
 struct FreeRates {
   double q_dot[4] = {0.0, 0.0, 0.0, 0.0};
   Vec3 omega_dot = Vec3::Zero();
+  Vec3 accel_global = Vec3::Zero();
 };
 FreeRates torque_free_rates(const FreeBody& b, const Mat3& inertia, const Mat3& inertia_inv);
+/// The same under a body-frame wrench (powered_flight_step's).
+FreeRates powered_rates(const FreeBody& b, const Mat3& inertia, const Mat3& inertia_inv, const Vec3& accel_body,
+                        const Vec3& torque_body);
 
 /// A quiet span: free flight with no force and no torque from `start` over `length` seconds, its
 /// end integrated (free_flight_step in one step) and the rates at both ends known. The states in
@@ -43,17 +57,26 @@ FreeRates torque_free_rates(const FreeBody& b, const Mat3& inertia, const Mat3& 
 /// (error ~ (|ω| H)⁴ |ω| H / 384, 1e-14 at H = 5 ms and 0.3 rad/s). The IMU's integrals over it
 /// are those of the same interpolant: ∫ω dt is exact for a cubic (Hermite's end correction), ∫ωωᵀ dt
 /// by three-point Gauss–Legendre (exact to degree 5; the product is of degree 6).
+///
+/// A *powered* span (`powered`) flies a constant body-frame wrench instead (a thruster pulse's
+/// steady part): its end by powered_flight_step in one step, the rates at both ends with the
+/// torque, and the centre of mass between them by the cubic Hermite interpolants of position
+/// (p, v at the ends) and velocity (v, R a at the ends) — exact while the body does not turn.
 struct QuietSpan {
   FreeBody start, end;
   FreeRates start_rates, end_rates;
   double length = 0.0;  ///< [s]
-
+  bool powered = false;
+  Vec3 force_body = Vec3::Zero(), torque_body = Vec3::Zero();  ///< the wrench (powered): body frame, about the CoM
+  Vec3 accel_body = Vec3::Zero();                              ///< force_body / mass
   /// Integrates the end from `start` and `start_rates` (which the caller provides: often they are
   /// the previous span's end rates).
   void fly(double mass, const Mat3& inertia, const Mat3& inertia_inv, double seconds);
   /// The state at start + tau·length, 0 ≤ tau ≤ 1.
   FreeBody at(double tau) const;
   Vec3 rate_at(double tau) const;
+  Vec3 position_at(double tau) const;  ///< the centre of mass [m]
+  Vec3 velocity_at(double tau) const;  ///< of the centre of mass [m/s]
   Vec3 rate_integral() const;        ///< ∫ω dt over the span (body) [rad]
   Mat3 rate_outer_integral() const;  ///< ∫ωωᵀ dt over the span [rad²/s]
 };

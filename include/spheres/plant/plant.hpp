@@ -143,6 +143,7 @@ class Plant {
   void check_busy(hal::Millis n) const;
   void busy_step();
   void step_world();
+  hal::Millis steady_until_tick(const SphereSim& s) const;
   void log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mask);
   void end_pulse(SphereSim& s, std::size_t thruster, hal::Millis commanded_close, bool by_timer);
   void start_flash(int master_id);

@@ -38,6 +38,15 @@ class ThrusterBank {
   /// closed, its thrust gone, and no fault yet to act (one that acts at f.at may open a valve).
   /// Returns t when the next step is not quiet; +infinity when none will be.
   double quiet_until(double t) const;
+  /// The plant's powered stretches (World::plan_powered): with no command, forces() over a step
+  /// starting at any t0 in [t, steady_until(t)) gives the same thrusts, bit for bit, as over one
+  /// starting at t: a valve is open, every open one fully up, no closed one's thrust still falling,
+  /// propellant left (the step the tank runs dry pushes less: the world sees the change), no fault
+  /// due. t itself when that is not so.
+  double steady_until(double t) const;
+  /// True when the last forces() gave the same thrusts as the one before it, bit for bit (the
+  /// steady part of a pulse): the plant reuses the wrench it made of them.
+  bool forces_repeated() const { return repeated_; }
 
   std::uint16_t valve_mask() const { return valves_; }
   double valve_open_seconds(int id) const { return open_seconds_[static_cast<std::size_t>(id - 1)]; }
@@ -86,6 +95,14 @@ class ThrusterBank {
   std::array<double, kThrusterCount> impulse_{};
   double propellant_used_ = 0.0;
   double mass_flow_per_newton_ = 0.0;  // 1 / (Isp g0)
+  // The steady part of a pulse: since the forces() that set `steady_`, every open valve has been
+  // fully up and no closed one's thrust falling, so each step's thrusts are steady_out_ (φ·weak
+  // or 0) and need no level integral. apply_faults clears it when the valves or a weak factor
+  // change (a command, a fault, an empty tank).
+  bool steady_ = false, repeated_ = false;
+  std::array<double, kThrusterCount> steady_out_{};
+  double steady_total_ = 0.0;
+  bool fully_up(double t) const;  // every open valve up, no tail, at t (valves open)
 };
 
 }  // namespace spheres::plant

@@ -46,6 +46,9 @@ struct QuietStretch {
   Quaternion end_attitude;                   ///< global → body, at its end
   Vec3 end_rate = Vec3::Zero();              ///< body, at its end [rad/s]
   Vec3 center_of_mass = Vec3::Zero();        ///< body frame, from the geometric centre (fixed over it) [m]
+  /// ∫ Θ a_cm dt over its powered stretches (body frame; zero-g, so no gravity): a body-fixed
+  /// thrust's specific force, constant in the body frame over each [m/s].
+  Vec3 specific_force_integral = Vec3::Zero();
 };
 
 class World {
@@ -67,8 +70,9 @@ class World {
   void add_body_force(int index, const Vec3& force, const Vec3& point);
   /// Adds forces F_j at points p_j (body frame, from the body origin) for the next step, given as
   /// their sum `force` = Σ F_j and their moment about the body origin `moment` = Σ p_j × F_j: the
-  /// world shifts the moment to the centre of mass c (Σ (p_j − c) × F_j = moment − c × force)
-  /// and turns both into the global frame once, however many forces there are.
+  /// world shifts the moment to the centre of mass c (Σ (p_j − c) × F_j = moment − c × force).
+  /// A free body flies it fixed in the body frame over the step (the thrusters turn with it:
+  /// powered_flight_step); a body in ODE gets it turned into the global frame at the step's start.
   void add_body_wrench(int index, const Vec3& force, const Vec3& moment);
   /// Replaces mass and inertia (about the centre of mass, body axes), e.g. as propellant is used;
   /// the centre of mass stays where it is.
@@ -82,7 +86,10 @@ class World {
   /// Advances by dt: contacts, lab friction, ODE step, then the truth states.
   ///
   /// Quiet stretches: a body in the zero-g volume that gets no force or torque in a step and has
-  /// nothing near it starts a stretch of up to kMaxQuietSteps steps of the same dt. Its end is
+  /// nothing near it starts a stretch of up to kMaxQuietSteps steps of the same dt. A *powered*
+  /// stretch is the same under a body wrench that the plant says stays as it is (plan_powered):
+  /// a thruster pulse's steady part; every step of it must bring that very wrench (bit for bit),
+  /// or the stretch ends there. Its end is
   /// integrated at once (one fourth-order Runge–Kutta step over the stretch) and the steps in
   /// between are read from it (QuietSpan): the truth of every step is there, without a rotation to
   /// integrate per step. A force, a contact, a new mass or a different dt ends a stretch early: it is
@@ -94,6 +101,11 @@ class World {
   /// alone) and the world step by which it must end (the IMU's next sample, whose integrals a
   /// stretch must not straddle; a step already passed puts no limit). Until set: allowed, no limit.
   void plan_quiet(int index, bool allowed, std::int64_t end_by_step);
+  /// For the body's next powered stretch: the wrench given for this step will be given again for
+  /// every step before `steady_until_step` (exclusive) unless a command comes meanwhile (which
+  /// ends the stretch where the wrench changes). Until set, or at or before the current step: no
+  /// powered stretch starts.
+  void plan_powered(int index, std::int64_t steady_until_step);
   /// True when the last step was part of a quiet stretch: its share of the IMU's integrals comes
   /// with take_quiet when the stretch ends, not from its state.
   bool stepped_quietly(int index) const;
@@ -112,7 +124,8 @@ class World {
   /// caller that watches the walls need not look during them. 0 on the lab table (ODE's bodies).
   std::int64_t untested_steps(double dt) const;
   /// Steps of dt ahead that are the inside of every body's quiet stretch (none starts or ends
-  /// in them) and untested: step() would only count them. coast(n) does that for n of them.
+  /// in them; none powered) and untested: step() would only count them. coast(n) does that for n
+  /// of them.
   std::int64_t coast_steps(double dt) const;
   void coast(std::int64_t n, double dt);
 
