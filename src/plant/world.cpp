@@ -236,8 +236,20 @@ struct World::Impl {
     if (speed <= 0.0) return std::int64_t{1} << 40;
     return std::max<std::int64_t>(0, static_cast<std::int64_t>(std::min(gap / speed / dt, 1e12)) - 1);
   }
+  // The centre of mass's velocity now (a powered stretch's `free` is its start's, not the step's).
+  Vec3 com_velocity_now(const Sphere& s) const {
+    if (!s.stale || !s.span.powered) return s.free.velocity;  // (quiet: constant)
+    return s.span.velocity_at(quiet_tau(s, steps));
+  }
+  // A window counts on a constant velocity from now on: never opened for a body that gets a force
+  // or a torque in this very step (its window would be forgotten by the next one anyway).
+  static bool has_wrench(const Sphere& s) {
+    return s.body_force.squaredNorm() > 0.0 || s.body_torque.squaredNorm() > 0.0 || s.force.squaredNorm() > 0.0 ||
+           s.torque.squaredNorm() > 0.0;
+  }
   void open_wall_window(Sphere& s, double dt) {
-    const Vec3 c = com_now(s), v = s.free.velocity;
+    if (has_wrench(s)) return;
+    const Vec3 c = com_now(s), v = com_velocity_now(s);
     const double keep = s.radius + kContactMargin + s.com.norm();
     std::int64_t n = std::int64_t{1} << 40;
     for (const Vec4& pl : wall_planes) n = std::min(n, steps_clear(pl.head<3>().dot(c) - pl[3] - keep, -pl.head<3>().dot(v), dt));
@@ -245,8 +257,10 @@ struct World::Impl {
   }
   void open_pair_window(std::size_t i, std::size_t j, double dt) {
     const Sphere &a = spheres[i], &b = spheres[j];
+    if (has_wrench(a) || has_wrench(b)) return;
     const double keep = a.radius + b.radius + kContactMargin + a.com.norm() + b.com.norm();
-    pair_window(i, j) = steps + steps_clear((com_now(a) - com_now(b)).norm() - keep, (a.free.velocity - b.free.velocity).norm(), dt);
+    pair_window(i, j) = steps + steps_clear((com_now(a) - com_now(b)).norm() - keep,
+                                            (com_velocity_now(a) - com_velocity_now(b)).norm(), dt);
   }
 
   static bool near_wall(const std::vector<Vec4>& planes, const Vec3& c, double radius) {

@@ -220,6 +220,35 @@ TEST_CASE("contact windows never let a coasting body meet a wall or another sphe
     CHECK(first >= t_touch * 1000.0 - 0.5);
     CHECK(first <= t_touch * 1000.0 + 2.5);
   }
+  SECTION("a wall, after a pulse flown in powered stretches") {
+    // 400 ms of 0.2 N along −y through the centre of mass (no torque, no rate: a straight line),
+    // planned as the plant plans a pulse, then coasting into the y = 0 wall. A window opened with
+    // a powered stretch's start velocity instead of the step's would let it meet the wall late.
+    auto sc = test::scenario("plant_one_sphere.yaml");
+    auto& s = sc.spheres[0];
+    s.vehicle.center_of_mass = Vec3::Zero();
+    s.initial.rate = Vec3::Zero();
+    World world(sc.testbed, sc.spheres);
+    const double r = 0.5 * s.vehicle.shell_diameter, F = 0.2, t_p = 0.4, m = s.vehicle.mass;
+    const double v = F * t_p / m, during = 0.5 * F / m * t_p * t_p;
+    const double t_touch = t_p + (s.initial.position.y() - sc.testbed.volume_min.y() - r - during) / v;
+    int first = -1, stretched = 0;
+    for (int k = 0; k <= static_cast<int>(t_touch * 1000.0) + 500 && first < 0; ++k) {
+      if (k < 400) {
+        world.plan_powered(0, 400);
+        world.add_body_force(0, Vec3(0.0, -F, 0.0), Vec3::Zero());
+      }
+      world.step(0.001);
+      if (k < 400 && world.stepped_quietly(0)) ++stretched;
+      if (world.contacts() > 0) first = k + 1;
+    }
+    INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms; " << stretched
+                                  << " of the pulse's 400 steps in powered stretches");
+    REQUIRE(stretched > 350);
+    REQUIRE(first > 0);
+    CHECK(first >= t_touch * 1000.0 - 0.5);
+    CHECK(first <= t_touch * 1000.0 + 2.5);
+  }
   SECTION("another sphere") {
     auto sc = test::scenario("plant_three_spheres.yaml");
     sc.spheres.pop_back();  // spheres 1 and 2, 0.6 m apart along x
