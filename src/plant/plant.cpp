@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <Eigen/Eigenvalues>
+
 #include "spheres/util/histogram.hpp"
 #include "spheres/util/spsc_ring.hpp"
 
@@ -55,6 +57,9 @@ struct Plant::SphereSim {
   // The wrench of the last thrusts (apply_thrust): reused while the bank repeats them.
   Vec3 wrench_force = Vec3::Zero(), wrench_moment = Vec3::Zero();
   bool wrench_any = false;
+  // 1 / the smallest principal moment of inertia, 5 % up (the tank drains it by ≤ 2 %): bounds a
+  // torque's angular acceleration for the powered stretches' gyro check (step_world).
+  double inv_min_inertia = 0.0;
 
   hal::Micros imu_period_us = 10000;
   hal::Micros next_imu_us = 0;
@@ -107,6 +112,7 @@ Plant::SphereSim::SphereSim(Plant& plant, const SphereSetup& s, int idx)
       imu(s.vehicle, s.hardware, RandomStream(plant.scenario_.seed, kStreamImu + static_cast<std::uint64_t>(s.id))) {
   for (std::size_t j = 0; j < kThrusterCount; ++j)
     unit_moment[j] = s.vehicle.thrusters[j].position.cross(s.vehicle.thrusters[j].direction);
+  inv_min_inertia = 1.05 / Eigen::SelfAdjointEigenSolver<Mat3>(s.vehicle.inertia, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
   imu_period_us = static_cast<hal::Micros>(std::llround(1e6 / s.hardware.imu_sample_rate));
   next_imu_us = imu_period_us;
   imu.start(plant.world_.state(idx));
@@ -472,7 +478,19 @@ void Plant::step_world() {
       if (std::fabs(v.imu.gyros[i].axis.dot(w)) + std::fabs(s.imu.gyro_bias()[i]) > v.imu.gyro_range - kQuietGyroMargin)
         allowed = false;
     world_.plan_quiet(s.index, allowed, (s.next_imu_us + 999) / 1000);
-    world_.plan_powered(s.index, steady_until_tick(s));
+    hal::Millis steady = steady_until_tick(s);
+    if (steady > tick() && allowed) {
+      // Inside a powered stretch the torque turns the rate too, by up to |J⁻¹T| over the stretch
+      // (≤ 10 steps): no gyro may reach its range meanwhile either (the IMU takes the stretch
+      // whole and clips nothing inside it). |T| about the centre of mass, which the tank moves by
+      // under 1 mm.
+      const double torque = s.wrench_moment.norm() + (v.center_of_mass.norm() + 0.002) * s.wrench_force.norm();
+      const double turn = torque * s.inv_min_inertia * static_cast<double>(World::kMaxQuietSteps) * kStep;
+      for (std::size_t i = 0; i < 3; ++i)
+        if (std::fabs(v.imu.gyros[i].axis.dot(w)) + std::fabs(s.imu.gyro_bias()[i]) + turn > v.imu.gyro_range - kQuietGyroMargin)
+          steady = tick();
+    }
+    world_.plan_powered(s.index, steady);
   }
   world_.step(kStep);
   tick_.fetch_add(1, std::memory_order_release);

@@ -244,3 +244,28 @@ TEST_CASE("a pulse's steady part pushes the same thrusts bit for bit every step,
   CHECK(f[6] > 0.0);
   CHECK(f[6] < bank.thrust(7));
 }
+
+TEST_CASE("no powered stretch starts where the pulse's torque could take a gyro to its range inside it",
+          "[plant][thrusters][powered]") {
+  // Inside a stretch the IMU takes the stretch whole and clips nothing (a stretch starts only
+  // while every gyro signal is 0.01 rad/s inside its range). Under a torque the rate also turns by
+  // up to |J⁻¹T| over the stretch's 10 steps: a sphere spinning 0.015 rad/s short of the gyros'
+  // range about x flies its z couple (thrusters 3 and 10) step by step; far from it, in stretches.
+  auto steady_steps_in_stretches = [](double rate) {
+    auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+    sc.spheres[0].initial.rate = Vec3(rate, 0.0, 0.0);
+    plant::Plant p(sc);
+    const hal::Millis start = p.tick() + 1;
+    p.hardware(1).set_valves({start, static_cast<std::uint16_t>((1U << 2) | (1U << 9))});
+    p.hardware(1).set_valves({start + 100, 0});
+    int stretched = 0;
+    while (p.tick() < start + 100) {
+      p.step();
+      if (p.tick() > start + 10 && p.tick() < start + 90 && p.world().stepped_quietly(0)) ++stretched;
+    }
+    return stretched;
+  };
+  const double range = test::scenario("plant_one_sphere.yaml").spheres[0].vehicle.imu.gyro_range;
+  CHECK(steady_steps_in_stretches(0.3) > 60);
+  CHECK(steady_steps_in_stretches(range - 0.015) == 0);
+}
