@@ -34,11 +34,6 @@ Vec3 to_global(const double (&q)[4], const Vec3& a) {
 
 Rates derivative(const double (&q)[4], const Vec3& w, const Mat3& J, const Mat3& J_inv, const Vec3& torque_global,
                  bool torqued) {
-  Rates r;
-  r.qw = 0.5 * (-q[1] * w.x() - q[2] * w.y() - q[3] * w.z());
-  r.qx = 0.5 * (q[0] * w.x() + q[2] * w.z() - q[3] * w.y());
-  r.qy = 0.5 * (q[0] * w.y() + q[3] * w.x() - q[1] * w.z());
-  r.qz = 0.5 * (q[0] * w.z() + q[1] * w.y() - q[2] * w.x());
   Vec3 torque_body = Vec3::Zero();
   if (torqued) {
     // Rᵀ T: T turned by the conjugate of the unit quaternion (s, v) (normalised here: the RK4
@@ -48,8 +43,28 @@ Rates derivative(const double (&q)[4], const Vec3& w, const Mat3& J, const Mat3&
     const Vec3 t = 2.0 * torque_global.cross(v);
     torque_body = torque_global + (q[0] * n) * t - v.cross(t);
   }
-  r.omega_dot = J_inv * (torque_body - w.cross(J * w));
-  return r;
+  return body_derivative(q, w, J, J_inv, torque_body);
+}
+
+// The step's end from its four stages: q (normalised) and ω by the RK4 weights.
+void finish_rotation(FreeBody& b, const double (&q0)[4], const Vec3& w0, const Rates& k1, const Rates& k2, const Rates& k3,
+                     const Rates& k4, double c) {
+  const Eigen::Quaterniond q1(q0[0] + c * (k1.qw + 2.0 * k2.qw + 2.0 * k3.qw + k4.qw),
+                              q0[1] + c * (k1.qx + 2.0 * k2.qx + 2.0 * k3.qx + k4.qx),
+                              q0[2] + c * (k1.qy + 2.0 * k2.qy + 2.0 * k3.qy + k4.qy),
+                              q0[3] + c * (k1.qz + 2.0 * k2.qz + 2.0 * k3.qz + k4.qz));
+  b.omega_body = w0 + c * (k1.omega_dot + 2.0 * k2.omega_dot + 2.0 * k3.omega_dot + k4.omega_dot);
+  b.q = q1.normalized();
+}
+
+FreeRates free_rates(const Rates& r) {
+  FreeRates out;
+  out.q_dot[0] = r.qw;
+  out.q_dot[1] = r.qx;
+  out.q_dot[2] = r.qy;
+  out.q_dot[3] = r.qz;
+  out.omega_dot = r.omega_dot;
+  return out;
 }
 
 }  // namespace
@@ -78,13 +93,7 @@ void free_flight_step(FreeBody& b, double mass, const Mat3& J, const Mat3& J_inv
   const Rates k3 = derivative(q, w3, J, J_inv, torque_global, torqued);
   const Vec3 w4 = stage(k3, dt, q);
   const Rates k4 = derivative(q, w4, J, J_inv, torque_global, torqued);
-  const double c = dt / 6.0;
-  const Eigen::Quaterniond q1(q0[0] + c * (k1.qw + 2.0 * k2.qw + 2.0 * k3.qw + k4.qw),
-                              q0[1] + c * (k1.qx + 2.0 * k2.qx + 2.0 * k3.qx + k4.qx),
-                              q0[2] + c * (k1.qy + 2.0 * k2.qy + 2.0 * k3.qy + k4.qy),
-                              q0[3] + c * (k1.qz + 2.0 * k2.qz + 2.0 * k3.qz + k4.qz));
-  b.omega_body = w0 + c * (k1.omega_dot + 2.0 * k2.omega_dot + 2.0 * k3.omega_dot + k4.omega_dot);
-  b.q = q1.normalized();
+  finish_rotation(b, q0, w0, k1, k2, k3, k4, dt / 6.0);
 }
 
 void powered_flight_step(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body, const Vec3& torque_body,
@@ -116,38 +125,20 @@ void powered_flight_step(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Ve
   const double c = dt / 6.0;
   b.position += c * (v0 + 2.0 * v2 + 2.0 * v3 + v4);
   b.velocity = v0 + c * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
-  const Eigen::Quaterniond q1(q0[0] + c * (k1.qw + 2.0 * k2.qw + 2.0 * k3.qw + k4.qw),
-                              q0[1] + c * (k1.qx + 2.0 * k2.qx + 2.0 * k3.qx + k4.qx),
-                              q0[2] + c * (k1.qy + 2.0 * k2.qy + 2.0 * k3.qy + k4.qy),
-                              q0[3] + c * (k1.qz + 2.0 * k2.qz + 2.0 * k3.qz + k4.qz));
-  b.omega_body = w0 + c * (k1.omega_dot + 2.0 * k2.omega_dot + 2.0 * k3.omega_dot + k4.omega_dot);
-  b.q = q1.normalized();
+  finish_rotation(b, q0, w0, k1, k2, k3, k4, c);
 }
 
 FreeRates powered_rates(const FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body,
                         const Vec3& torque_body) {
   const double q[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
-  const Rates r = body_derivative(q, b.omega_body, J, J_inv, torque_body);
-  FreeRates out;
-  out.q_dot[0] = r.qw;
-  out.q_dot[1] = r.qx;
-  out.q_dot[2] = r.qy;
-  out.q_dot[3] = r.qz;
-  out.omega_dot = r.omega_dot;
+  FreeRates out = free_rates(body_derivative(q, b.omega_body, J, J_inv, torque_body));
   out.accel_global = to_global(q, accel_body);
   return out;
 }
 
 FreeRates torque_free_rates(const FreeBody& b, const Mat3& J, const Mat3& J_inv) {
   const double q[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
-  const Rates r = derivative(q, b.omega_body, J, J_inv, Vec3::Zero(), false);
-  FreeRates out;
-  out.q_dot[0] = r.qw;
-  out.q_dot[1] = r.qx;
-  out.q_dot[2] = r.qy;
-  out.q_dot[3] = r.qz;
-  out.omega_dot = r.omega_dot;
-  return out;
+  return free_rates(derivative(q, b.omega_body, J, J_inv, Vec3::Zero(), false));
 }
 
 namespace {

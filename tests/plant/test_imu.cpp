@@ -23,6 +23,55 @@ struct Recorder : hal::HardwareListener {
   void on_radio(const hal::RadioPacket& p) override { radio.push_back(p); }
 };
 
+// A tumble with a full inertia tensor, off-centre accelerometers and a moved centre of mass, noise
+// free: ω, ω̇ and the centripetal terms all change over each sample period.
+plant::PlantScenario tumbling_noise_free() {
+  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
+  auto& s = sc.spheres[0];
+  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
+  s.vehicle.center_of_mass = Vec3(0.002, -0.001, 0.0015);
+  s.initial.rate = Vec3(0.5, -0.3, 0.4);
+  s.initial.attitude = normalized(Quaternion(0.1, -0.2, 0.3, 0.9));
+  return sc;
+}
+
+// Two worlds and their IMUs from the same scenario: one flies stretches, the other every step alone.
+struct StretchedAndStepwise {
+  explicit StretchedAndStepwise(const plant::PlantScenario& sc)
+      : s(sc.spheres[0]),
+        stretched_world(sc.testbed, sc.spheres),
+        step_world(sc.testbed, sc.spheres),
+        stretched_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2)),
+        step_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2)) {
+    stretched_imu.start(stretched_world.state(0));
+    step_imu.start(step_world.state(0));
+  }
+  // After both worlds' step k: each IMU takes it (the stretched one a stretch whole when it ends,
+  // as Plant::step does), and at every 10th step both sample and their differences are kept.
+  // True when the stretched world's step was inside a stretch.
+  bool take_step(int k) {
+    plant::QuietStretch q;
+    if (stretched_world.take_quiet(0, q)) stretched_imu.accumulate(q);
+    const bool in_stretch = stretched_world.stepped_quietly(0);
+    if (!in_stretch) stretched_imu.accumulate(stretched_world.state(0), stretched_world.gravity());
+    step_imu.accumulate(step_world.state(0), step_world.gravity());
+    if (k % 10 == 0) {
+      REQUIRE(stretched_imu.accumulated_steps() == 10);  // no stretch straddles a sample
+      const hal::ImuSample a = stretched_imu.sample(k * 1000, 0.01), b = step_imu.sample(k * 1000, 0.01);
+      for (std::size_t i = 0; i < 3; ++i) {
+        worst_accel = std::max(worst_accel, std::fabs(a.accel[i] - b.accel[i]));
+        worst_gyro = std::max(worst_gyro, std::fabs(a.gyro[i] - b.gyro[i]));
+        largest_accel = std::max(largest_accel, std::fabs(b.accel[i]));
+      }
+    }
+    return in_stretch;
+  }
+  const plant::SphereSetup& s;
+  plant::World stretched_world, step_world;
+  plant::ImuModel stretched_imu, step_imu;
+  double worst_accel = 0.0, worst_gyro = 0.0, largest_accel = 0.0;
+};
+
 }  // namespace
 
 TEST_CASE("accelerometers on a spinning, translating sphere read ω × (ω × r) and F/m", "[plant][imu]") {
@@ -219,43 +268,22 @@ TEST_CASE("a quiet stretch gives the IMU the means that integrating its steps on
   // ω̇ and the centripetal terms all change over each sample period. One world integrates every
   // step alone and its IMU adds each step's state; the other flies quiet stretches and its IMU
   // adds each stretch whole (as Plant::step does). Noise-free, the samples must agree.
-  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
-  auto& s = sc.spheres[0];
-  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
-  s.vehicle.center_of_mass = Vec3(0.002, -0.001, 0.0015);
-  s.initial.rate = Vec3(0.5, -0.3, 0.4);
-  s.initial.attitude = normalized(Quaternion(0.1, -0.2, 0.3, 0.9));
-  plant::World quiet_world(sc.testbed, sc.spheres), step_world(sc.testbed, sc.spheres);
-  plant::ImuModel quiet_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2)),
-      step_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2));
-  quiet_imu.start(quiet_world.state(0));
-  step_imu.start(step_world.state(0));
-  double worst_accel = 0.0, worst_gyro = 0.0, largest_centripetal = 0.0;
+  const plant::PlantScenario sc = tumbling_noise_free();
+  StretchedAndStepwise two(sc);
   int quiet_steps = 0;
   for (int k = 1; k <= 2000; ++k) {
     const std::int64_t next_sample = (k + 9) / 10 * 10;
-    quiet_world.plan_quiet(0, true, next_sample);
-    step_world.plan_quiet(0, false, next_sample);
-    quiet_world.step(0.001);
-    step_world.step(0.001);
-    plant::QuietStretch q;
-    if (quiet_world.take_quiet(0, q)) quiet_imu.accumulate(q);
-    if (quiet_world.stepped_quietly(0)) ++quiet_steps;
-    else quiet_imu.accumulate(quiet_world.state(0), quiet_world.gravity());
-    step_imu.accumulate(step_world.state(0), step_world.gravity());
-    if (k % 10 != 0) continue;
-    REQUIRE(quiet_imu.accumulated_steps() == 10);  // no stretch straddles a sample
-    const hal::ImuSample a = quiet_imu.sample(k * 1000, 0.01), b = step_imu.sample(k * 1000, 0.01);
-    for (std::size_t i = 0; i < 3; ++i) {
-      worst_accel = std::max(worst_accel, std::fabs(a.accel[i] - b.accel[i]));
-      worst_gyro = std::max(worst_gyro, std::fabs(a.gyro[i] - b.gyro[i]));
-      largest_centripetal = std::max(largest_centripetal, std::fabs(b.accel[i]));
-    }
+    two.stretched_world.plan_quiet(0, true, next_sample);
+    two.step_world.plan_quiet(0, false, next_sample);
+    two.stretched_world.step(0.001);
+    two.step_world.step(0.001);
+    if (two.take_step(k)) ++quiet_steps;
   }
-  INFO("quiet steps " << quiet_steps << ", worst |Δa| " << worst_accel << " m/s² of " << largest_centripetal
-                      << ", |Δg| " << worst_gyro << " rad/s");
+  const double worst_accel = two.worst_accel, worst_gyro = two.worst_gyro;
+  INFO("quiet steps " << quiet_steps << ", worst |Δa| " << worst_accel << " m/s² of " << two.largest_accel << ", |Δg| "
+                      << worst_gyro << " rad/s");
   CHECK(quiet_steps == 2000);
-  CHECK(largest_centripetal > 0.01);  // the specific force is far from zero
+  CHECK(two.largest_accel > 0.01);  // the specific force (centripetal here) is far from zero
   // The step-by-step sums use each step's midpoint (second order in the 1 ms step: an error of
   // dt²/12 ω̈ in the mean rate, ~1e-8 here at most); the stretch integrates the interpolant of a
   // fourth-order trajectory. Measured: 2e-11 m/s² and 4e-10 rad/s.
@@ -268,18 +296,9 @@ TEST_CASE("a powered stretch gives the IMU the means that integrating its steps 
   // plant's plan (plan_powered) on one world and every step alone on the other. Inside a stretch
   // the accelerometers' specific force is the wrench's F/m (constant in the body frame) plus the
   // lever-arm terms of the interpolated rotation.
-  auto sc = test::noise_free(test::scenario("plant_one_sphere.yaml"));
-  auto& s = sc.spheres[0];
-  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
-  s.vehicle.center_of_mass = Vec3(0.002, -0.001, 0.0015);
-  s.initial.rate = Vec3(0.5, -0.3, 0.4);
-  s.initial.attitude = normalized(Quaternion(0.1, -0.2, 0.3, 0.9));
-  plant::World powered_world(sc.testbed, sc.spheres), step_world(sc.testbed, sc.spheres);
-  plant::ImuModel powered_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2)),
-      step_imu(s.vehicle, s.hardware, plant::RandomStream(1, 2));
-  powered_imu.start(powered_world.state(0));
-  step_imu.start(step_world.state(0));
-  double worst_accel = 0.0, worst_gyro = 0.0, largest_accel = 0.0;
+  const plant::PlantScenario sc = tumbling_noise_free();
+  StretchedAndStepwise two(sc);
+  plant::World &powered_world = two.stretched_world, &step_world = two.step_world;
   int stretched = 0;
   for (int k = 1; k <= 2000; ++k) {
     const std::int64_t next_sample = (k + 9) / 10 * 10;
@@ -292,24 +311,13 @@ TEST_CASE("a powered stretch gives the IMU the means that integrating its steps 
       if (on) w->add_body_force(0, Vec3(0.098, 0.0, 0.0), Vec3(0.0, 0.0965, 0.0));
     powered_world.step(0.001);
     step_world.step(0.001);
-    plant::QuietStretch q;
-    if (powered_world.take_quiet(0, q)) powered_imu.accumulate(q);
-    if (powered_world.stepped_quietly(0)) stretched += on ? 1 : 0;
-    else powered_imu.accumulate(powered_world.state(0), powered_world.gravity());
-    step_imu.accumulate(step_world.state(0), step_world.gravity());
-    if (k % 10 != 0) continue;
-    REQUIRE(powered_imu.accumulated_steps() == 10);  // no stretch straddles a sample
-    const hal::ImuSample a = powered_imu.sample(k * 1000, 0.01), b = step_imu.sample(k * 1000, 0.01);
-    for (std::size_t i = 0; i < 3; ++i) {
-      worst_accel = std::max(worst_accel, std::fabs(a.accel[i] - b.accel[i]));
-      worst_gyro = std::max(worst_gyro, std::fabs(a.gyro[i] - b.gyro[i]));
-      largest_accel = std::max(largest_accel, std::fabs(b.accel[i]));
-    }
+    if (two.take_step(k) && on) ++stretched;
   }
-  INFO("stretched pulse steps " << stretched << " of 1400, worst |Δa| " << worst_accel << " m/s² of " << largest_accel
+  const double worst_accel = two.worst_accel, worst_gyro = two.worst_gyro;
+  INFO("stretched pulse steps " << stretched << " of 1400, worst |Δa| " << worst_accel << " m/s² of " << two.largest_accel
                                 << ", |Δg| " << worst_gyro << " rad/s");
   CHECK(stretched > 1000);
-  CHECK(largest_accel > 0.015);  // the thrust's F/m (0.098 N / 3.6 kg = 0.027 m/s² along body x) is in the means
+  CHECK(two.largest_accel > 0.015);  // the thrust's F/m (0.098 N / 3.6 kg = 0.027 m/s² along body x) is in the means
   // The step-by-step sums: each step's mean acceleration (its Δv / dt) turned with the midpoint
   // attitude, second order in ω dt; the stretch has the body-frame F/m exactly. Measured:
   // 1.5e-9 m/s² and 3e-9 rad/s.

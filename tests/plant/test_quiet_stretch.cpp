@@ -14,13 +14,24 @@
 using namespace spheres;
 using plant::World;
 
-TEST_CASE("quiet stretches follow the step-by-step integration, also when a force or a new mass ends one early",
-          "[plant][world][quiet]") {
+namespace {
+
+// A tumble with a full inertia tensor from a tilted attitude.
+plant::PlantScenario tumbling() {
   auto sc = test::scenario("plant_one_sphere.yaml");
   auto& s = sc.spheres[0];
   s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
   s.initial.rate = Vec3(0.2, -0.1, 0.15);
   s.initial.attitude = normalized(Quaternion(0.3, -0.1, 0.2, 0.9));
+  return sc;
+}
+
+}  // namespace
+
+TEST_CASE("quiet stretches follow the step-by-step integration, also when a force or a new mass ends one early",
+          "[plant][world][quiet]") {
+  auto sc = tumbling();
+  auto& s = sc.spheres[0];
   World quiet(sc.testbed, sc.spheres), stepwise(sc.testbed, sc.spheres);
   double worst_pos = 0.0, worst_rate = 0.0, worst_angle = 0.0;
   int quiet_steps = 0;
@@ -49,11 +60,8 @@ TEST_CASE("quiet stretches follow the step-by-step integration, also when a forc
 
 TEST_CASE("powered stretches follow the step-by-step integration, also when a new wrench, a mass or an unplanned "
           "end cuts one short", "[plant][world][quiet][powered]") {
-  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto sc = tumbling();
   auto& s = sc.spheres[0];
-  s.vehicle.inertia << 0.0230, 0.0010, -0.0005, 0.0010, 0.0262, 0.0003, -0.0005, 0.0003, 0.0194;
-  s.initial.rate = Vec3(0.2, -0.1, 0.15);
-  s.initial.attitude = normalized(Quaternion(0.3, -0.1, 0.2, 0.9));
   World powered(sc.testbed, sc.spheres), stepwise(sc.testbed, sc.spheres);
   double worst_pos = 0.0, worst_vel = 0.0, worst_rate = 0.0, worst_angle = 0.0;
   int stretched = 0, in_pulse = 0;
