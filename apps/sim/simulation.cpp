@@ -380,6 +380,7 @@ Simulation::Simulation(const SimOptions& options) : impl_(std::make_unique<Impl>
 Simulation::~Simulation() = default;
 
 double Simulation::duration_limit() const { return impl_->duration_limit; }
+estimation::FilterKind Simulation::pads_filter() const { return impl_->flight->pads().filter; }
 
 double Simulation::telemetry_estimate_bytes() const {
   const Impl& m = *impl_;

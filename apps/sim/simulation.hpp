@@ -210,6 +210,10 @@ record::SessionInfo session_info(const exec::FlightSoftware& flight, const plant
 constexpr double kTelemetryRowBytes = 1200.0;
 /// sphere_sim run warns before a run whose telemetry may grow beyond this [bytes].
 constexpr double kTelemetryWarnBytes = 1e9;
+/// sphere_sim run warns before a run of the thesis filter whose duration limit passes this [s]:
+/// the filter has no gyro-bias state (M. O. Hilstad, MIT S.M. thesis, 2002, 3.4), the plant's
+/// gyro biases walk, and a 24 h hold diverged after 12 h (README, "Soak"); the MEKF estimates them.
+constexpr double kThesisFilterWarnSeconds = 7200.0;
 
 /// Truth every this many ms in a truth log.
 constexpr hal::Millis kTruthPeriodMs = 10;
@@ -237,6 +241,7 @@ class Simulation {
   double telemetry_estimate_bytes() const;
   const exec::MemorySink& memory(int id) const;  ///< with memory_telemetry
   double duration_limit() const;
+  estimation::FilterKind pads_filter() const;  ///< the estimator the spheres fly (pads.filter, --filter)
 
  private:
   struct Impl;

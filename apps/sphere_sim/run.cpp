@@ -154,6 +154,11 @@ void add_run_command(CLI::App& app, Action& action) {
                    "warning: the telemetry may grow to {:.1f} GB if the run lasts its duration limit of {} s; "
                    "--telemetry-rate HZ writes fewer rows\n",
                    bytes / 1e9, simulation.duration_limit());
+      if (simulation.pads_filter() == estimation::FilterKind::Thesis && simulation.duration_limit() > sim::kThesisFilterWarnSeconds)
+        fmt::print(stderr,
+                   "warning: the thesis filter estimates no gyro biases, which walk over hours (a 24 h hold "
+                   "diverged after 12 h); for a duration limit of {} s fly pads: {{filter: mekf}}\n",
+                   simulation.duration_limit());
       if (*pace_opt && opt->realtime) throw std::invalid_argument("--pace paces the lockstep; a --realtime run keeps the wall clock");
       if (*view && !*pace_opt && !opt->realtime) opt->pace = 1.0;
       std::signal(SIGINT, on_stop_signal);

@@ -251,3 +251,25 @@ TEST_CASE("a tank that runs dry is reported: when, how much, and why the test di
     REQUIRE(sp["propellant_used_kg"].get<double>() < 0.172);
   }
 }
+
+TEST_CASE("run warns before hours of the thesis filter, which estimates no gyro biases, and not with the MEKF",
+          "[apps][run][failures]") {
+  // The warning comes from the duration limit and the filter, before the flight: the table ends
+  // when its test does.
+  Scratch s("filter");
+  const std::string table = data("exec_hold.yaml");
+  const auto thesis = sim("run " + table + " --set simulation.duration_limit=10000 --quiet --out " + (s.path / "thesis").string());
+  INFO(thesis.out);
+  REQUIRE(thesis.exit_code == 0);
+  REQUIRE_THAT(thesis.out, Catch::Contains("warning: the thesis filter estimates no gyro biases") &&
+                               Catch::Contains("for a duration limit of 10000 s fly pads: {filter: mekf}"));
+  const std::string mekf_table = (s.path / "exec_hold_mekf.yaml").string();  // the same table flying the MEKF
+  std::ofstream(mekf_table) << spheres::test::read_text(table) << "pads: {filter: mekf}\n";
+  const auto mekf = sim("run " + mekf_table + " --set simulation.duration_limit=10000 --quiet --out " + (s.path / "mekf").string());
+  INFO(mekf.out);
+  REQUIRE(mekf.exit_code == 0);
+  REQUIRE_THAT(mekf.out, !Catch::Contains("warning: the thesis filter"));
+  const auto short_run = sim("run " + table + " --set simulation.duration_limit=7200 --quiet --out " + (s.path / "short").string());
+  REQUIRE(short_run.exit_code == 0);
+  REQUIRE_THAT(short_run.out, !Catch::Contains("warning: the thesis filter"));
+}
