@@ -215,6 +215,7 @@ struct SphereNode final : hal::HardwareListener {
   Inbox<hil::Stream::summary, 4> summary;
   Inbox<hil::Stream::status, 16> status_in;
   PeerWatch heartbeat;  // the executive's heartbeat: is it still there?
+  bool heartbeat_heard = false;  // real time: said once per incarnation (its lapse can be seen from then)
 
   bool live = false;          // real time: commands act when they arrive, events carry wall_ns
   LatencyHistogram valve_latency;
@@ -677,12 +678,18 @@ sim::SimSummary run_plant(hil::Participant& participant, const PlantNodeOptions&
             // A (re)started executive says it is ready: give it the epoch; it rejoins powered off.
             s->ready_seen = false;
             s->send_grant(0, false, epoch);
+            s->heartbeat_heard = false;
             if (s->dead) {
               s->dead = false;
               s->heartbeat.reset();
               if (!s->lapses.empty()) s->lapses.back().second = plant.time();
               std::fprintf(stderr, "sphere_plant: sphere %d is back at t = %.3f s\n", s->id, plant.time());
             }
+          }
+          if (!s->heartbeat_heard && s->heartbeat.alive()) {
+            // From here its watchdog can see it go (the log of a session says whether it could).
+            s->heartbeat_heard = true;
+            std::fprintf(stderr, "sphere_plant: sphere %d's heartbeat heard at t = %.3f s\n", s->id, plant.time());
           }
           if (!s->dead && !s->alive()) {
             s->dead = true;

@@ -122,7 +122,9 @@ namespace {
 //
 // Returns false, before any check of the executives, when the test's own watcher could not see
 // the flight (secured and not last_try: none of its participants kept a status writer matched —
-// CI, about 1 run in 5, with the executives flying and their logs clean): the observer failed, not
+// CI, about 1 run in 5, with the executives flying and their logs clean), or when the plant never
+// heard sphere 1's heartbeat before the kill (its log says when it does; CI, 2026-12-25: that one
+// secure link stalled while the rest flew, so no lapse could be seen): the session failed, not
 // what it observes. The caller then flies the whole session once more.
 bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, bool last_try = true) {
   Session s;
@@ -206,14 +208,29 @@ bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, 
                                << ", sphere 1 " << watch->status1.matched());
   INFO(read_file(s.dir + "/plant.err") << read_file(s.dir + "/e1.err") << read_file(s.dir + "/e2.err")
                                        << read_file(s.dir + "/ctl.err"));
-  if (alive_s < 0 && !last_try && watch->status2.matched() == 0) {
-    WARN("the watcher saw no status (" << watchers << " participants): flying the session again");
+  // A stalled session ends here: exactly its processes stopped, /dev/shm cleaned, to be flown again.
+  auto stop_session = [&] {
     for (Proc* p : s.all) kill_and_reap(*p);
     watch.reset();
     hilnode::clean_stale_shm("/dev/shm", 0.0);
+  };
+  if (alive_s < 0 && !last_try && watch->status2.matched() == 0) {
+    WARN("the watcher saw no status (" << watchers << " participants): flying the session again");
+    stop_session();
     return false;
   }
   REQUIRE(alive_s >= 0);
+  // The plant's watchdog must hear sphere 1's heartbeat before the kill can show it anything.
+  // Under DDS Security that one link's handshake has stalled while the rest of the session flew
+  // (the plant then never logged a lapse): a stalled session, flown again, as above.
+  const double heard_s =
+      seconds_until([&] { return contains(s.dir + "/plant.err", "sphere 1's heartbeat heard"); }, std::chrono::seconds(3));
+  if (heard_s < 0 && !last_try) {
+    WARN("the plant never heard sphere 1's heartbeat: flying the session again");
+    stop_session();
+    return false;
+  }
+  REQUIRE(heard_s >= 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // in the test (begins at 1.5 s)
   kill(s.exec1.pid, SIGKILL);
   // Both clocks run from the kill: sphere 2's sys.fAlive, and the plant's valve watchdog.
