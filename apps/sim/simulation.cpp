@@ -506,6 +506,8 @@ SimSummary Simulation::run() {
     out.quiet_spans = ls.quiet_spans_run();
     out.busy_ms = ls.busy_ms_run();
     out.busy_spans = ls.busy_spans_run();
+    out.busy_coasted_ms = static_cast<std::int64_t>(m.plant->counters().busy_coasted_steps);
+    out.busy_coasts = m.plant->counters().busy_coasts;
   }
   const auto wall1 = std::chrono::steady_clock::now();
   if (m.opt.progress) std::fprintf(stderr, "\n");
@@ -688,7 +690,8 @@ nlohmann::json to_json(const SimSummary& s) {
               {"timing_clock", realtime ? "monotonic" : "thread_cpu"}, {"target_tolerance_m", s.target_tolerance},
               {"exit_code", s.exit_code}, {"failures", s.failures},
               {"interrupted", s.interrupted_by_signal != 0}};
-  if (s.scheduler == "lockstep") j["run"]["quiet_spans"] = {{"ms", s.quiet_ms}, {"spans", s.quiet_spans}, {"busy_ms", s.busy_ms}, {"busy_spans", s.busy_spans}};
+  if (s.scheduler == "lockstep") j["run"]["quiet_spans"] = {{"ms", s.quiet_ms}, {"spans", s.quiet_spans}, {"busy_ms", s.busy_ms}, {"busy_spans", s.busy_spans},
+                                                       {"busy_coasted_ms", s.busy_coasted_ms}, {"busy_coasts", s.busy_coasts}};
   if (s.interrupted_by_signal != 0) j["run"]["interrupt_reason"] = signal_name(s.interrupted_by_signal);
   if (!s.error.empty()) j["run"]["error"] = s.error;
   if (!s.realtime_notice.empty()) j["run"]["notice"] = s.realtime_notice;

@@ -152,6 +152,10 @@ struct SimSummary {
   std::uint64_t quiet_spans = 0;
   std::int64_t busy_ms = 0;  ///< milliseconds flown in busy spans (LockstepScheduler::busy_ms_run)
   std::uint64_t busy_spans = 0;
+  /// Of busy_ms, those the plant took whole in pulses' steady parts, and in how many runs
+  /// (plant::PlantCounters::busy_coasted_steps, busy_coasts).
+  std::int64_t busy_coasted_ms = 0;
+  std::uint64_t busy_coasts = 0;
   std::uint64_t seed = 0;
   std::string scheduler;     ///< "lockstep" | "realtime"
   std::string table;         ///< the table flown, absolute (sphere_view finds the scene by it)

@@ -1,6 +1,7 @@
 #include "spheres/plant/imu_model.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace spheres::plant {
@@ -97,11 +98,17 @@ hal::ImuSample ImuModel::sample(hal::Micros t_us, double dt) {
   out.t_us = t_us;
   out.gyro_saturated = saturated_;
   const double range = vehicle_.imu.gyro_range;
+  // The sample's 12 normals, in the order the loop below uses them, from a local copy of the
+  // stream: its state stays in registers instead of going back to the member after each draw.
+  std::array<double, 12> z;
+  RandomStream rng = rng_;
+  for (double& x : z) x = rng.normal();
+  rng_ = rng;
   for (std::size_t i = 0; i < 3; ++i) {
-    accel_bias_[i] += rng_.normal(h.accel_bias_walk * walk);
-    gyro_bias_[i] += rng_.normal(h.gyro_bias_walk * walk);
-    out.accel[i] = force_mean_[i] + accel_bias_[i] + rng_.normal(h.accel_noise);
-    const double g = rate_mean_[i] + gyro_bias_[i] + rng_.normal(h.gyro_noise);
+    accel_bias_[i] += h.accel_bias_walk * walk * z[4 * i];
+    gyro_bias_[i] += h.gyro_bias_walk * walk * z[4 * i + 1];
+    out.accel[i] = force_mean_[i] + accel_bias_[i] + h.accel_noise * z[4 * i + 2];
+    const double g = rate_mean_[i] + gyro_bias_[i] + h.gyro_noise * z[4 * i + 3];
     if (std::fabs(g) > range) out.gyro_saturated = static_cast<std::uint8_t>(out.gyro_saturated | (1U << i));
     out.gyro[i] = std::clamp(g, -range, range);
   }

@@ -23,6 +23,8 @@ constexpr double kMaxFlight = 0.015;  // [s] longest time of flight considered (
 // [rad/s] a quiet stretch starts only this far from a gyro's range: torque-free, ω changes by less
 // than 1e-3 rad/s over one at the test bed's rates, so no signal reaches the range inside it.
 constexpr double kQuietGyroMargin = 0.01;
+// [kg] the mass properties follow the tank every this much propellant (apply_thrust).
+constexpr double kMassUpdatePropellant = 1e-4;
 
 }  // namespace
 
@@ -358,7 +360,7 @@ void Plant::apply_thrust() {
     // model of ThrusterBank::mass_properties. Refreshed every 0.1 g (a CoM step of 0.44 µm and an
     // inertia step of 2.5e-7 kg m² with the flight tank) and once more when the tank runs dry.
     const double used = s.thrusters.propellant_used();
-    if (used - s.mass_update_propellant > 1e-4 ||
+    if (used - s.mass_update_propellant > kMassUpdatePropellant ||
         (used > s.mass_update_propellant && s.thrusters.propellant_remaining() <= 0.0))
       update_mass(s);
   }
@@ -584,6 +586,58 @@ void Plant::busy_step() {
   apply_valves();
   apply_thrust();
   step_world();
+}
+
+// The busy steps ahead (at most `limit`) that coast_busy may take whole; 0 when the next one must
+// be stepped (step_busy).
+hal::Millis Plant::busy_coast_ms(hal::Millis limit) const {
+  hal::Millis n = std::min<hal::Millis>(limit, world_.coast_steps(kStep, /*wrenches_as_planned=*/true));
+  if (n <= 0) return 0;
+  const hal::Millis now = tick();
+  const double t = time();
+  for (const auto& sp : spheres_) {
+    const SphereSim& s = *sp;
+    // The world's stretch must be what the steps would bring: powered for a pulse's steady part,
+    // unpowered for an idle bank. (A stretch that began in a step with a thrust tail is powered
+    // while the bank is already idle: the next step ends it.)
+    const bool powered = world_.in_powered_stretch(s.index);
+    if (s.thrusters.valve_mask() == 0) {
+      if (powered) return 0;
+      // Idle: as quiet_ms, the valves closed, the tail gone, no fault to act; apply_valves has
+      // nothing due (a command, or a close timer of a valve a fault holds closed).
+      if (const hal::ValveCommand* next = s.valve_queue.peek()) n = std::min(n, next->at_ms - now);
+      for (std::size_t j = 0; j < hal::kThrusters; ++j)
+        if ((s.driver_mask >> j) & 1U) n = std::min(n, s.close_due[j] - now);
+      const double until = s.thrusters.quiet_until(t);
+      if (!(until < std::numeric_limits<double>::infinity())) continue;
+      n = until <= t ? 0 : std::min(n, static_cast<hal::Millis>(std::floor((until - t) / kStep - 1e-6)) + 1);
+      continue;
+    }
+    // A pulse: its steady part (the thrusts and so the wrench repeated), up to the next command,
+    // close timer or fault (steady_until_tick), the step the tank would run dry in and the step
+    // that updates the mass (apply_thrust).
+    if (!s.thrusters.forces_repeated() || powered != s.wrench_any) return 0;
+    n = std::min(n, steady_until_tick(s) - now);
+    if (n <= 0) return 0;
+    n = s.thrusters.repeated_steps(now, kStep, n, s.mass_update_propellant, kMassUpdatePropellant);
+  }
+  return std::max<hal::Millis>(n, 0);
+}
+
+// n busy steps that busy_coast_ms allows: each bank's sums as forces() would make them (the
+// wrench the world's stretches were planned with is the one those steps would add) and the world
+// counting.
+void Plant::coast_busy(hal::Millis n) {
+  const hal::Millis now = tick();
+  for (hal::Millis k = 0; k < n; ++k) {
+    const double t0 = static_cast<double>(now + k) * kStep;  // time() at that step, as apply_thrust
+    for (auto& sp : spheres_) sp->thrusters.coast_step(t0, t0 + kStep);
+  }
+  world_.coast(n, kStep, /*wrenches_as_planned=*/true);
+  tick_.fetch_add(n, std::memory_order_release);
+  counters_.steps += static_cast<std::uint64_t>(n);
+  counters_.busy_coasted_steps += static_cast<std::uint64_t>(n);
+  ++counters_.busy_coasts;
 }
 
 void Plant::step_quiet(hal::Millis n) {

@@ -202,6 +202,32 @@ bool ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCoun
   return true;
 }
 
+std::int64_t ThrusterBank::repeated_steps(std::int64_t first, double step, std::int64_t n, double since,
+                                          double every) const {
+  // forces()'s own sums, step by step: the need of each step and the tank after it.
+  double used = propellant_used_;
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double t0 = static_cast<double>(first + k) * step;
+    const double need = steady_total_ * ((t0 + step) - t0) * mass_flow_per_newton_;
+    if (need >= vehicle_.propellant.initial_mass - used && steady_total_ > 0.0) return k;  // runs dry in it
+    used += need;
+    if (used - since > every || !(vehicle_.propellant.initial_mass - used > 0.0)) return k;
+  }
+  return n;
+}
+
+void ThrusterBank::coast_step(double t0, double t1) {
+  if (propellant_remaining() <= 0.0) return;  // forces(): nothing flows (every valve closed by then)
+  if (!faults_.empty()) faults_applied_at_ = std::max(faults_applied_at_, t0);  // apply_faults(t0): nothing new acts
+  if (valves_ == 0) return;  // idle: forces() returns false
+  const double dt = t1 - t0;
+  repeated_ = true;
+  for (int j = 0; j < kThrusterCount; ++j)
+    if ((valves_ >> j) & 1U) open_seconds_[static_cast<std::size_t>(j)] += dt;
+  for (std::size_t jj = 0; jj < steady_out_.size(); ++jj) impulse_[jj] += steady_out_[jj] * dt;
+  propellant_used_ += steady_total_ * dt * mass_flow_per_newton_;
+}
+
 void ThrusterBank::replace_tank(double t) {
   propellant_used_ = 0.0;
   empty_at_ = -1.0;

@@ -40,9 +40,12 @@ struct World::Impl {
     Mat3 inertia = Mat3::Identity();      // about the centre of mass, body axes
     Mat3 inertia_inv = Mat3::Identity();
     bool near_contact = false;            // this step: a wall or a sphere within the contact margin
-    // A free body with no force keeps its velocity: up to this step (exclusive) no wall can come
-    // within the contact margin of it (-1: not known). Forgotten when a force acts on it.
+    // A free body whose centre of mass accelerates by at most wall_accel [m/s²] (0: no force; the
+    // thrusters' body-fixed force F gives |F|/m in any attitude): up to this step (exclusive) no
+    // wall can come within the contact margin of it (-1: not known). Forgotten when a larger force,
+    // or any global one, acts on it.
     std::int64_t clear_until = -1;
+    double wall_accel = 0.0;
     // Where the body's state lives: in ODE's body (in_ode: near a contact, always on the lab table)
     // or in `free` (flying free). It moves only when the body changes sides, so a body far from
     // everything never pays for ODE's setters (each one recomputes its rotation matrix and moves
@@ -139,12 +142,12 @@ struct World::Impl {
   // acts on it, a powered one under a body wrench the plant says stays as it is for two steps or
   // more (plan_powered). False when it must be integrated alone.
   bool step_quietly(Sphere& s, double dt) {
-    const bool powered = s.body_force.squaredNorm() > 0.0 || s.body_torque.squaredNorm() > 0.0;
+    const bool powered = has_body_wrench(s);
     if (s.quiet && (dt != s.quiet_dt || powered != s.span.powered ||
                     (powered && (s.body_force != s.span.force_body || s.body_torque != s.span.torque_body))))
       end_quiet_early(s);
     if (!s.quiet) {
-      if (!s.quiet_allowed || lab || s.force.squaredNorm() > 0.0 || s.torque.squaredNorm() > 0.0) return false;
+      if (!s.quiet_allowed || lab || has_global_wrench(s)) return false;
       std::int64_t n = Sphere::kMaxQuiet;
       if (s.quiet_end_by > steps) n = std::min(n, s.quiet_end_by - steps);
       if (powered) n = std::min(n, s.steady_until - steps);
@@ -201,10 +204,12 @@ struct World::Impl {
     s.state.angular_acceleration = (s.state.rate - s.span.rate_at(quiet_tau(s, steps - 1))) / s.quiet_dt;
   }
 
-  // Contact windows: how long a free body with no force (its centre of mass moving at constant
-  // velocity, its centre within |com| of it) stays clear of the walls, and a pair of them of each
-  // other, so that the contact tests need not run every step. pair_clear_until[i·n + j] (i < j).
+  // Contact windows: how long a free body (its centre of mass moving from its velocity with at
+  // most the acceleration its window assumed, its centre within |com| of it) stays clear of the
+  // walls, and a pair of them of each other, so that the contact tests need not run every step.
+  // pair_clear_until[i·n + j] (i < j), pair_accel the relative acceleration the pair's assumed.
   std::vector<std::int64_t> pair_clear_until;
+  std::vector<double> pair_accel;
 
   double window_dt = 0.0;  // the step the windows count in (a different dt forgets them all)
 
@@ -223,44 +228,70 @@ struct World::Impl {
   }
   std::size_t pair_stride = 0;  // the number of spheres the world is built for
   std::int64_t& pair_window(std::size_t i, std::size_t j) { return pair_clear_until[std::min(i, j) * pair_stride + std::max(i, j)]; }
+  double& pair_window_accel(std::size_t i, std::size_t j) { return pair_accel[std::min(i, j) * pair_stride + std::max(i, j)]; }
   void forget_windows(Sphere& s) {
     s.clear_until = -1;
     const auto i = static_cast<std::size_t>(&s - spheres.data());
     for (std::size_t j = 0; j < spheres.size(); ++j)
       if (j != i) pair_window(i, j) = -1;
   }
-  // Steps from now for which a distance `gap` [m] closing at `speed` [m/s] stays positive, less one
-  // for rounding; 0 when it may not.
-  static std::int64_t steps_clear(double gap, double speed, double dt) {
+  // Steps from now for which a distance `gap` [m] closing at `speed` [m/s] and at most `accel`
+  // [m/s²] more stays positive, less one for rounding; 0 when it may not. With accel > 0 the gap
+  // gap − speed t − ½ accel t² lasts to its root t* = 2 gap / (speed + √(speed² + 2 accel gap))
+  // (the form without cancellation for speed ≥ 0; for a receding pair, (√(…) − speed) / accel).
+  static std::int64_t steps_clear(double gap, double speed, double accel, double dt) {
     if (gap <= 0.0) return 0;
-    if (speed <= 0.0) return std::int64_t{1} << 40;
-    return std::max<std::int64_t>(0, static_cast<std::int64_t>(std::min(gap / speed / dt, 1e12)) - 1);
+    double t;
+    if (accel > 0.0) {
+      const double root = std::sqrt(speed * speed + 2.0 * accel * gap);
+      t = speed >= 0.0 ? 2.0 * gap / (speed + root) : (root - speed) / accel;
+    } else {
+      if (speed <= 0.0) return std::int64_t{1} << 40;
+      t = gap / speed;
+    }
+    return std::max<std::int64_t>(0, static_cast<std::int64_t>(std::min(t / dt, 1e12)) - 1);
   }
   // The centre of mass's velocity now (a powered stretch's `free` is its start's, not the step's).
   Vec3 com_velocity_now(const Sphere& s) const {
     if (!s.stale || !s.span.powered) return s.free.velocity;  // (quiet: constant)
     return s.span.velocity_at(quiet_tau(s, steps));
   }
-  // A window counts on a constant velocity from now on: never opened for a body that gets a force
-  // or a torque in this very step (its window would be forgotten by the next one anyway).
-  static bool has_wrench(const Sphere& s) {
-    return s.body_force.squaredNorm() > 0.0 || s.body_torque.squaredNorm() > 0.0 || s.force.squaredNorm() > 0.0 ||
-           s.torque.squaredNorm() > 0.0;
+  // What ODE's accumulators left on a body just taken back: a global wrench, which no window
+  // assumes (the windows are forgotten and none opens while one acts).
+  static bool has_global_wrench(const Sphere& s) { return s.force.squaredNorm() > 0.0 || s.torque.squaredNorm() > 0.0; }
+  static bool has_body_wrench(const Sphere& s) {
+    return s.body_force.squaredNorm() > 0.0 || s.body_torque.squaredNorm() > 0.0;
+  }
+  // The centre of mass's acceleration in this step is |F|/m for the body-fixed force F, in any
+  // attitude; the torque only turns the shell about it (within |com|, which every window keeps).
+  static double accel_bound(const Sphere& s) { return s.body_force.norm() / s.mass; }
+  // At the start of a step: the windows whose assumption this step's wrench breaks are forgotten.
+  void check_windows(std::size_t i) {
+    Sphere& s = spheres[i];
+    if (has_global_wrench(s)) return forget_windows(s);
+    const double a = accel_bound(s);
+    if (a > s.wall_accel) s.clear_until = -1;
+    for (std::size_t j = i + 1; j < spheres.size(); ++j)  // (a pair with j < i: checked as i's turn came)
+      if (a + accel_bound(spheres[j]) > pair_window_accel(i, j)) pair_window(i, j) = -1;
   }
   void open_wall_window(Sphere& s, double dt) {
-    if (has_wrench(s)) return;
+    if (has_global_wrench(s)) return;
     const Vec3 c = com_now(s), v = com_velocity_now(s);
     const double keep = s.radius + kContactMargin + s.com.norm();
+    s.wall_accel = accel_bound(s);
     std::int64_t n = std::int64_t{1} << 40;
-    for (const Vec4& pl : wall_planes) n = std::min(n, steps_clear(pl.head<3>().dot(c) - pl[3] - keep, -pl.head<3>().dot(v), dt));
+    for (const Vec4& pl : wall_planes)
+      n = std::min(n, steps_clear(pl.head<3>().dot(c) - pl[3] - keep, -pl.head<3>().dot(v), s.wall_accel, dt));
     s.clear_until = steps + n;
   }
   void open_pair_window(std::size_t i, std::size_t j, double dt) {
     const Sphere &a = spheres[i], &b = spheres[j];
-    if (has_wrench(a) || has_wrench(b)) return;
+    if (has_global_wrench(a) || has_global_wrench(b)) return;
     const double keep = a.radius + b.radius + kContactMargin + a.com.norm() + b.com.norm();
+    const double accel = accel_bound(a) + accel_bound(b);
+    pair_window_accel(i, j) = accel;
     pair_window(i, j) = steps + steps_clear((com_now(a) - com_now(b)).norm() - keep,
-                                            (com_velocity_now(a) - com_velocity_now(b)).norm(), dt);
+                                            (com_velocity_now(a) - com_velocity_now(b)).norm(), accel, dt);
   }
 
   static bool near_wall(const std::vector<Vec4>& planes, const Vec3& c, double radius) {
@@ -370,10 +401,10 @@ struct World::Impl {
   void fly_free(Sphere& s, double dt) {
     s.stepped_quietly = step_quietly(s, dt);
     if (!s.stepped_quietly) {
-      if (s.force.squaredNorm() > 0.0 || s.torque.squaredNorm() > 0.0)
+      if (has_global_wrench(s))
         free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force + s.rotation * s.body_force,
                          s.torque + s.rotation * s.body_torque, dt);
-      else if (s.body_force.squaredNorm() > 0.0 || s.body_torque.squaredNorm() > 0.0)
+      else if (has_body_wrench(s))
         powered_flight_step(s.free, s.inertia, s.inertia_inv, s.body_force / s.mass, s.body_torque, dt);
       else
         free_flight_step(s.free, s.mass, s.inertia, s.inertia_inv, s.force, s.torque, dt);
@@ -431,6 +462,7 @@ World::World(const Testbed& tb, const std::vector<SphereSetup>& setups) : impl_(
 
   w.pair_stride = setups.size();
   w.pair_clear_until.assign(setups.size() * setups.size(), -1);
+  w.pair_accel.assign(setups.size() * setups.size(), 0.0);
   w.spheres.reserve(setups.size());  // forget_windows finds a sphere's index from its address
   for (const SphereSetup& s : setups) {
     Impl::Sphere sp;
@@ -525,11 +557,11 @@ std::int64_t World::untested_steps(double dt) const {
   return std::max<std::int64_t>(n, 0);
 }
 
-std::int64_t World::coast_steps(double dt) const {
+std::int64_t World::coast_steps(double dt, bool wrenches_as_planned) const {
   const Impl& w = *impl_;
   std::int64_t n = untested_steps(dt);
   for (const Impl::Sphere& s : w.spheres) {
-    if (!s.quiet || s.quiet_dt != dt || s.span.powered) return 0;  // a powered one needs its wrench each step
+    if (!s.quiet || s.quiet_dt != dt || (s.span.powered && !wrenches_as_planned)) return 0;
     n = std::min(n, s.quiet_to - w.steps - 1);  // the step reaching quiet_to ends the stretch: step() it
   }
   return std::max<std::int64_t>(n, 0);
@@ -537,9 +569,9 @@ std::int64_t World::coast_steps(double dt) const {
 
 // What step(dt) does in such a step: no test, no ODE, every body's step_quietly inside its
 // stretch (its state stays stale, read from the span when asked for).
-void World::coast(std::int64_t n, double dt) {
+void World::coast(std::int64_t n, double dt, bool wrenches_as_planned) {
   if (n <= 0) return;
-  if (n > coast_steps(dt)) throw std::logic_error("World::coast: more steps than coast_steps()");
+  if (n > coast_steps(dt, wrenches_as_planned)) throw std::logic_error("World::coast: more steps than coast_steps()");
   Impl& w = *impl_;
   w.steps += n;
   for (Impl::Sphere& s : w.spheres) {
@@ -551,6 +583,11 @@ void World::coast(std::int64_t n, double dt) {
 }
 
 bool World::in_quiet_stretch(int i) const { return impl_->spheres[static_cast<std::size_t>(i)].quiet; }
+
+bool World::in_powered_stretch(int i) const {
+  const Impl::Sphere& s = impl_->spheres[static_cast<std::size_t>(i)];
+  return s.quiet && s.span.powered;
+}
 
 bool World::stepped_quietly(int i) const { return impl_->spheres[static_cast<std::size_t>(i)].stepped_quietly; }
 
@@ -572,8 +609,8 @@ void World::add_body_wrench(int i, const Vec3& f, const Vec3& moment) {
     return dBodyAddRelTorque(s.body, torque.x(), torque.y(), torque.z());
   }
   // Kept in the body frame: the step (fly_free) goes on with a powered stretch of the same wrench,
-  // or ends the stretch in progress and integrates it alone.
-  impl_->forget_windows(s);
+  // or ends the stretch in progress and integrates it alone. The contact windows that assumed a
+  // smaller acceleration are forgotten when the step starts (check_windows).
   s.body_force += f;
   s.body_torque += torque;
 }
@@ -638,7 +675,8 @@ void World::step(double dt) {
     w.window_dt = dt;
   }
   // A free body inside its contact window needs no test (its windows are opened after a test finds
-  // it clear, and forgotten when a force acts on it or it goes to ODE).
+  // it clear, and forgotten when a force beyond what they assumed acts on it or it goes to ODE).
+  for (std::size_t i = 0; i < w.spheres.size(); ++i) w.check_windows(i);
   for (std::size_t i = 0; i < w.spheres.size(); ++i) {
     Impl::Sphere& s = w.spheres[i];
     if (w.steps >= s.clear_until) {

@@ -52,7 +52,8 @@ TEST_CASE("a profiled lockstep run flies the same bytes and puts every part's ti
   CHECK(sum <= profile.total_ns);
 
   // The profile's own clock reads, which bench speed takes out: one per plant step inside the
-  // plant's figure (a busy span's steps each timed, a quiet span's in one to a few regions), one
+  // plant's figure (a busy span's steps each timed, or a run of them the plant coasts in one, a
+  // quiet span's in one to a few regions), one
   // per propulsion tick run of each of the two spheres (a span's idle and steady ticks are not
   // run), and two per timed region in all (the telemetry and mixing regions are the ones moved
   // out of an enclosing job).
@@ -62,8 +63,10 @@ TEST_CASE("a profiled lockstep run flies the same bytes and puts every part's ti
   REQUIRE(profiled_sum.quiet_ms > 10000);  // most of the flight is quiet
   REQUIRE(busy > 0);                       // and some of its pulses' milliseconds are busy spans
   CHECK(profiled_sum.busy_ms == plain_sum.busy_ms);
-  CHECK(reads(exec::ProfilePart::Plant) >= stepped + busy + profiled_sum.quiet_spans);
-  CHECK(reads(exec::ProfilePart::Plant) < stepped + busy + 3 * profiled_sum.quiet_spans);
+  const auto busy_timed = busy - static_cast<std::uint64_t>(profiled_sum.busy_coasted_ms) + profiled_sum.busy_coasts;
+  CHECK(profiled_sum.busy_coasted_ms == plain_sum.busy_coasted_ms);
+  CHECK(reads(exec::ProfilePart::Plant) >= stepped + busy_timed + profiled_sum.quiet_spans);
+  CHECK(reads(exec::ProfilePart::Plant) < stepped + busy_timed + 3 * profiled_sum.quiet_spans);
   CHECK(reads(exec::ProfilePart::Propulsion) == 2 * stepped);
   CHECK(reads(exec::ProfilePart::Harness) == 0);
   CHECK(profile.total_reads() ==

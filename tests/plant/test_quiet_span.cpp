@@ -58,12 +58,15 @@ struct Flight {
   std::vector<double> truth;
   std::uint64_t steps = 0, imu = 0, frames = 0;
   std::int64_t quiet_ms = 0, busy_ms = 0;
+  std::int64_t coasted_ms = 0;  // of busy_ms, in runs the plant coasted (after_step once per run)
 };
 
-// spans: quiet spans (step_quiet); busy: also busy spans (step_busy) where no quiet one is open.
-Flight fly(bool spans, std::int64_t ticks, bool busy = false) {
+// spans: quiet spans (step_quiet); busy: also busy spans (step_busy) where no quiet one is open;
+// tank > 0: sphere 1's propellant [kg].
+Flight fly(bool spans, std::int64_t ticks, bool busy = false, double tank = 0.0) {
   auto sc = test::scenario("plant_three_spheres.yaml");
   sc.spheres[0].faults.push_back({4, plant::FaultType::StuckOpen, 1.0, 2.5345});  // a fault inside a span
+  if (tank > 0.0) sc.spheres[0].vehicle.propellant.initial_mass = tank;
   plant::Plant p(sc);
   std::vector<Events> ev(3);
   for (int id = 1; id <= 3; ++id) p.hardware(id).set_listener(&ev[static_cast<std::size_t>(id - 1)]);
@@ -76,9 +79,19 @@ Flight fly(bool spans, std::int64_t ticks, bool busy = false) {
     for (hal::Millis j = 1; j <= n; ++j)  // a span stops short of the next input
       if (input_at(k + j) || k + j >= ticks) n = j - 1;
     if (n > 0 && busy_span) {
-      hal::Millis after = 0;  // after_step runs after each step, at its tick
-      p.step_busy(n, [&] { REQUIRE(p.tick() == k + ++after); });
-      CHECK(after == n);
+      // after_step runs after each step, at its tick, or once after a coasted run of them, after
+      // each of which every sphere was clear of the walls (so a harness watching them missed
+      // nothing).
+      std::int64_t last = k;
+      p.step_busy(n, [&] {
+        REQUIRE(p.tick() > last);
+        if (p.tick() > last + 1) {
+          f.coasted_ms += p.tick() - last;
+          for (int id = 1; id <= 3; ++id) REQUIRE(p.truth_clear_of_walls(id));
+        }
+        last = p.tick();
+      });
+      CHECK(last == k + n);
       f.busy_ms += n;
       k += n;
     } else if (n > 0) {
@@ -98,6 +111,7 @@ Flight fly(bool spans, std::int64_t ticks, bool busy = false) {
     for (int i = 0; i < 3; ++i) f.truth.push_back(s.rate[i]);
     for (int i = 0; i < 4; ++i) f.truth.push_back(s.attitude.v[i]);
     f.truth.push_back(p.thrusters(id).propellant_used());
+    f.truth.push_back(p.thrusters(id).empty_at());
   }
   f.steps = p.counters().steps;
   f.imu = p.counters().imu_samples;
@@ -135,6 +149,28 @@ TEST_CASE("busy spans (valves open) fly to the same events, truth and counters a
   INFO("milliseconds in quiet spans: " << b.quiet_ms << ", in busy spans: " << b.busy_ms);
   CHECK(b.busy_ms > 100);  // the pulses' milliseconds (sphere 2: 23 ms of every 100, sphere 3: 4 of 300)
   CHECK(b.quiet_ms > 1000);
+  // Many of them in the pulses' steady parts, coasted (sphere 1's stuck-open valve from 2.53 s,
+  // through a mass update every 0.1 g, included).
+  INFO("coasted: " << b.coasted_ms << " ms");
+  CHECK(b.coasted_ms > b.busy_ms / 4);
+  check_same_flight(a, b);
+}
+
+TEST_CASE("busy spans: a tank that runs dry in a pulse's steady part, and the mass updates before it", "[plant][busy_span]") {
+  // Sphere 1's stuck-open valve (from 2.5345 s) uses 2.1e-4 kg/s: over the 1.47 s to 4 s, three
+  // mass updates (every 0.1 g), in the steady part, where busy spans coast (Plant::step_busy). A
+  // tank 0.05 g short of what that flight uses runs dry there, 0.24 s before the end. The
+  // coasting must stop at each update and at the dry step.
+  const Flight nominal = fly(false, 4000);
+  const double used = nominal.truth[10];  // sphere 1's propellant_used (truth: 12 values a sphere)
+  INFO("sphere 1 used " << used << " kg");
+  REQUIRE(nominal.truth[11] < 0.0);  // not empty
+  REQUIRE(used > 3e-4);              // three updates at least
+  const Flight a = fly(false, 4000, false, used - 5e-5), b = fly(true, 4000, true, used - 5e-5);
+  INFO("busy: " << b.busy_ms << " ms, coasted " << b.coasted_ms << " ms");
+  CHECK(a.truth[11] > 3.5);  // ran dry while the stuck valve was open
+  CHECK(a.truth[11] < 4.0);
+  CHECK(b.coasted_ms > 500);
   check_same_flight(a, b);
 }
 

@@ -257,6 +257,59 @@ TEST_CASE("contact windows never let a coasting body meet a wall or another sphe
     CHECK(first >= t_touch * 1000.0 - 0.5);
     CHECK(first <= t_touch * 1000.0 + 2.5);
   }
+  SECTION("a wall, under thrust all the way (windows that count on the thrust's acceleration)") {
+    // 0.05 N along −y through the centre of mass from rest, every step, planned as the plant plans
+    // a pulse: y(t) = y0 − ½ (F/m) t². The windows opened under it must assume that acceleration.
+    auto sc = test::scenario("plant_one_sphere.yaml");
+    auto& s = sc.spheres[0];
+    s.vehicle.center_of_mass = Vec3::Zero();
+    s.initial.rate = Vec3::Zero();
+    World world(sc.testbed, sc.spheres);
+    const double r = 0.5 * s.vehicle.shell_diameter, F = 0.05, a = F / s.vehicle.mass;
+    const double t_touch = std::sqrt(2.0 * (s.initial.position.y() - sc.testbed.volume_min.y() - r) / a);
+    int first = -1, clear = 0;
+    for (int k = 0; k <= static_cast<int>(t_touch * 1000.0) + 500 && first < 0; ++k) {
+      world.plan_powered(0, k + 10);
+      world.add_body_force(0, Vec3(0.0, -F, 0.0), Vec3::Zero());
+      world.step(0.001);
+      if (world.clear_of_walls(0)) ++clear;
+      if (world.contacts() > 0) first = k + 1;
+    }
+    INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms; "
+                                  << clear << " steps inside a wall window");
+    REQUIRE(clear > 0.5 * t_touch * 1000.0);  // the windows did open under the thrust
+    REQUIRE(first > 0);
+    CHECK(first >= t_touch * 1000.0 - 0.5);
+    CHECK(first <= t_touch * 1000.0 + 2.5);
+  }
+  SECTION("another sphere, both under thrust towards each other") {
+    auto sc = test::scenario("plant_three_spheres.yaml");
+    sc.spheres.pop_back();  // spheres 1 and 2, 0.6 m apart along x
+    for (auto& s : sc.spheres) {
+      s.vehicle.center_of_mass = Vec3::Zero();
+      s.initial.rate = Vec3::Zero();
+      s.initial.velocity = Vec3::Zero();
+      s.initial.attitude = Quaternion::identity();  // body x along global x: the forces along the line
+    }
+    World world(sc.testbed, sc.spheres);
+    const double F0 = 0.03, F1 = 0.02;
+    const double gap = sc.spheres[1].initial.position.x() - sc.spheres[0].initial.position.x() -
+                       0.5 * (sc.spheres[0].vehicle.shell_diameter + sc.spheres[1].vehicle.shell_diameter);
+    const double t_touch = std::sqrt(2.0 * gap / (F0 / sc.spheres[0].vehicle.mass + F1 / sc.spheres[1].vehicle.mass));
+    int first = -1;
+    for (int k = 0; k <= static_cast<int>(t_touch * 1000.0) + 500 && first < 0; ++k) {
+      world.plan_powered(0, k + 10);
+      world.plan_powered(1, k + 10);
+      world.add_body_force(0, Vec3(F0, 0.0, 0.0), Vec3::Zero());
+      world.add_body_force(1, Vec3(-F1, 0.0, 0.0), Vec3::Zero());
+      world.step(0.001);
+      if (world.contacts() > 0) first = k + 1;
+    }
+    INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms");
+    REQUIRE(first > 0);
+    CHECK(first >= t_touch * 1000.0 - 0.5);
+    CHECK(first <= t_touch * 1000.0 + 2.5);
+  }
   SECTION("another sphere") {
     auto sc = test::scenario("plant_three_spheres.yaml");
     sc.spheres.pop_back();  // spheres 1 and 2, 0.6 m apart along x

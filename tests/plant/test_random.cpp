@@ -75,3 +75,71 @@ TEST_CASE("a stream is its seed's: the same seed and stream give the same normal
   RandomStream e(5, 1), f(5, 1);
   for (int i = 0; i < 100; ++i) REQUIRE(e.normal(0.25) == 0.25 * f.normal());
 }
+
+TEST_CASE("the ziggurat's layers all hold the same area, the top one included, so R is the 256-layer root",
+          "[plant][random]") {
+  // The table is built by recursion from R downwards; only the right R makes the last layer, which
+  // the recursion does not set, come out with the same area. Areas computed here from the density.
+  const ZigguratTable& z = ZigguratTable::instance();
+  auto pdf = [](double v) { return std::exp(-0.5 * v * v); };
+  const double tail = std::sqrt(std::acos(-1.0) / 2.0) * std::erfc(ZigguratTable::kR / std::sqrt(2.0));
+  CHECK(z.x[0] * pdf(ZigguratTable::kR) == Approx(ZigguratTable::kR * pdf(ZigguratTable::kR) + tail).epsilon(1e-14));
+  for (std::size_t i = 1; i < ZigguratTable::kLayers; ++i) {
+    INFO("layer " << i);
+    REQUIRE(z.x[i] > z.x[i + 1]);
+    CHECK(z.x[i] * (pdf(z.x[i + 1]) - pdf(z.x[i])) == Approx(z.area).epsilon(1e-9));
+  }
+  // The layers cover the density with room to spare (the wedges above the curve): more than the
+  // area under f, √(2π)/2 for one side, but under 1 % more.
+  const double under_f = std::sqrt(2.0 * std::acos(-1.0)) / 2.0;
+  CHECK(256.0 * z.area > under_f);
+  CHECK(256.0 * z.area < 1.01 * under_f);
+}
+
+TEST_CASE("normal() has the right density in every layer of its ziggurat and beyond R (chi-square)",
+          "[plant][random]") {
+  // Bins: the ziggurat's own edges on each side (a wrong wedge or core test shows in its layer's
+  // bins) and the tail beyond R; expected counts from Phi. 512 bins, 8 M draws.
+  const ZigguratTable& z = ZigguratTable::instance();
+  std::vector<double> edges;  // increasing, positive: x[255] ... x[1] = R
+  for (std::size_t i = ZigguratTable::kLayers - 1; i >= 1; --i) edges.push_back(z.x[i]);
+  const std::size_t half = edges.size() + 1;  // bins per side: [0, x255), ..., [x2, R), [R, inf)
+  std::vector<double> count(2 * half, 0.0);
+  RandomStream rng(77, 1);
+  const int n = 8000000;
+  double tail_n = 0.0, tail_sum = 0.0, tail_sum2 = 0.0;  // the draws beyond R: count, excess, excess²
+  for (int k = 0; k < n; ++k) {
+    const double v = rng.normal();
+    const auto b = static_cast<std::size_t>(std::upper_bound(edges.begin(), edges.end(), std::fabs(v)) - edges.begin());
+    count[(v < 0.0 ? half : 0) + b] += 1.0;
+    if (std::fabs(v) >= ZigguratTable::kR) {
+      ++tail_n;
+      tail_sum += std::fabs(v) - ZigguratTable::kR;
+      tail_sum2 += (std::fabs(v) - ZigguratTable::kR) * (std::fabs(v) - ZigguratTable::kR);
+    }
+  }
+  double chi2 = 0.0;
+  double lo = 0.0;
+  for (std::size_t b = 0; b < half; ++b) {
+    const double hi = b < edges.size() ? edges[b] : INFINITY;
+    const double p = phi(hi) - phi(lo);
+    for (std::size_t side : {std::size_t{0}, half}) {
+      const double e = n * p;
+      chi2 += (count[side + b] - e) * (count[side + b] - e) / e;
+    }
+    lo = hi;
+  }
+  // 511 degrees of freedom: mean 511, sd 32; the 0.1 % critical value is about 614.
+  INFO("chi-square " << chi2);
+  CHECK(chi2 < 614.0);
+  // Beyond R (the base layer's tail draws): X − R given X > R has mean φ(R)/Q(R) − R, the normal's
+  // mean residual life; the draws' mean excess within 5 standard errors of it.
+  const double R = ZigguratTable::kR;
+  const double q = 0.5 * std::erfc(R / std::sqrt(2.0));
+  const double mean_excess = std::exp(-0.5 * R * R) / std::sqrt(2.0 * std::acos(-1.0)) / q - R;
+  const double m = tail_sum / tail_n;
+  const double se = std::sqrt((tail_sum2 / tail_n - m * m) / tail_n);
+  INFO("beyond R: " << tail_n << " draws, mean excess " << m << " against " << mean_excess << " (se " << se << ")");
+  CHECK(std::fabs(m - mean_excess) < 5.0 * se);
+  CHECK(std::fabs(tail_n - 2.0 * q * n) < 5.0 * std::sqrt(2.0 * q * n));
+}

@@ -50,6 +50,9 @@ struct PlantCounters {
   std::uint64_t flashes_ignored = 0;   ///< requested while the previous flash's pings were still out
   std::uint64_t tof_frames = 0;
   std::uint64_t valve_commands_dropped = 0;  ///< command queue full
+  /// Busy spans' steps taken whole in a pulse's steady part (step_busy's coasting), and the runs.
+  std::uint64_t busy_coasted_steps = 0;
+  std::uint64_t busy_coasts = 0;
 };
 
 class Plant {
@@ -83,12 +86,25 @@ class Plant {
   hal::Millis busy_ms() const;
   /// Advances n <= busy_ms() milliseconds exactly as n step() calls would (the same valve, thrust
   /// and world work each millisecond), skipping the parts that have nothing to do, and calls
-  /// after_step() after each. Throws std::logic_error when n > busy_ms().
+  /// after_step() after each step, or once after each run of steps it coasts (below: in them
+  /// truth_clear_of_walls() holds after every step for every sphere). Throws std::logic_error
+  /// when n > busy_ms().
+  /// Coasting: where every sphere's thrust is idle or in a pulse's steady part (the same thrusts
+  /// as the last step's, bit for bit), no valve command, close timer, fault or mass update is due
+  /// and every body is inside its stretch, powered or not (World::coast_steps), a step would only
+  /// repeat the thrust's sums and count: the run of them goes in one call (coast_busy).
   template <class AfterStep>
   void step_busy(hal::Millis n, AfterStep&& after_step) {
     check_busy(n);
-    for (hal::Millis k = 0; k < n; ++k) {
-      busy_step();
+    for (hal::Millis k = 0; k < n;) {
+      const hal::Millis c = busy_coast_ms(n - k);
+      if (c > 0) {
+        coast_busy(c);
+        k += c;
+      } else {
+        busy_step();
+        ++k;
+      }
       after_step();
     }
   }
@@ -142,6 +158,8 @@ class Plant {
   hal::Millis eventless_ms() const;
   void check_busy(hal::Millis n) const;
   void busy_step();
+  hal::Millis busy_coast_ms(hal::Millis limit) const;
+  void coast_busy(hal::Millis n);
   void step_world();
   hal::Millis steady_until_tick(const SphereSim& s) const;
   void log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mask);

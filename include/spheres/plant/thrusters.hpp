@@ -47,6 +47,15 @@ class ThrusterBank {
   /// True when the last forces() gave the same thrusts as the one before it, bit for bit (the
   /// steady part of a pulse): the plant reuses the wrench it made of them.
   bool forces_repeated() const { return repeated_; }
+  /// The plant's busy spans (Plant::step_busy): of the next n steps [t_k, t_k + step], t_k =
+  /// (first + k)·step, how many in a row forces() would repeat the last thrusts in (the caller
+  /// checks forces_repeated() and steady_until) with the tank not running dry and
+  /// propellant_used() − since staying within `every` after each (the plant's mass updates).
+  std::int64_t repeated_steps(std::int64_t first, double step, std::int64_t n, double since, double every) const;
+  /// forces(t0, t1, out) where it would repeat the last thrusts (repeated_steps) or push nothing
+  /// (quiet_until): the same valve-open time, impulse and propellant, bit for bit, without
+  /// handing out the thrusts (the caller's wrench stays the last one).
+  void coast_step(double t0, double t1);
 
   std::uint16_t valve_mask() const { return valves_; }
   double valve_open_seconds(int id) const { return open_seconds_[static_cast<std::size_t>(id - 1)]; }

@@ -113,10 +113,14 @@ class World {
   /// stretch, where it is the centre of mass (which moves exactly) and slack is |com|. Reads no state.
   Vec3 centre_bound(int index, double& slack) const;
   /// True when the body's centre is known to be farther than its radius + 2 mm from every wall at
-  /// this step without a test (inside the contact window of a free body with no force).
+  /// this step without a test (inside the contact window of a free body: opened after a test
+  /// found it clear, for as long as its centre of mass cannot close the gap at the velocity it had
+  /// then plus the acceleration of the thrusters' force it had then).
   bool clear_of_walls(int index) const;
   /// True while a quiet stretch is in progress (begun, its planned end not reached).
   bool in_quiet_stretch(int index) const;
+  /// True while a powered one is (a quiet stretch flown under the body wrench it began with).
+  bool in_powered_stretch(int index) const;
   /// The quiet stretches that ended since the last call (summed), false if none.
   bool take_quiet(int index, QuietStretch& out);
   /// Steps of dt ahead in which no contact test runs (every body free of ODE and inside its wall
@@ -124,10 +128,12 @@ class World {
   /// caller that watches the walls need not look during them. 0 on the lab table (ODE's bodies).
   std::int64_t untested_steps(double dt) const;
   /// Steps of dt ahead that are the inside of every body's quiet stretch (none starts or ends
-  /// in them; none powered) and untested: step() would only count them. coast(n) does that for n
-  /// of them.
-  std::int64_t coast_steps(double dt) const;
-  void coast(std::int64_t n, double dt);
+  /// in them) and untested: step() would only count them. coast(n) does that for n of them. A
+  /// powered stretch counts only with wrenches_as_planned: the caller vouches that each of those
+  /// steps would have brought the body the wrench the stretch was planned with, bit for bit (the
+  /// plant's busy spans in a pulse's steady part), and adds none.
+  std::int64_t coast_steps(double dt, bool wrenches_as_planned = false) const;
+  void coast(std::int64_t n, double dt, bool wrenches_as_planned = false);
 
   std::uint64_t contacts() const;  ///< contact points handled so far (walls and spheres)
 
