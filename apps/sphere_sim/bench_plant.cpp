@@ -100,9 +100,10 @@ nlohmann::json run_once(int n, double seconds, bool every_ms) {
   // has work and the bodies stay in free flight (only the thrust scatter moves them). Before, one
   // thruster of the "pair" fired alone: the spheres were pushed into the walls and the figure was
   // mostly ODE's contact solver.
-  // Between the pattern's inputs the plant flies its quiet spans as the lockstep has it do
-  // (Plant::quiet_ms: no valve open or waiting, no flash ping or IMU sample due).
-  std::int64_t quiet_ms = 0;
+  // Between the pattern's inputs the plant flies its quiet and busy spans as the lockstep has it
+  // do (Plant::quiet_ms: no valve open or waiting, no flash ping or IMU sample due; Plant::busy_ms:
+  // the same with valves open or commands queued, whose steady parts it coasts).
+  std::int64_t quiet_ms = 0, busy_ms = 0;
   double farthest = 0.0;  // [m] from a sphere's place, at the 100 ms checks
   const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t k = 0; k < steps; ++k) {
@@ -113,6 +114,13 @@ nlohmann::json run_once(int n, double seconds, bool every_ms) {
         p.step_quiet(q);
         quiet_ms += q;
         k += q - 1;
+        continue;
+      }
+      const std::int64_t b = std::min({p.busy_ms(), next_input - k, steps - k});
+      if (b > 0) {
+        p.step_busy(b);
+        busy_ms += b;
+        k += b - 1;
         continue;
       }
     }
@@ -145,10 +153,13 @@ nlohmann::json run_once(int n, double seconds, bool every_ms) {
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::uint64_t imu = 0, tof = 0;
+  double checksum = 0.0;  // what the sinks saw and where the spheres ended: equal with --every-ms
   for (const Sink& s : sinks) {
     imu += s.imu;
     tof += s.tof;
+    checksum += s.checksum;
   }
+  for (int id = 1; id <= n; ++id) checksum += p.truth(id).position.sum() + p.truth(id).attitude.v.sum();
   return {{"spheres", n},
           {"sim_seconds", seconds},
           {"wall_seconds", wall},
@@ -156,6 +167,9 @@ nlohmann::json run_once(int n, double seconds, bool every_ms) {
           {"wall_us_per_sim_second", wall / seconds * 1e6},
           {"imu_samples", imu},
           {"quiet_ms", quiet_ms},
+          {"busy_ms", busy_ms},
+          {"busy_coasted_ms", p.counters().busy_coasted_steps},
+          {"checksum", checksum},
           {"tof_frames", tof},
           {"contacts", p.world().contacts()},
           {"farthest_from_place_m", farthest},
@@ -190,11 +204,12 @@ int bench_plant(const BenchPlantOptions& o) {
     if (!o.json)
       fmt::print("plant, {} sphere{}: {:.0f} s simulated in {:.3f} s wall = {:.0f}x real time "
                  "({:.0f} us per simulated second; {} IMU samples, {} ToF frames, {} receptions, {} contact points, {:.3f} m at most "
-                 "from a place; {} ms in quiet spans)\n",
+                 "from a place; {} ms in quiet spans, {} in busy spans of which {} coasted)\n",
                  n, n > 1 ? "s" : "", o.seconds, r["wall_seconds"].get<double>(), r["speedup"].get<double>(),
                  r["wall_us_per_sim_second"].get<double>(), r["imu_samples"].get<std::uint64_t>(),
                  r["tof_frames"].get<std::uint64_t>(), r["receptions"].get<std::uint64_t>(),
-                 r["contacts"].get<std::uint64_t>(), r["farthest_from_place_m"].get<double>(), r["quiet_ms"].get<std::int64_t>());
+                 r["contacts"].get<std::uint64_t>(), r["farthest_from_place_m"].get<double>(), r["quiet_ms"].get<std::int64_t>(),
+                 r["busy_ms"].get<std::int64_t>(), r["busy_coasted_ms"].get<std::uint64_t>());
     all.push_back(r);
   }
   if (o.json) fmt::print("{}\n", (o.spheres ? all[0] : all).dump(2));

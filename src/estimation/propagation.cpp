@@ -132,12 +132,21 @@ LeverArm::LeverArm(const VehicleModel& v) {
 
 Vec3 LeverArm::origin_specific_force(const std::array<double, 3>& accel, const Vec3& bias, const Vec3& w,
                                      const Vec3& wdot) const {
-  Vec3 y;
+  Vec3 without_wdot;
+  return origin_specific_force(accel, bias, w, wdot, without_wdot);
+}
+
+Vec3 LeverArm::origin_specific_force(const std::array<double, 3>& accel, const Vec3& bias, const Vec3& w,
+                                     const Vec3& wdot, Vec3& without_wdot) const {
+  Vec3 y, y0;
   for (std::size_t i = 0; i < 3; ++i) {
     const Vec3& p = pos_[i];
     // 3.2.1: the accelerometer at p senses f₀ + ω̇ × p + ω × (ω × p) along its axis.
-    y[static_cast<Eigen::Index>(i)] = accel[i] - axis_[i].dot(wdot.cross(p) + w.cross(w.cross(p)));
+    const Vec3 centripetal = w.cross(w.cross(p));
+    y[static_cast<Eigen::Index>(i)] = accel[i] - axis_[i].dot(wdot.cross(p) + centripetal);
+    y0[static_cast<Eigen::Index>(i)] = accel[i] - axis_[i].dot(centripetal);  // (0 × p + c is c exactly)
   }
+  without_wdot = accel_inv_ * y0 - bias;
   return accel_inv_ * y - bias;
 }
 
@@ -315,7 +324,8 @@ InertialPropagator::Step InertialPropagator::propagate(const hal::ImuSample& imu
   if (sat != 0 || saturated_ != 0) wdot = euler_acceleration(w);
   if (planar_) wdot.head<2>().setZero();
   saturated_ = sat;
-  const Vec3 f = lever_.origin_specific_force(imu.accel, accel_bias, w, wdot);
+  Vec3 f_plain;  // the specific force without the ω̇ term: the thrust indicator's, below
+  const Vec3 f = lever_.origin_specific_force(imu.accel, accel_bias, w, wdot, f_plain);
   // Each sample is the mean over its sample period (integrate-and-dump, as the plant's IMU): the
   // measured rate is the interval's mean rate, the specific force its mean. A modelled rate is the
   // model's value at the sample: the interval's mean is the average with the previous one.
@@ -359,7 +369,7 @@ InertialPropagator::Step InertialPropagator::propagate(const hal::ImuSample& imu
   st.f_body = f;
   st.accel = a_mean;
   st.accel_change = have_previous ? Vec3(a - previous_accel) : Vec3::Zero();
-  Vec3 a_plain = theta(q).transpose() * lever_.origin_specific_force(imu.accel, accel_bias, w, Vec3::Zero()) + gravity_;
+  Vec3 a_plain = theta(q).transpose() * f_plain + gravity_;
   if (planar_) a_plain.z() = 0.0;
   st.thrust_indicator = a_plain.norm();
   st.saturated = sat;

@@ -40,7 +40,11 @@ Transmitter sphere_transmitter(const VehicleModel& v, const BodyState& s) {
 }
 
 Ultrasound::Ultrasound(const Testbed& testbed, const UltrasoundModel& model, RandomStream rng)
-    : model_(model), rng_(rng), c_(testbed.speed_of_sound()) {}
+    : model_(model),
+      rng_(rng),
+      c_(testbed.speed_of_sound()),
+      cos_rx_(std::cos(model.receiver_cone)),
+      cos_tx_(std::cos(model.transmitter_cone)) {}
 
 double Ultrasound::bias(const PathGeometry& g) const {
   const UltrasoundModel& m = model_;
@@ -55,21 +59,21 @@ void Ultrasound::measure(int tx_index, const Transmitter& tx, const VehicleModel
   // The own body blocks paths that would cross it: a sphere just inside the receiver faces.
   double face_distance = 1e9;
   for (const ReceiverFace& f : v.faces) face_distance = std::min(face_distance, f.center.norm());
-  const double cos_rx = std::cos(m.receiver_cone), cos_tx = std::cos(m.transmitter_cone);
+  const double cos_rx = cos_rx_, cos_tx = cos_tx_;
 
   // Where the sphere is when the pulse reaches it: flight time from the centre → pose, twice.
   // One pose per sphere is enough: the receivers' flight times differ by < 0.1 ms, in which the
   // sphere moves micrometres.
   // A late pulse (timing offset) leaves after the slot: the sphere moves on meanwhile.
   double flight = (tx.position - s.position).norm() / c_;
-  Mat3 b2g;
+  double dt = 0.0;
   Vec3 center;
   for (int it = 0; it < 2; ++it) {
-    const double dt = tx.timing_offset + flight;
-    b2g = theta(propagate(s.attitude, s.rate, dt)).transpose();
+    dt = tx.timing_offset + flight;
     center = s.position + s.velocity * dt;
     flight = (tx.position - center).norm() / c_;
   }
+  const Mat3 b2g = theta(propagate(s.attitude, s.rate, dt)).transpose();  // at the second pose's time
   const Occluder own{center, 0.95 * face_distance};
   for (std::size_t fi = 0; fi < v.faces.size() && fi < hal::kFaces; ++fi) {
     const ReceiverFace& face = v.faces[fi];

@@ -79,3 +79,19 @@ TEST_CASE("bad input exits 2 with a one-line message", "[apps]") {
     REQUIRE(run("").exit_code == 2);
   }
 }
+
+TEST_CASE("bench plant --json: the spans it flies (quiet, busy, coasted) give what stepping every ms gives", "[apps][bench]") {
+  // The sinks' checksum of every IMU sample and ToF frame, and the spheres' final poses, bit for
+  // bit (JSON numbers round-trip doubles).
+  const auto spans = run_json("bench plant --spheres 3 --seconds 3 --json");
+  const auto every = run_json("bench plant --spheres 3 --seconds 3 --json --every-ms");
+  CHECK(spans["quiet_ms"].get<std::int64_t>() > 1000);
+  CHECK(spans["busy_ms"].get<std::int64_t>() > 300);
+  CHECK(spans["busy_coasted_ms"].get<std::int64_t>() > 100);
+  CHECK(every["quiet_ms"].get<std::int64_t>() == 0);
+  CHECK(every["busy_ms"].get<std::int64_t>() == 0);
+  CHECK(spans["imu_samples"] == every["imu_samples"]);
+  CHECK(spans["tof_frames"] == every["tof_frames"]);
+  CHECK(spans["receptions"] == every["receptions"]);
+  CHECK(spans["checksum"].get<double>() == every["checksum"].get<double>());
+}

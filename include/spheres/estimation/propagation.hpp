@@ -77,6 +77,10 @@ class LeverArm {
  public:
   explicit LeverArm(const VehicleModel& v);
   Vec3 origin_specific_force(const std::array<double, 3>& accel, const Vec3& bias, const Vec3& w, const Vec3& wdot) const;
+  /// The same, and in `without_wdot` what it gives with ω̇ = 0 (bit for bit as a second call),
+  /// sharing the centripetal terms.
+  Vec3 origin_specific_force(const std::array<double, 3>& accel, const Vec3& bias, const Vec3& w, const Vec3& wdot,
+                             Vec3& without_wdot) const;
   /// Body rate from the three gyros (their axes solved for ω), minus a body-frame bias.
   Vec3 body_rate(const std::array<double, 3>& gyro, const Vec3& bias) const;
   /// ∂f₀/∂(accelerometer bias vector): −A⁻¹ (A the accelerometer axes as rows).

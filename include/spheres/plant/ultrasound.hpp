@@ -70,6 +70,7 @@ class Ultrasound {
   UltrasoundModel model_;
   RandomStream rng_;
   double c_;  // speed of sound [m/s]
+  double cos_rx_, cos_tx_;  // cosines of the receiver's and the transmitter's cone half-angles
   std::uint64_t receptions_ = 0;
   std::uint64_t echoes_ = 0;
 };
