@@ -26,6 +26,23 @@ plant::PlantScenario tumbling() {
   return sc;
 }
 
+// One sphere at rest, not turning, its centre of mass at the geometric centre (which then moves in
+// a straight line under a force through it).
+plant::PlantScenario still_sphere() {
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  sc.spheres[0].vehicle.center_of_mass = Vec3::Zero();
+  sc.spheres[0].initial.rate = Vec3::Zero();
+  return sc;
+}
+
+// ODE makes the contact at the step the shells overlap (a plane's at once, a sphere's from the step
+// after): within 2.5 steps after the touch, never before it.
+void check_first_contact(int first, double t_touch) {
+  REQUIRE(first > 0);
+  CHECK(first >= t_touch * 1000.0 - 0.5);
+  CHECK(first <= t_touch * 1000.0 + 2.5);
+}
+
 }  // namespace
 
 TEST_CASE("quiet stretches follow the step-by-step integration, also when a force or a new mass ends one early",
@@ -222,20 +239,14 @@ TEST_CASE("contact windows never let a coasting body meet a wall or another sphe
       }
     }
     INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms");
-    REQUIRE(first > 0);
-    // ODE makes the contact at the step the shells overlap (a plane's at once, a sphere's from the
-    // step after): within 2.5 steps after the touch, never before it.
-    CHECK(first >= t_touch * 1000.0 - 0.5);
-    CHECK(first <= t_touch * 1000.0 + 2.5);
+    check_first_contact(first, t_touch);
   }
   SECTION("a wall, after a pulse flown in powered stretches") {
     // 400 ms of 0.2 N along −y through the centre of mass (no torque, no rate: a straight line),
     // planned as the plant plans a pulse, then coasting into the y = 0 wall. A window opened with
     // a powered stretch's start velocity instead of the step's would let it meet the wall late.
-    auto sc = test::scenario("plant_one_sphere.yaml");
-    auto& s = sc.spheres[0];
-    s.vehicle.center_of_mass = Vec3::Zero();
-    s.initial.rate = Vec3::Zero();
+    const auto sc = still_sphere();
+    const auto& s = sc.spheres[0];
     World world(sc.testbed, sc.spheres);
     const double r = 0.5 * s.vehicle.shell_diameter, F = 0.2, t_p = 0.4, m = s.vehicle.mass;
     const double v = F * t_p / m, during = 0.5 * F / m * t_p * t_p;
@@ -253,17 +264,13 @@ TEST_CASE("contact windows never let a coasting body meet a wall or another sphe
     INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms; " << stretched
                                   << " of the pulse's 400 steps in powered stretches");
     REQUIRE(stretched > 350);
-    REQUIRE(first > 0);
-    CHECK(first >= t_touch * 1000.0 - 0.5);
-    CHECK(first <= t_touch * 1000.0 + 2.5);
+    check_first_contact(first, t_touch);
   }
   SECTION("a wall, under thrust all the way (windows that count on the thrust's acceleration)") {
     // 0.05 N along −y through the centre of mass from rest, every step, planned as the plant plans
     // a pulse: y(t) = y0 − ½ (F/m) t². The windows opened under it must assume that acceleration.
-    auto sc = test::scenario("plant_one_sphere.yaml");
-    auto& s = sc.spheres[0];
-    s.vehicle.center_of_mass = Vec3::Zero();
-    s.initial.rate = Vec3::Zero();
+    const auto sc = still_sphere();
+    const auto& s = sc.spheres[0];
     World world(sc.testbed, sc.spheres);
     const double r = 0.5 * s.vehicle.shell_diameter, F = 0.05, a = F / s.vehicle.mass;
     const double t_touch = std::sqrt(2.0 * (s.initial.position.y() - sc.testbed.volume_min.y() - r) / a);
@@ -278,9 +285,7 @@ TEST_CASE("contact windows never let a coasting body meet a wall or another sphe
     INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms; "
                                   << clear << " steps inside a wall window");
     REQUIRE(clear > 0.5 * t_touch * 1000.0);  // the windows did open under the thrust
-    REQUIRE(first > 0);
-    CHECK(first >= t_touch * 1000.0 - 0.5);
-    CHECK(first <= t_touch * 1000.0 + 2.5);
+    check_first_contact(first, t_touch);
   }
   SECTION("another sphere, both under thrust towards each other") {
     auto sc = test::scenario("plant_three_spheres.yaml");
@@ -306,9 +311,7 @@ TEST_CASE("contact windows never let a coasting body meet a wall or another sphe
       if (world.contacts() > 0) first = k + 1;
     }
     INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms");
-    REQUIRE(first > 0);
-    CHECK(first >= t_touch * 1000.0 - 0.5);
-    CHECK(first <= t_touch * 1000.0 + 2.5);
+    check_first_contact(first, t_touch);
   }
   SECTION("another sphere") {
     auto sc = test::scenario("plant_three_spheres.yaml");
@@ -331,9 +334,7 @@ TEST_CASE("contact windows never let a coasting body meet a wall or another sphe
       }
     }
     INFO("first contact at step " << first << ", touch predicted at " << t_touch * 1000.0 << " ms");
-    REQUIRE(first > 0);
-    CHECK(first >= t_touch * 1000.0 - 0.5);
-    CHECK(first <= t_touch * 1000.0 + 2.5);
+    check_first_contact(first, t_touch);
     CHECK_FALSE(world.clear_of_walls(0));  // in ODE, touching: no window
   }
 }
