@@ -26,6 +26,13 @@ constexpr double kQuietGyroMargin = 0.01;
 // [kg] the mass properties follow the tank every this much propellant (apply_thrust).
 constexpr double kMassUpdatePropellant = 1e-4;
 
+// At most n steps from time t, all starting before `until` (the first starts at t; rounding: one
+// fewer); n when `until` is +infinity.
+hal::Millis steps_before(double until, double t, hal::Millis n) {
+  if (!(until < std::numeric_limits<double>::infinity())) return n;
+  return until <= t ? 0 : std::min(n, static_cast<hal::Millis>(std::floor((until - t) / Plant::kStep - 1e-6)) + 1);
+}
+
 }  // namespace
 
 struct Plant::SphereSim {
@@ -459,8 +466,15 @@ hal::Millis Plant::steady_until_tick(const SphereSim& s) const {
   const double t0 = time();
   const double until = s.thrusters.steady_until(t0);
   if (!(until > t0)) return tick();
-  hal::Millis m = std::isinf(until) ? INT64_MAX : static_cast<hal::Millis>(std::floor(until / kStep));  // a fault: at or before its step
-  if (const hal::ValveCommand* next = s.valve_queue.peek()) m = std::min(m, next->at_ms);
+  const hal::Millis m = std::isinf(until) ? INT64_MAX : static_cast<hal::Millis>(std::floor(until / kStep));  // a fault: at or before its step
+  return std::min(m, driver_due_tick(s));
+}
+
+// The tick at which apply_valves next has work for the sphere: a queued command's, or a close
+// timer's of a valve the driver holds; INT64_MAX when none.
+hal::Millis Plant::driver_due_tick(const SphereSim& s) const {
+  hal::Millis m = INT64_MAX;
+  if (const hal::ValveCommand* next = s.valve_queue.peek()) m = next->at_ms;
   for (std::size_t j = 0; j < hal::kThrusters; ++j)
     if ((s.driver_mask >> j) & 1U) m = std::min(m, s.close_due[j]);
   return m;
@@ -518,11 +532,8 @@ hal::Millis Plant::quiet_ms() const {
   hal::Millis n = eventless_ms();
   for (const auto& sp : spheres_) {
     if (n <= 0) break;
-    // Steps from now whose start is before the end of a thrust tail or a fault to come (the
-    // first starts at t; rounding: one fewer).
-    const double until = sp->thrusters.quiet_until(t);
-    if (!(until < std::numeric_limits<double>::infinity())) continue;
-    n = until <= t ? 0 : std::min(n, static_cast<hal::Millis>(std::floor((until - t) / kStep - 1e-6)) + 1);
+    // Steps from now whose start is before the end of a thrust tail or a fault to come.
+    n = steps_before(sp->thrusters.quiet_until(t), t, n);
   }
   return n;
 }
@@ -605,12 +616,9 @@ hal::Millis Plant::busy_coast_ms(hal::Millis limit) const {
       if (powered) return 0;
       // Idle: as quiet_ms, the valves closed, the tail gone, no fault to act; apply_valves has
       // nothing due (a command, or a close timer of a valve a fault holds closed).
-      if (const hal::ValveCommand* next = s.valve_queue.peek()) n = std::min(n, next->at_ms - now);
-      for (std::size_t j = 0; j < hal::kThrusters; ++j)
-        if ((s.driver_mask >> j) & 1U) n = std::min(n, s.close_due[j] - now);
-      const double until = s.thrusters.quiet_until(t);
-      if (!(until < std::numeric_limits<double>::infinity())) continue;
-      n = until <= t ? 0 : std::min(n, static_cast<hal::Millis>(std::floor((until - t) / kStep - 1e-6)) + 1);
+      const hal::Millis due = driver_due_tick(s);
+      if (due != INT64_MAX) n = std::min(n, due - now);
+      n = steps_before(s.thrusters.quiet_until(t), t, n);
       continue;
     }
     // A pulse: its steady part (the thrusts and so the wrench repeated), up to the next command,

@@ -115,10 +115,13 @@ double ThrusterBank::quiet_until(double t) const {
   // apply_faults(t0) recomputes the valves from the command and the faults acting by t0: with
   // the ones it has already applied it changes nothing; a later one may (stuck open) and ends
   // the span at its time.
+  return empty ? std::numeric_limits<double>::infinity() : next_fault();
+}
+
+double ThrusterBank::next_fault() const {
   double until = std::numeric_limits<double>::infinity();
-  if (!empty)
-    for (const ThrusterFault& f : faults_)
-      if (f.at > faults_applied_at_) until = std::fmin(until, f.at);
+  for (const ThrusterFault& f : faults_)
+    if (f.at > faults_applied_at_) until = std::fmin(until, f.at);
   return until;
 }
 
@@ -137,11 +140,7 @@ bool ThrusterBank::fully_up(double t) const {
 
 double ThrusterBank::steady_until(double t) const {
   if (valves_ == 0 || propellant_remaining() <= 0.0 || !fully_up(t)) return t;
-  // As quiet_until: a fault not yet applied changes the valves at its time.
-  double until = std::numeric_limits<double>::infinity();
-  for (const ThrusterFault& f : faults_)
-    if (f.at > faults_applied_at_) until = std::fmin(until, f.at);
-  return until;
+  return next_fault();  // as quiet_until: a fault not yet applied changes the valves at its time
 }
 
 bool ThrusterBank::forces(double t0, double t1, std::array<double, kThrusterCount>& out) {

@@ -162,6 +162,7 @@ class Plant {
   void coast_busy(hal::Millis n);
   void step_world();
   hal::Millis steady_until_tick(const SphereSim& s) const;
+  hal::Millis driver_due_tick(const SphereSim& s) const;
   void log_switch(SphereSim& s, hal::Millis commanded_ms, std::uint16_t mask);
   void end_pulse(SphereSim& s, std::size_t thruster, hal::Millis commanded_close, bool by_timer);
   void start_flash(int master_id);

@@ -112,6 +112,7 @@ class ThrusterBank {
   std::array<double, kThrusterCount> steady_out_{};
   double steady_total_ = 0.0;
   bool fully_up(double t) const;  // every open valve up, no tail, at t (valves open)
+  double next_fault() const;      // when the first fault not yet applied acts; +infinity: none
 };
 
 }  // namespace spheres::plant
