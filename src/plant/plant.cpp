@@ -43,6 +43,7 @@ struct Plant::SphereSim {
   const SphereSetup& setup;
   ThrusterBank thrusters;
   ImuModel imu;
+  ReceiverGeometry receivers;  // of its vehicle, for the ultrasound
   std::unique_ptr<InProcessHardware> hardware;
   hal::HardwareListener* listener = nullptr;
 
@@ -118,7 +119,8 @@ Plant::SphereSim::SphereSim(Plant& plant, const SphereSetup& s, int idx)
       index(idx),
       setup(s),
       thrusters(s.vehicle, s.hardware, draw_scatter(s, plant.scenario_.seed), s.faults),
-      imu(s.vehicle, s.hardware, RandomStream(plant.scenario_.seed, kStreamImu + static_cast<std::uint64_t>(s.id))) {
+      imu(s.vehicle, s.hardware, RandomStream(plant.scenario_.seed, kStreamImu + static_cast<std::uint64_t>(s.id))),
+      receivers(receiver_geometry(s.vehicle)) {
   for (std::size_t j = 0; j < kThrusterCount; ++j)
     unit_moment[j] = s.vehicle.thrusters[j].position.cross(s.vehicle.thrusters[j].direction);
   inv_min_inertia = 1.05 / Eigen::SelfAdjointEigenSolver<Mat3>(s.vehicle.inertia, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
@@ -312,7 +314,7 @@ void Plant::ping(int tx) {
     for (const auto& o : spheres_)
       if (o->id != s.id && o->id != source_id)
         occluders_.push_back({world_.state(o->index).position, 0.5 * o->setup.vehicle.shell_diameter});
-    ultrasound_.measure(tx, t, s.setup.vehicle, world_.state(s.index), occluders_, s.frame);
+    ultrasound_.measure(tx, t, s.setup.vehicle, s.receivers, world_.state(s.index), occluders_, s.frame);
     for (const SensorFault& f : s.setup.sensor_faults)  // a dead receiver face hears nothing
       if (f.type == SensorFaultType::FaceDead && f.active(time()))
         s.frame.valid[static_cast<std::size_t>(tx)][static_cast<std::size_t>(f.index)] = 0;

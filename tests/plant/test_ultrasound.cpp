@@ -178,6 +178,56 @@ TEST_CASE("another sphere in the way blocks the path", "[plant][ultrasound]") {
   REQUIRE_FALSE(plant::segment_hits(Vec3(0, 0, 0), Vec3(2, 0, 0), {Vec3(1, 0.15, 0), 0.1}));
 }
 
+TEST_CASE("a sphere grazing the paths shadows exactly the receivers whose own path crosses it", "[plant][ultrasound]") {
+  // Sphere 2 is put near the line from beacon 4 to sphere 1, up to a shell and a half off it, so
+  // that it blocks some of sphere 1's receivers and not others. The expected receptions are the
+  // cones and the two bodies (sphere 2's shell, sphere 1's own inner sphere at 0.95 of its nearest
+  // face) tested for every receiver's own path, with no shortcut; the plant leaves out bodies far
+  // from the centre's path and the own body for outward paths, which must change nothing.
+  test::Random rnd(23);
+  int partial = 0, fully_heard = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    auto sc = test::noise_free(test::scenario("plant_three_spheres.yaml"));
+    sc.spheres.resize(2);
+    const Vec3 b4 = sc.testbed.beacons[3].position;
+    const Vec3 target(rnd.uniform(0.9, 1.3), rnd.uniform(0.8, 1.2), rnd.uniform(0.9, 1.3));
+    const Vec3 dir = (target - b4).normalized();
+    const Vec3 side = dir.cross(Vec3(0.3, 0.5, 0.8).normalized()).normalized();
+    const double r2 = 0.5 * sc.spheres[1].vehicle.shell_diameter;
+    sc.spheres[0].initial.position = target;
+    sc.spheres[0].initial.attitude = rnd.unit_quaternion();
+    sc.spheres[1].initial.position = b4 + rnd.uniform(0.5, 0.8) * (target - b4).norm() * dir + rnd.uniform(0.0, 3.0 * r2) * side;
+    plant::Plant p(sc);
+    std::vector<Recorder> recs;
+    const hal::TofFrame f = flash_once(p, recs)[0];
+    const auto& v = sc.spheres[0].vehicle;
+    const Mat3 b2g = theta(sc.spheres[0].initial.attitude).transpose();
+    double nearest_face = 1e9;
+    for (const ReceiverFace& face : v.faces) nearest_face = std::min(nearest_face, face.center.norm());
+    const plant::Occluder other{sc.spheres[1].initial.position, r2};
+    const plant::Occluder own{target, 0.95 * nearest_face};
+    const Beacon& beacon = sc.testbed.beacons[3];
+    int in_cones = 0, shadowed = 0;
+    for (int fi = 0; fi < 6; ++fi) {
+      const ReceiverFace& face = v.faces[static_cast<std::size_t>(fi)];
+      for (int ri = 0; ri < 4; ++ri) {
+        const Vec3 rx = target + b2g * face.receivers_body[static_cast<std::size_t>(ri)];
+        const Vec3 to_beacon = (beacon.position - rx).normalized();
+        const bool cones = (b2g * face.normal()).dot(to_beacon) >= std::cos(sc.ultrasound.receiver_cone) &&
+                           -to_beacon.dot(beacon.pointing) >= std::cos(sc.ultrasound.transmitter_cone);
+        const bool blocked = plant::segment_hits(rx, beacon.position, other) || plant::segment_hits(rx, beacon.position, own);
+        REQUIRE(f.is_valid(3, fi, ri) == (cones && !blocked));
+        in_cones += cones;
+        shadowed += cones && blocked;
+      }
+    }
+    if (shadowed > 0 && shadowed < in_cones) ++partial;
+    if (in_cones > 0 && shadowed == 0) ++fully_heard;
+  }
+  REQUIRE(partial >= 5);      // the grazing cases are there
+  REQUIRE(fully_heard >= 5);  // and the clear ones
+}
+
 TEST_CASE("echoes arrive late at the configured rate, noise has the configured σ", "[plant][ultrasound]") {
   auto sc = test::scenario("plant_one_sphere.yaml");
   sc.ultrasound.bias_receiver_60deg = sc.ultrasound.bias_transmitter_45deg = 0.0;

@@ -6,6 +6,7 @@
 // the path. A fraction of receptions are late echoes.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include "spheres/hal/types.hpp"
@@ -49,6 +50,16 @@ PathGeometry path_geometry(const Transmitter& tx, const Vec3& receiver, const Ve
 /// The transmitter on sphere s: the centre of its transmitter face, pointing along the face normal.
 Transmitter sphere_transmitter(const VehicleModel& v, const BodyState& s);
 
+/// What Ultrasound::measure needs of a vehicle's receivers beyond its model, worked out once.
+struct ReceiverGeometry {
+  double own_radius = 0.0;  ///< [m] the own body that blocks paths: a sphere just inside the receiver faces
+  double reach = 0.0;       ///< [m] the farthest receiver from the body origin
+  /// Face i's receivers all lie farther out along its normal than own_radius (with a margin): a
+  /// path that leaves such a receiver inside the receiver cone (< 90°) cannot cross the own body.
+  std::array<bool, hal::kFaces> clear_of_own{};
+};
+ReceiverGeometry receiver_geometry(const VehicleModel& v);
+
 class Ultrasound {
  public:
   /// The speed of sound from `testbed`; the errors from `model` (copied).
@@ -59,6 +70,9 @@ class Ultrasound {
   /// receiver's motion during the flight is followed (position and attitude extrapolated).
   void measure(int tx_index, const Transmitter& tx, const VehicleModel& v, const BodyState& s,
                const std::vector<Occluder>& occluders, hal::TofFrame& frame);
+  /// The same with v's receiver geometry worked out beforehand (receiver_geometry(v)).
+  void measure(int tx_index, const Transmitter& tx, const VehicleModel& v, const ReceiverGeometry& geometry,
+               const BodyState& s, const std::vector<Occluder>& occluders, hal::TofFrame& frame);
 
   /// Noise-free range bias for a path (m): the (φ, ψ, range) law of the ultrasound model.
   double bias(const PathGeometry& g) const;
