@@ -26,14 +26,15 @@ hal::Millis LockstepScheduler::run(hal::Millis max_ms, const std::function<bool(
   const int bg_period = kPriorityTable[static_cast<std::size_t>(TaskId::Background)].period_ms;
   hal::Millis ran = 0;
   // Virtual time: lateness is zero by construction; a job's cost is its thread CPU time. Reading
-  // that clock is a system call (0.2–0.5 µs here, more than a propulsion tick), so run times are
-  // sampled: one in 32 control jobs, one in 1024 propulsion ticks, one in 128 of the others,
-  // chosen by count (the same jobs every run; the first of each task is always measured; after a
-  // quiet span, whose idle ticks count as jobs, the next tick run is measured when it is due). Denser
-  // sampling cost the flight 4 % (three spheres: ~80 reads a simulated second). The figures go to the summary only, never into telemetry or
-  // the flight, so runs stay bit-reproducible.
+  // that clock is a system call (0.2–0.5 µs here, more than a propulsion tick; ~0.7 µs on a busy
+  // VM host), so run times are sampled: one in 128 control jobs, one in 4096 propulsion ticks, one
+  // in 512 of the others, chosen by count (the same jobs every run; the first of each task is
+  // always measured; after a quiet span, whose idle ticks count as jobs, the next tick run is
+  // measured when it is due). Four times denser sampling (~80 reads a simulated second with three
+  // spheres) cost example 3's flight 2 %; denser still, 4 %. The figures go to the summary only,
+  // never into telemetry or the flight, so runs stay bit-reproducible.
   auto sample_every = [](TaskId id) -> std::uint64_t {
-    return id == TaskId::Propulsion ? 1024 : id == TaskId::Control ? 32 : 128;
+    return id == TaskId::Propulsion ? 4096 : id == TaskId::Control ? 128 : 512;
   };
   CpuProfile* const profile = profile_;
   auto job = [profile, sample_every](VehicleTasks& v, TaskId id, auto&& body) {

@@ -67,15 +67,26 @@ FreeRates free_rates(const Rates& r) {
   return out;
 }
 
-}  // namespace
+Rates rates_of(const FreeRates& r) {
+  Rates k;
+  k.qw = r.q_dot[0];
+  k.qx = r.q_dot[1];
+  k.qy = r.q_dot[2];
+  k.qz = r.q_dot[3];
+  k.omega_dot = r.omega_dot;
+  return k;
+}
 
-void free_flight_step(FreeBody& b, double mass, const Mat3& J, const Mat3& J_inv, const Vec3& force,
-                      const Vec3& torque_global, double dt) {
-  const Vec3 a = force / mass;
+// The centre of mass under a constant force: exact.
+void translate(FreeBody& b, const Vec3& a, double dt) {
   b.position += b.velocity * dt + 0.5 * a * dt * dt;
   b.velocity += a * dt;
+}
 
-  const bool torqued = torque_global.x() != 0.0 || torque_global.y() != 0.0 || torque_global.z() != 0.0;
+// The rotation's RK4 step under a global torque, from its first stage k1 (the rates at the start:
+// a span has them already).
+void rotate(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& torque_global, bool torqued, double dt,
+            const Rates& k1) {
   const double q0[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
   const Vec3 w0 = b.omega_body;
   auto stage = [&](const Rates& k, double h, double (&q)[4]) {
@@ -86,7 +97,6 @@ void free_flight_step(FreeBody& b, double mass, const Mat3& J, const Mat3& J_inv
     return Vec3(w0 + h * k.omega_dot);
   };
   double q[4];
-  const Rates k1 = derivative(q0, w0, J, J_inv, torque_global, torqued);
   const Vec3 w2 = stage(k1, 0.5 * dt, q);
   const Rates k2 = derivative(q, w2, J, J_inv, torque_global, torqued);
   const Vec3 w3 = stage(k2, 0.5 * dt, q);
@@ -96,8 +106,9 @@ void free_flight_step(FreeBody& b, double mass, const Mat3& J, const Mat3& J_inv
   finish_rotation(b, q0, w0, k1, k2, k3, k4, dt / 6.0);
 }
 
-void powered_flight_step(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body, const Vec3& torque_body,
-                         double dt) {
+// The powered RK4 step from its first stage: k1 the rotation's rates, a1 the acceleration R(q) a.
+void fly_powered(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body, const Vec3& torque_body,
+                 double dt, const Rates& k1, const Vec3& a1) {
   const double q0[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
   const Vec3 w0 = b.omega_body, v0 = b.velocity;
   // Stage k: the rotation's rates, the centre of mass's acceleration R(q) a and its velocity.
@@ -111,8 +122,6 @@ void powered_flight_step(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Ve
     v = v0 + h * a;
   };
   Vec3 w2, w3, w4, v2, v3, v4;
-  const Rates k1 = body_derivative(q0, w0, J, J_inv, torque_body);
-  const Vec3 a1 = to_global(q0, accel_body);
   stage(k1, a1, 0.5 * dt, w2, v2);
   const Rates k2 = body_derivative(q, w2, J, J_inv, torque_body);
   const Vec3 a2 = to_global(q, accel_body);
@@ -126,6 +135,23 @@ void powered_flight_step(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Ve
   b.position += c * (v0 + 2.0 * v2 + 2.0 * v3 + v4);
   b.velocity = v0 + c * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
   finish_rotation(b, q0, w0, k1, k2, k3, k4, c);
+}
+
+}  // namespace
+
+void free_flight_step(FreeBody& b, double mass, const Mat3& J, const Mat3& J_inv, const Vec3& force,
+                      const Vec3& torque_global, double dt) {
+  translate(b, force / mass, dt);
+  const bool torqued = torque_global.x() != 0.0 || torque_global.y() != 0.0 || torque_global.z() != 0.0;
+  const double q0[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
+  rotate(b, J, J_inv, torque_global, torqued, dt, derivative(q0, b.omega_body, J, J_inv, torque_global, torqued));
+}
+
+void powered_flight_step(FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body, const Vec3& torque_body,
+                         double dt) {
+  const double q0[4] = {b.q.w(), b.q.x(), b.q.y(), b.q.z()};
+  fly_powered(b, J, J_inv, accel_body, torque_body, dt, body_derivative(q0, b.omega_body, J, J_inv, torque_body),
+              to_global(q0, accel_body));
 }
 
 FreeRates powered_rates(const FreeBody& b, const Mat3& J, const Mat3& J_inv, const Vec3& accel_body,
@@ -155,15 +181,17 @@ struct Hermite {
 
 }  // namespace
 
-void QuietSpan::fly(double mass, const Mat3& J, const Mat3& J_inv, double seconds) {
+void QuietSpan::fly(const Mat3& J, const Mat3& J_inv, double seconds) {
   length = seconds;
   end = start;
+  // The first RK4 stage is start_rates (the rates of `start`, as the steps would compute them).
   if (powered) {
-    powered_flight_step(end, J, J_inv, accel_body, torque_body, seconds);
+    fly_powered(end, J, J_inv, accel_body, torque_body, seconds, rates_of(start_rates), start_rates.accel_global);
     end_rates = powered_rates(end, J, J_inv, accel_body, torque_body);
     return;
   }
-  free_flight_step(end, mass, J, J_inv, Vec3::Zero(), Vec3::Zero(), seconds);
+  translate(end, Vec3::Zero(), seconds);
+  rotate(end, J, J_inv, Vec3::Zero(), false, seconds, rates_of(start_rates));
   end_rates = torque_free_rates(end, J, J_inv);
 }
 

@@ -128,7 +128,7 @@ struct World::Impl {
     part.force_body = s.span.force_body;
     part.torque_body = s.span.torque_body;
     part.accel_body = s.span.accel_body;
-    part.fly(s.mass, s.inertia, s.inertia_inv, static_cast<double>(steps - s.quiet_from) * s.quiet_dt);
+    part.fly(s.inertia, s.inertia_inv, static_cast<double>(steps - s.quiet_from) * s.quiet_dt);
     add_quiet(s, part, steps - s.quiet_from);
     refresh(s);  // the state read from the span at this step gives this step's accelerations
     s.free = part.end;
@@ -165,7 +165,7 @@ struct World::Impl {
       } else {
         s.span.start_rates = s.span.end_rates;
       }
-      s.span.fly(s.mass, s.inertia, s.inertia_inv, static_cast<double>(n) * dt);
+      s.span.fly(s.inertia, s.inertia_inv, static_cast<double>(n) * dt);
       s.quiet = true;
       s.com_cache_step = -1;  // a new span
       s.quiet_from = steps;
@@ -356,6 +356,7 @@ struct World::Impl {
     if (s.in_ode) return;
     forget_windows(s);
     end_quiet_early(s);
+    s.end_rates_current = false;  // ODE moves the state on: the last stretch's end rates are not its rates
     const FreeBody& b = s.free;
     dBodySetPosition(s.body, b.position.x(), b.position.y(), b.position.z());
     dBodySetLinearVel(s.body, b.velocity.x(), b.velocity.y(), b.velocity.z());

@@ -123,12 +123,12 @@ TEST_CASE("lockstep summaries give each task's measured CPU time and no lateness
     INFO(task);
     const auto& t = j["spheres"][0]["timing"][task];
     REQUIRE(t["jobs"].get<std::uint64_t>() > 0);
-    // Run times are sampled by count (one in 32 control jobs, one in 1024 propulsion ticks, one in
-    // 128 of the others, the first always).
+    // Run times are sampled by count (one in 128 control jobs, one in 4096 propulsion ticks, one in
+    // 512 of the others, the first always).
     const auto jobs = t["jobs"].get<std::uint64_t>(), measured = t["run_measured_jobs"].get<std::uint64_t>();
-    if (std::string(task) == "control") REQUIRE(measured == (jobs + 31) / 32);
-    else if (std::string(task) == "propulsion") REQUIRE(measured == (jobs + 1023) / 1024);
-    else REQUIRE(measured == (jobs + 127) / 128);
+    if (std::string(task) == "control") REQUIRE(measured == (jobs + 127) / 128);
+    else if (std::string(task) == "propulsion") REQUIRE(measured == (jobs + 4095) / 4096);
+    else REQUIRE(measured == (jobs + 511) / 512);
     // Virtual time has no lateness and no overruns: absent, not zeros that look measured.
     REQUIRE_FALSE(t.contains("lateness_p99_us"));
     REQUIRE_FALSE(t.contains("overruns"));

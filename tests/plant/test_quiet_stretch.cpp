@@ -217,6 +217,40 @@ TEST_CASE("a body coasting into a wall inside quiet stretches meets it at the st
   CHECK(worst_wdot < 1e-8);  // a difference of rates 1e-13 apart over 1 ms
 }
 
+TEST_CASE("after a bounce the stretches start from the rates of the state ODE gives back", "[plant][world][quiet]") {
+  // The body is handed to ODE near the wall and taken back after the bounce; its next stretch must
+  // start from the new state's rates. A stretch that ended at its planned end just before the
+  // hand-over once left its end rates marked current, and the stretch after the bounce started
+  // from those: every state read inside it was off. Ten starting points put the hand-over at
+  // every phase of the 10-step stretches; after the first contact every step is read.
+  auto sc = test::scenario("plant_one_sphere.yaml");
+  auto& s = sc.spheres[0];
+  s.initial.rate = Vec3(0.0, 0.1, 0.3);
+  s.initial.velocity = Vec3(0.05, 0.0, 0.0);
+  const double x_wall = sc.testbed.volume_max.x(), r = 0.5 * s.vehicle.shell_diameter;
+  double worst_angle = 0.0, worst_rate = 0.0;
+  for (int phase = 0; phase < 10; ++phase) {
+    s.initial.position.x() = x_wall - r - 0.01 - 0.00005 * phase;  // one step of travel further each time
+    World quiet(sc.testbed, sc.spheres), stepwise(sc.testbed, sc.spheres);
+    for (int k = 0; k < 1200; ++k) {
+      stepwise.plan_quiet(0, false, 0);
+      quiet.step(0.001);
+      stepwise.step(0.001);
+      if (stepwise.contacts() == 0) continue;
+      const plant::BodyState &a = quiet.state(0), &b = stepwise.state(0);
+      worst_rate = std::max(worst_rate, (a.rate - b.rate).norm());
+      worst_angle = std::max(worst_angle, rotation_angle(attitude_error(a.attitude, b.attitude)));
+    }
+    REQUIRE(quiet.contacts() > 0);
+    REQUIRE(quiet.state(0).velocity.x() < 0.0);  // it bounced
+  }
+  // (With the stale rates: 9.7e-8 rad/s and 2.9e-6 rad. ODE's contact steps carry the two worlds'
+  // 1e-13 differences before the bounce to ~2e-9 after it.)
+  INFO("worst |Δω| " << worst_rate << " rad/s, angle " << worst_angle << " rad");
+  CHECK(worst_rate < 1e-8);
+  CHECK(worst_angle < 1e-8);
+}
+
 // Contact windows (world.cpp): a free body with no force is tested against the walls and the other
 // spheres only when its window ends. A window too long would let a body fly into a wall or another
 // sphere unseen; the first contact must come at the step the straight-line motion predicts.

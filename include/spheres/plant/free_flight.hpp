@@ -71,7 +71,7 @@ struct QuietSpan {
   Vec3 accel_body = Vec3::Zero();                              ///< force_body / mass
   /// Integrates the end from `start` and `start_rates` (which the caller provides: often they are
   /// the previous span's end rates).
-  void fly(double mass, const Mat3& inertia, const Mat3& inertia_inv, double seconds);
+  void fly(const Mat3& inertia, const Mat3& inertia_inv, double seconds);
   /// The state at start + tau·length, 0 ≤ tau ≤ 1.
   FreeBody at(double tau) const;
   Vec3 rate_at(double tau) const;
