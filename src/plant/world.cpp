@@ -117,8 +117,13 @@ struct World::Impl {
   }
 
   // The stretch ends at the current step, before its planned end (a force, a contact, a new mass or
-  // dt): its state here is integrated from its start, replacing the one read from the span.
+  // dt): its state here is integrated from its start, replacing the one read from the span. Every
+  // caller but a new wrench then changes the state or the inertia (a hand-over to ODE, a new
+  // mass), so the last stretch's end rates are forgotten even when it had already ended: they are
+  // the rates of the state and the inertia it ended with. (A new wrench calls this only inside a
+  // stretch, which ends with its end rates forgotten anyway.)
   void end_quiet_early(Sphere& s) {
+    s.end_rates_current = false;
     if (!s.quiet) return;
     s.quiet = false;
     QuietSpan part;
@@ -132,7 +137,6 @@ struct World::Impl {
     add_quiet(s, part, steps - s.quiet_from);
     refresh(s);  // the state read from the span at this step gives this step's accelerations
     s.free = part.end;
-    s.end_rates_current = false;
     read_state(s);
     s.prev_com_velocity = s.free.velocity;  // the next step's accelerations start from here
     s.prev_rate = s.state.rate;
@@ -355,8 +359,7 @@ struct World::Impl {
   void hand_to_ode(Sphere& s) {
     if (s.in_ode) return;
     forget_windows(s);
-    end_quiet_early(s);
-    s.end_rates_current = false;  // ODE moves the state on: the last stretch's end rates are not its rates
+    end_quiet_early(s);  // (and forgets the last stretch's end rates: ODE moves the state on)
     const FreeBody& b = s.free;
     dBodySetPosition(s.body, b.position.x(), b.position.y(), b.position.z());
     dBodySetLinearVel(s.body, b.velocity.x(), b.velocity.y(), b.velocity.z());

@@ -75,6 +75,36 @@ TEST_CASE("quiet stretches follow the step-by-step integration, also when a forc
   CHECK(std::fabs(quiet.state(0).rate.x() - s.initial.rate.x()) > 0.01);  // the pulses changed the motion
 }
 
+TEST_CASE("a new inertia at any phase of the stretches: the next stretch starts from the rates it gives",
+          "[plant][world][quiet]") {
+  // A stretch starts from the end rates of the one before it (ω̇ = J⁻¹(−ω × Jω) among them) only
+  // while they are the rates of the body as it is. A mass update that falls on a stretch's planned
+  // end leaves no stretch to end, yet changes J: the next stretch must not start from the old ω̇.
+  // Ten updates put one at every phase of the 10-step stretches.
+  auto sc = tumbling();
+  // Not a multiple of the old tensor: ω̇ = J⁻¹(−ω × Jω) is the same for J and c·J.
+  const Mat3 inertia = sc.spheres[0].vehicle.inertia + Vec3(0.004, 0.0, -0.003).asDiagonal().toDenseMatrix();
+  for (int phase = 0; phase < 10; ++phase) {
+    World quiet(sc.testbed, sc.spheres), stepwise(sc.testbed, sc.spheres);
+    double worst_rate = 0.0, worst_angle = 0.0;
+    for (int k = 0; k < 400; ++k) {
+      stepwise.plan_quiet(0, false, 0);
+      for (World* w : {&quiet, &stepwise}) {
+        if (k == 200 + phase) w->set_mass_properties(0, 4.0, inertia);
+        w->step(0.001);
+      }
+      const plant::BodyState &a = quiet.state(0), &b = stepwise.state(0);
+      worst_rate = std::max(worst_rate, (a.rate - b.rate).norm());
+      worst_angle = std::max(worst_angle, rotation_angle(attitude_error(a.attitude, b.attitude)));
+    }
+    INFO("phase " << phase << ": worst |Δω| " << worst_rate << " rad/s, angle " << worst_angle << " rad");
+    // (Starting from the old inertia's end rates, the phase that put the update on a planned end
+    // was 1.9e-5 rad/s and 3.0e-6 rad off; the others ~4e-16 and 1e-14.)
+    CHECK(worst_rate < 1e-12);
+    CHECK(worst_angle < 1e-12);
+  }
+}
+
 TEST_CASE("powered stretches follow the step-by-step integration, also when a new wrench, a mass or an unplanned "
           "end cuts one short", "[plant][world][quiet][powered]") {
   auto sc = tumbling();
