@@ -132,10 +132,13 @@ TEST_CASE("lockstep summaries give each task's measured CPU time and no lateness
     // Virtual time has no lateness and no overruns: absent, not zeros that look measured.
     REQUIRE_FALSE(t.contains("lateness_p99_us"));
     REQUIRE_FALSE(t.contains("overruns"));
-    REQUIRE(t["run_avg_us"].get<double>() > 0.0);
+    REQUIRE(t["run_min_us"].get<double>() > 0.0);
+    REQUIRE(t["run_avg_us"].get<double>() >= t["run_min_us"].get<double>());
     REQUIRE(t["run_max_us"].get<double>() >= t["run_avg_us"].get<double>());
   }
-  // A PADS job (propagation at least) costs more than a propulsion tick.
-  REQUIRE(j["spheres"][0]["timing"]["pads"]["run_avg_us"].get<double>() >
-          j["spheres"][0]["timing"]["propulsion"]["run_avg_us"].get<double>());
+  // (No comparison of one task's figure with another's: with a few samples each, a propagation and
+  // a propulsion tick both cost about one clock read, 1.5-3 µs here, and which is larger is the
+  // host's noise. A PADS average below the propulsion one, 1.84 against 2.08 µs, once failed CI.
+  // Which part the time goes to is tested from the profile's deterministic read counts,
+  // tests/executive/test_cpu_profile.cpp; its size is bench speed's.)
 }
