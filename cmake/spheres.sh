@@ -72,9 +72,15 @@ JOBS="${SPHERES_JOBS:-$(nproc)}"
 # Let ccache share objects between clones in different folders (CI builds a fresh clone).
 export CCACHE_BASEDIR="$ROOT" CCACHE_NOHASHDIR=true
 
-build() {  # build DIR [cmake args...]
+# RelWithDebInfo with line tables only (-g1) instead of -g: the same code (GCC's debug level never
+# changes what it generates, so the same speed and the same telemetry bytes) and backtraces keep
+# file:line, but a third less compile time (measured: the largest test file 32 s -> 20 s, an app's
+# 30 s -> 21 s, a library's 20 s -> 12 s), and a clean clone builds everything. For variables in
+# gdb, configure a build folder of your own without it (README "Quick start").
+build() {  # build DIR [cmake args...] (later -D arguments override this default)
   local dir="$1"; shift
-  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "$@" >/dev/null
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG" \
+    "$@" >/dev/null
   cmake --build "$dir" -j "$JOBS"
 }
 
