@@ -20,7 +20,7 @@ PACKAGES=(
   libeigen3-dev libceres-dev libode-dev
   libfastrtps-dev libfastcdr-dev fastddsgen
   catch2 libyaml-cpp-dev libmuparser-dev
-  libcli11-dev libfmt-dev nlohmann-json3-dev libspdlog-dev
+  libcli11-dev libfmt-dev nlohmann-json3-dev
   python3 python3-matplotlib
   python3-venv python3-pytest python3-yaml  # the project virtualenv (.venv) and its tests (tests/python)
   pybind11-dev python3-dev python3-numpy python3-pandas python3-distributed  # the spheres Python module, campaigns on Dask

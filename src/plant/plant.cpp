@@ -146,6 +146,15 @@ Plant::Plant(PlantScenario scenario)
   sts_.set_participants(participants);
   stl_.set_participants(participants);
   occluders_.reserve(hal::kMaxSpheres);
+  for (int tx = 0; tx < hal::kTransmitters; ++tx) {
+    const auto t = static_cast<std::size_t>(tx);
+    ping_delay_[t] = tx < hal::kBeacons ? scenario_.testbed.beacons[t].ping_delay
+                     : has_sphere(tx - hal::kBeacons + 1) ? scenario_.testbed.sphere_ping_delays[t - hal::kBeacons]
+                                                          : -1.0;
+  }
+  for (const auto& sp : spheres_)
+    for (const SensorFault& f : sp->setup.sensor_faults)
+      if (f.type == SensorFaultType::BeaconDead) beacon_dead_faults_ = true;
 }
 
 Plant::~Plant() = default;
@@ -440,9 +449,7 @@ void Plant::step() {
     const double t = time();
     for (int tx = 0; tx < hal::kTransmitters; ++tx) {
       if (pinged_[static_cast<std::size_t>(tx)]) continue;
-      double delay = -1.0;
-      if (tx < hal::kBeacons) delay = scenario_.testbed.beacons[static_cast<std::size_t>(tx)].ping_delay;
-      else if (has_sphere(tx - hal::kBeacons + 1)) delay = scenario_.testbed.sphere_ping_delays[static_cast<std::size_t>(tx - hal::kBeacons)];
+      const double delay = ping_delay_[static_cast<std::size_t>(tx)];
       if (delay < 0.0 || (tx < hal::kBeacons && beacon_dead(tx, t))) {  // absent, or a beacon_dead fault
         pinged_[static_cast<std::size_t>(tx)] = true;
         continue;
@@ -557,15 +564,11 @@ hal::Millis Plant::eventless_ms() const {
   // (step m does either when m kStep + 1e-9 reaches its time, as in step()). A beacon_dead fault
   // is judged at every step of a flash, so a flash with one anywhere is stepped whole.
   if (flash_active_) {
-    for (const auto& sp : spheres_)
-      for (const SensorFault& f : sp->setup.sensor_faults)
-        if (f.type == SensorFaultType::BeaconDead) return 0;
+    if (beacon_dead_faults_) return 0;
     double next = frame_done_time_;
     for (int tx = 0; tx < hal::kTransmitters; ++tx) {
       if (pinged_[static_cast<std::size_t>(tx)]) continue;
-      double delay = -1.0;
-      if (tx < hal::kBeacons) delay = scenario_.testbed.beacons[static_cast<std::size_t>(tx)].ping_delay;
-      else if (has_sphere(tx - hal::kBeacons + 1)) delay = scenario_.testbed.sphere_ping_delays[static_cast<std::size_t>(tx - hal::kBeacons)];
+      const double delay = ping_delay_[static_cast<std::size_t>(tx)];
       if (delay < 0.0) return 0;  // absent: marked at the next step
       next = std::min(next, flash_time_ + delay);
     }

@@ -187,6 +187,11 @@ class Plant {
   int flash_master_ = 0;
   std::array<bool, hal::kTransmitters> pinged_{};
   double frame_done_time_ = 0.0;
+  // Fixed once the spheres are built (the scenario's testbed, spheres and faults do not change):
+  // each transmitter's ping delay after the flash, −1 for a sphere not flying, and whether any
+  // sphere has a beacon_dead fault (a flash with one is stepped whole, eventless_ms).
+  std::array<double, hal::kTransmitters> ping_delay_{};
+  bool beacon_dead_faults_ = false;
   std::vector<Occluder> occluders_;  // scratch, sized at construction
 };
 
