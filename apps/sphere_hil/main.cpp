@@ -12,7 +12,9 @@
 // (told the plant's seed and air temperature for the header), sphere_plant DIR/sphereN.truth.rawlog.
 // --restart-exec N@T[+D] (real time): kill -9 sphere N's sphere_exec T s after the processes
 // started and start it again D s later (default 0.5), as a fault campaign's exec_restart does: the
-// plant closes its valves when its heartbeat lapses, and it rejoins powered off.
+// plant closes its valves when its heartbeat lapses, and it rejoins powered off. Such a session's
+// wires are UDP on 127.0.0.1 unless --transport is given (a process killed over shared memory can
+// stall the others: src/plant/hil/README.md, "kill -9 over shared memory").
 // Every child is stopped by its PID on exit, error, SIGINT or SIGTERM (children.hpp).
 #include <unistd.h>
 
@@ -305,7 +307,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> restarts;
   cmd->add_option("--restart-exec", restarts,
                   "N@T[+D] (with --realtime): kill -9 sphere N's sphere_exec T s after the start, restart it D s later "
-                  "(default 0.5); repeatable");
+                  "(default 0.5); repeatable; the wires are UDP on 127.0.0.1 unless --transport says otherwise");
 
   hilnode::RttOptions rtt;
   auto* bench = app.add_subcommand("bench", "measure the HIL wires");
@@ -328,6 +330,11 @@ int main(int argc, char** argv) {
       return hilnode::kExitBadInput;
     }
   }
+  // A session that kills executives on purpose flies over UDP on 127.0.0.1 unless told otherwise:
+  // Fast DDS 2.9.1's shared-memory transport stalls the other processes when one dies holding a
+  // port's mutex (real-time kill -9 under ASan, 2 of 35 runs: the plant and the other executive
+  // lost each other's heartbeats for 5 s and more, and that executive gave up its flight).
+  if (!o.restarts.empty() && cmd->get_option("--transport")->count() == 0) o.wires.transport = "udp";
   if (*rtt_cmd)
     return hilnode::guarded_main("sphere_hil", [&] {
       std::optional<EphemeralSecuritySet> session_set;

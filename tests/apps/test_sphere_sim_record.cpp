@@ -17,6 +17,7 @@
 
 #include "../support/run_command.hpp"
 #include "spheres/record/rawlog.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres;
@@ -45,7 +46,7 @@ test::CommandResult python_reader(const std::string& file) { return test::run_co
 
 TEST_CASE("run --record: the same telemetry, and raw logs of every IMU sample, flash, frame, valve command and truth",
           "[apps][run][record]") {
-  const fs::path dir = fs::temp_directory_path() / ("spheres-record-" + std::to_string(::getpid()));
+  const fs::path dir = ::spheres::test::scratch_root("spheres-record");
   fs::remove_all(dir);
   const std::string table = std::string(SPHERES_SOURCE_CONFIG_DIR) + "/tests/example1_waypoints.yaml";
   const std::string a = (dir / "A").string(), b = (dir / "B").string(), rec = (dir / "R").string();

@@ -12,6 +12,7 @@
 
 #include "../support/run_command.hpp"
 #include "../support/temp_file.hpp"
+#include "../support/scratch.hpp"
 
 namespace {
 
@@ -26,7 +27,7 @@ std::string data(const std::string& f) { return std::string(SPHERES_TEST_DATA_DI
 }  // namespace
 
 TEST_CASE("run: a completed test exits 0 and writes summary.json with the documented keys", "[apps][run]") {
-  const auto dir = std::filesystem::temp_directory_path() / ("spheres-run-" + std::to_string(::getpid()));
+  const auto dir = ::spheres::test::scratch_root("spheres-run");
   std::string out;
   REQUIRE(run("run " + data("exec_hold.yaml") + " --quiet --out " + dir.string(), &out) == 0);
   INFO(out);
@@ -52,7 +53,7 @@ TEST_CASE("run: a completed test exits 0 and writes summary.json with the docume
 }
 
 TEST_CASE("run: a test that does not finish exits 1, bad input exits 2 before flying", "[apps][run]") {
-  const auto dir = std::filesystem::temp_directory_path() / ("spheres-run1-" + std::to_string(::getpid()));
+  const auto dir = ::spheres::test::scratch_root("spheres-run1");
   REQUIRE(run("run " + data("exec_abort.yaml") + " --quiet --out " + dir.string()) == 1);
   std::string out;
   REQUIRE(run("run /no/such/table.yaml --quiet", &out) == 2);

@@ -13,6 +13,7 @@
 #include "spheres/calibration/job.hpp"
 #include "spheres/config/paths.hpp"
 #include "spheres/math/rigid_alignment.hpp"
+#include "../support/scratch.hpp"
 
 using namespace spheres;
 using namespace spheres::calibration;
@@ -21,7 +22,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("spheres_calibration_" + name + "_" + std::to_string(::getpid()));
+  const fs::path d = ::spheres::test::scratch_root("spheres_calibration") / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();

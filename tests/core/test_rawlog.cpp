@@ -16,6 +16,7 @@
 #include <catch2/catch.hpp>
 
 #include "spheres/record/rawlog.hpp"
+#include "../support/scratch.hpp"
 
 using namespace spheres;
 using record::RawLogError;
@@ -26,7 +27,7 @@ namespace fs = std::filesystem;
 using Bytes = std::vector<std::uint8_t>;
 
 fs::path scratch_dir() {
-  const fs::path d = fs::temp_directory_path() / ("spheres-rawlog-" + std::to_string(::getpid()));
+  const fs::path d = ::spheres::test::scratch_root("spheres-rawlog");
   fs::create_directories(d);
   return d;
 }

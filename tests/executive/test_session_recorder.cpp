@@ -21,6 +21,7 @@
 #include "../support/alloc_guard.hpp"
 #include "spheres/executive/session_recorder.hpp"
 #include "spheres/record/rawlog.hpp"
+#include "../support/scratch.hpp"
 
 using namespace spheres;
 using exec::RecordPolicy;
@@ -29,7 +30,7 @@ using exec::SessionRecorder;
 namespace {
 
 std::string scratch(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("spheres-recorder-" + std::to_string(::getpid()));
+  const auto d = ::spheres::test::scratch_root("spheres-recorder");
   std::filesystem::create_directories(d);
   return (d / name).string();
 }

@@ -17,6 +17,7 @@
 #include "../hil/hil_fixtures.hpp"
 #include "../support/csv.hpp"
 #include "process.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres::test;
@@ -27,7 +28,7 @@ const std::string kData = SPHERES_TEST_DATA_DIR;
 constexpr auto kTimeout = std::chrono::milliseconds(120000);
 
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spheres_hil_campaign_" + std::to_string(getpid())) / name;
+  const fs::path p = ::spheres::test::scratch_root("spheres_hil_campaign") / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();

@@ -14,6 +14,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "process.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres::test;
@@ -28,7 +29,7 @@ const std::string kHil = SPHERE_HIL_EXE;
 constexpr auto kTimeout = std::chrono::milliseconds(60000);
 
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spheres_hil_exit_" + std::to_string(getpid())) / name;
+  const fs::path p = ::spheres::test::scratch_root("spheres_hil_exit") / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();

@@ -16,6 +16,7 @@
 #include "shm_cleanup.hpp"
 #include "spheres/executive/telemetry.hpp"
 #include "spheres/hil/participant.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres;
@@ -29,7 +30,7 @@ const std::string kPlant = SPHERE_PLANT_EXE, kExec = SPHERE_EXEC_EXE, kCtl = SPH
 using Clock = std::chrono::steady_clock;
 
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spheres_hil_faults_" + std::to_string(getpid())) / name;
+  const fs::path p = ::spheres::test::scratch_root("spheres_hil_faults") / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();
@@ -89,7 +90,9 @@ TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear mess
   // Over UDP on 127.0.0.1: Fast DDS 2.9's shared-memory transport lets a process killed while it
   // holds a port's segment mutex abort its peers (boost::interprocess_exception "owner died
   // without unlocking", seen twice in CI in this very test, where the executive writes every
-  // millisecond). The real-time kill tests still kill executives and the plant over shared memory.
+  // millisecond). The real-time kill of an executive too (below: over shared memory 2 of 35 runs
+  // under ASan stalled the other executive and the plant for seconds); the plant's kill stays on
+  // shared memory (every executive ends then anyway).
   const auto before = fastdds_shm_files();
   Session s;
   s.dir = scratch("lockstep_kill");
@@ -117,8 +120,9 @@ TEST_CASE("kill -9 of one sphere_exec in lockstep ends the run with a clear mess
 namespace {
 
 // Real time, two spheres: kill -9 of sphere_exec 1; sphere 2's sys.fAlive and the plant's valve
-// watchdog must see it within 500 ms, and a restarted executive rejoins. With `security_set`,
-// every process and the test's watcher (identity "monitor") run under DDS Security.
+// watchdog must see it within 500 ms, and a restarted executive rejoins. Over UDP on 127.0.0.1,
+// as sphere_hil --restart-exec flies (see the lockstep kill test). With `security_set`, every
+// process and the test's watcher (identity "monitor") run under DDS Security.
 //
 // Returns false, before any check of the executives, when the test's own watcher could not see
 // the flight (secured and not last_try: none of its participants kept a status writer matched —
@@ -144,6 +148,7 @@ bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, 
   hil::ParticipantOptions po;
   po.domain_id = domain;
   po.name = "test_watch";
+  po.transport = hil::Transport::udp;  // the session's wires
   if (secure) po.security = {set, "monitor"};
   struct Watch {
     hil::Participant participant;
@@ -168,7 +173,7 @@ bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, 
   // watcher whose handshakes overlapped the real-time flight matched no status writer in 20 s,
   // through 4 and 8 new participants (CI, -j2), while the session flew; before the flight the
   // executives wait idle and the handshakes go through.
-  s.start(table, domain, true, 2, "shm", set, !secure);
+  s.start(table, domain, true, 2, "udp", set, !secure);
   if (secure) {
     // Matched for 2 s on end: longer than an executive's join attempt, after which one that has
     // not joined the plant starts over with a new participant (and new status writers).
@@ -252,7 +257,7 @@ bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, 
   REQUIRE(wait_for(s.exec1, std::chrono::seconds(5)));
   // Restarted: back within a second (the plant gives it the epoch), powered off until the
   // ground's power on at 6 s, which it takes.
-  std::vector<std::string> restart = {kExec, table, "--sphere", "1", "--domain", d, "--realtime"};
+  std::vector<std::string> restart = {kExec, table, "--sphere", "1", "--domain", d, "--realtime", "--transport", "udp"};
   restart.insert(restart.end(), secure_args.begin(), secure_args.end());
   s.exec1 = spawn(restart, s.dir + "/e1b.out", s.dir + "/e1b.err");
   const double back_s =

@@ -14,6 +14,7 @@
 
 #include "../hil/hil_fixtures.hpp"
 #include "process.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres::test;
@@ -26,7 +27,7 @@ const std::string kHil = SPHERE_HIL_EXE;
 constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
 
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spheres_hil_test_" + std::to_string(getpid())) / name;
+  const fs::path p = ::spheres::test::scratch_root("spheres_hil_test") / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();

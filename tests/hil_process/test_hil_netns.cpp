@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "process.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres::test;
@@ -39,7 +40,7 @@ constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
 constexpr auto kIpTimeout = std::chrono::milliseconds(20000);
 
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spheres_hil_netns_" + std::to_string(getpid())) / name;
+  const fs::path p = ::spheres::test::scratch_root("spheres_hil_netns") / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();

@@ -9,6 +9,7 @@
 
 #include "process.hpp"
 #include "spheres/record/rawlog.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres::test;
@@ -16,7 +17,7 @@ using namespace spheres::test;
 namespace {
 
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spheres_hil_record_" + std::to_string(getpid())) / name;
+  const fs::path p = ::spheres::test::scratch_root("spheres_hil_record") / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();

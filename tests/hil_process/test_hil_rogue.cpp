@@ -15,6 +15,7 @@
 
 #include "process.hpp"
 #include "spheres/hil/participant.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres;
@@ -22,7 +23,7 @@ using namespace spheres::test;
 
 TEST_CASE("a rogue publisher's malformed and out-of-order samples are counted and dropped, never trusted",
           "[hil][process][rogue]") {
-  const fs::path base = fs::temp_directory_path() / ("spheres_hil_rogue_" + std::to_string(getpid()));
+  const fs::path base = ::spheres::test::scratch_root("spheres_hil_rogue");
   fs::remove_all(base);
   fs::create_directories(base);
   const std::string table = std::string(SPHERES_SOURCE_CONFIG_DIR) + "/tests/example1_waypoints.yaml";

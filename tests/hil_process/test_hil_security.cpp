@@ -17,6 +17,7 @@
 #include "process.hpp"
 #include "shm_cleanup.hpp"
 #include "spheres/hil/participant.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace spheres;
@@ -31,7 +32,7 @@ const std::string kSim = SPHERE_SIM_EXE, kHil = SPHERE_HIL_EXE, kExec = SPHERE_E
 constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
 
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spheres_hil_security_" + std::to_string(getpid())) / name;
+  const fs::path p = ::spheres::test::scratch_root("spheres_hil_security") / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();

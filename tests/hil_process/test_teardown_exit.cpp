@@ -16,6 +16,7 @@
 
 #include "node_options.hpp"
 #include "process.hpp"
+#include "../support/scratch.hpp"
 
 namespace fs = std::filesystem;
 
@@ -66,7 +67,7 @@ ChildEnd run_child(const std::string& err_path, Body body) {
 }
 
 std::string scratch_file(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("spheres_teardown_" + std::to_string(getpid()));
+  const fs::path dir = ::spheres::test::scratch_root("spheres_teardown");
   fs::create_directories(dir);
   return (dir / name).string();
 }

@@ -52,13 +52,18 @@ def csv_rows(directory):
 
 
 @pytest.fixture
-def browser():
+def browser(tmp_path_factory):
+    # Chromium's profile and its singleton socket folder (made in TMPDIR, else one
+    # /tmp/org.chromium.Chromium.* per browser left behind) go in pytest's own temporary folder.
+    scratch = tmp_path_factory.mktemp("chromium")
     o = Options()
     for a in ["--headless=new", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
-              "--window-size=1100,750", "--disable-background-networking", "--no-first-run"]:
+              "--window-size=1100,750", "--disable-background-networking", "--no-first-run",
+              f"--user-data-dir={scratch / 'profile'}"]:
         o.add_argument(a)
     o.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    d = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=o)
+    service = Service("/usr/bin/chromedriver", env=dict(os.environ, TMPDIR=str(scratch)))
+    d = webdriver.Chrome(service=service, options=o)
     try:
         yield d
     finally:

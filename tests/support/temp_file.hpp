@@ -1,4 +1,5 @@
-// Scratch files for loader tests, removed when the object goes out of scope.
+// Scratch files for loader tests, removed when the object goes out of scope (their folder after
+// the run, scratch.hpp).
 #pragma once
 
 #include <unistd.h>
@@ -7,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+
+#include "scratch.hpp"
 
 namespace spheres::test {
 
@@ -20,8 +23,7 @@ inline std::string read_text(const std::string& path) {
 class TempFile {
  public:
   TempFile(const std::string& name, const std::string& text) {
-    dir_ = std::filesystem::temp_directory_path() / ("spheres-test-" + std::to_string(::getpid()));
-    std::filesystem::create_directories(dir_);
+    dir_ = scratch_root("spheres-test");  // removed after a passing run (scratch.hpp)
     path_ = (dir_ / name).string();
     std::ofstream(path_) << text;
   }
