@@ -7,6 +7,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <mutex>
 #include <system_error>
@@ -32,10 +33,15 @@ std::filesystem::path scratch_root(const std::string& prefix) {
   std::filesystem::create_directories(root);
   Registry& r = registry();
   const std::lock_guard<std::mutex> lock(r.mutex);
-  bool known = false;
-  for (const auto& p : r.roots) known = known || p == root;
-  if (!known) r.roots.push_back(root);
+  if (std::find(r.roots.begin(), r.roots.end(), root) == r.roots.end()) r.roots.push_back(root);
   return root;
+}
+
+std::string scratch_dir(const std::string& prefix, const std::string& name) {
+  const std::filesystem::path p = scratch_root(prefix) / name;
+  std::filesystem::remove_all(p);
+  std::filesystem::create_directories(p);
+  return p.string();
 }
 
 std::vector<std::filesystem::path> scratch_roots() {

@@ -27,12 +27,7 @@ namespace {
 const std::string kData = SPHERES_TEST_DATA_DIR;
 constexpr auto kTimeout = std::chrono::milliseconds(120000);
 
-std::string scratch(const std::string& name) {
-  const fs::path p = ::spheres::test::scratch_root("spheres_hil_campaign") / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string scratch(const std::string& name) { return ::spheres::test::scratch_dir("spheres_hil_campaign", name); }
 
 // Processes whose command line mentions `text` (the test's own scratch folder: only its runs do).
 int processes_mentioning(const std::string& text) {

@@ -28,12 +28,7 @@ const std::string kCtl = SPHERE_CTL_EXE;
 const std::string kHil = SPHERE_HIL_EXE;
 constexpr auto kTimeout = std::chrono::milliseconds(60000);
 
-std::string scratch(const std::string& name) {
-  const fs::path p = ::spheres::test::scratch_root("spheres_hil_exit") / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string scratch(const std::string& name) { return ::spheres::test::scratch_dir("spheres_hil_exit", name); }
 
 std::vector<std::string> lines_starting(const std::string& text, const std::string& prefix) {
   std::vector<std::string> out;

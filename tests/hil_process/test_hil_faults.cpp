@@ -29,12 +29,7 @@ const std::string kConfig = SPHERES_SOURCE_CONFIG_DIR;
 const std::string kPlant = SPHERE_PLANT_EXE, kExec = SPHERE_EXEC_EXE, kCtl = SPHERE_CTL_EXE;
 using Clock = std::chrono::steady_clock;
 
-std::string scratch(const std::string& name) {
-  const fs::path p = ::spheres::test::scratch_root("spheres_hil_faults") / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string scratch(const std::string& name) { return ::spheres::test::scratch_dir("spheres_hil_faults", name); }
 
 /// Polls `f` every 5 ms for up to `timeout`; the time it took, or -1 s.
 template <class F>
@@ -130,6 +125,8 @@ namespace {
 // heard sphere 1's heartbeat before the kill (its log says when it does; CI, 2026-12-25: that one
 // secure link stalled while the rest flew, so no lapse could be seen): the session failed, not
 // what it observes. The caller then flies the whole session once more.
+const std::string kKillTransport = "udp";
+
 bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, bool last_try = true) {
   Session s;
   s.dir = scratch(name);
@@ -148,7 +145,7 @@ bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, 
   hil::ParticipantOptions po;
   po.domain_id = domain;
   po.name = "test_watch";
-  po.transport = hil::Transport::udp;  // the session's wires
+  po.transport = hil::Transport::udp;  // the session's wires (kKillTransport)
   if (secure) po.security = {set, "monitor"};
   struct Watch {
     hil::Participant participant;
@@ -173,7 +170,7 @@ bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, 
   // watcher whose handshakes overlapped the real-time flight matched no status writer in 20 s,
   // through 4 and 8 new participants (CI, -j2), while the session flew; before the flight the
   // executives wait idle and the handshakes go through.
-  s.start(table, domain, true, 2, "udp", set, !secure);
+  s.start(table, domain, true, 2, kKillTransport, set, !secure);
   if (secure) {
     // Matched for 2 s on end: longer than an executive's join attempt, after which one that has
     // not joined the plant starts over with a new participant (and new status writers).
@@ -257,7 +254,7 @@ bool realtime_kill_and_rejoin(const std::string& name, int domain, bool secure, 
   REQUIRE(wait_for(s.exec1, std::chrono::seconds(5)));
   // Restarted: back within a second (the plant gives it the epoch), powered off until the
   // ground's power on at 6 s, which it takes.
-  std::vector<std::string> restart = {kExec, table, "--sphere", "1", "--domain", d, "--realtime", "--transport", "udp"};
+  std::vector<std::string> restart = {kExec, table, "--sphere", "1", "--domain", d, "--realtime", "--transport", kKillTransport};
   restart.insert(restart.end(), secure_args.begin(), secure_args.end());
   s.exec1 = spawn(restart, s.dir + "/e1b.out", s.dir + "/e1b.err");
   const double back_s =

@@ -26,12 +26,7 @@ const std::string kSim = SPHERE_SIM_EXE;
 const std::string kHil = SPHERE_HIL_EXE;
 constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
 
-std::string scratch(const std::string& name) {
-  const fs::path p = ::spheres::test::scratch_root("spheres_hil_test") / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string scratch(const std::string& name) { return ::spheres::test::scratch_dir("spheres_hil_test", name); }
 
 std::set<std::string> csvs(const std::string& dir) {
   std::set<std::string> out;

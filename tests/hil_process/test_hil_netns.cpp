@@ -39,12 +39,7 @@ constexpr int kDomain = 121;
 constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
 constexpr auto kIpTimeout = std::chrono::milliseconds(20000);
 
-std::string scratch(const std::string& name) {
-  const fs::path p = ::spheres::test::scratch_root("spheres_hil_netns") / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string scratch(const std::string& name) { return ::spheres::test::scratch_dir("spheres_hil_netns", name); }
 
 std::string find_ip() {
   for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"})

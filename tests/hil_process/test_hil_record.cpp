@@ -16,12 +16,7 @@ using namespace spheres::test;
 
 namespace {
 
-std::string scratch(const std::string& name) {
-  const fs::path p = ::spheres::test::scratch_root("spheres_hil_record") / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string scratch(const std::string& name) { return ::spheres::test::scratch_dir("spheres_hil_record", name); }
 
 /// A log's records: the bytes after magic, header length, header and header CRC.
 std::string records(const std::string& bytes) {

@@ -23,9 +23,7 @@ using namespace spheres::test;
 
 TEST_CASE("a rogue publisher's malformed and out-of-order samples are counted and dropped, never trusted",
           "[hil][process][rogue]") {
-  const fs::path base = ::spheres::test::scratch_root("spheres_hil_rogue");
-  fs::remove_all(base);
-  fs::create_directories(base);
+  const fs::path base = ::spheres::test::scratch_dir("spheres_hil_rogue", "session");
   const std::string table = std::string(SPHERES_SOURCE_CONFIG_DIR) + "/tests/example1_waypoints.yaml";
   REQUIRE(run({SPHERE_SIM_EXE, "run", table, "--out", (base / "sim").string(), "--quiet"}, (base / "s.out").string(),
               (base / "s.err").string(), std::chrono::seconds(120)) == 0);

@@ -31,12 +31,7 @@ const std::string kSim = SPHERE_SIM_EXE, kHil = SPHERE_HIL_EXE, kExec = SPHERE_E
                   kCtl = SPHERE_CTL_EXE;
 constexpr auto kRunTimeout = std::chrono::milliseconds(180000);
 
-std::string scratch(const std::string& name) {
-  const fs::path p = ::spheres::test::scratch_root("spheres_hil_security") / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string scratch(const std::string& name) { return ::spheres::test::scratch_dir("spheres_hil_security", name); }
 
 /// What the intruder saw while `hil` ran (until it ended, or until `stop_when_heard` and it heard
 /// telemetry).

@@ -67,9 +67,7 @@ ChildEnd run_child(const std::string& err_path, Body body) {
 }
 
 std::string scratch_file(const std::string& name) {
-  const fs::path dir = ::spheres::test::scratch_root("spheres_teardown");
-  fs::create_directories(dir);
-  return (dir / name).string();
+  return (::spheres::test::scratch_root("spheres_teardown") / name).string();
 }
 
 }  // namespace

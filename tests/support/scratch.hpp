@@ -13,6 +13,8 @@ namespace spheres::test {
 
 /// /tmp/<prefix>-<pid> (created, and registered for removal after a passing run).
 std::filesystem::path scratch_root(const std::string& prefix);
+/// scratch_root(prefix) / name, emptied first: a fresh folder for one session's files.
+std::string scratch_dir(const std::string& prefix, const std::string& name);
 /// The folders scratch_root has registered in this process.
 std::vector<std::filesystem::path> scratch_roots();
 
